@@ -1,0 +1,2 @@
+// TEMPORARY placeholder.
+int main() { return 1; }

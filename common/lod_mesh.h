@@ -1,0 +1,59 @@
+// The client side of a progressive mesh: a mesh that refines (applies vertex splits) and
+// coarsens (undoes them) in place, like Hoppe's PMeshIter.
+//
+// Vertices and faces stay in PM order: at LOD n the mesh has base_vertices + n vertices and
+// the first F(n) faces. Adjacency is a corner table (Rossignac): corner c = 3f + k.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common/mesh.h"
+#include "common/pm.h"
+#include "common/status.h"
+
+namespace pm {
+
+class LodMesh {
+ public:
+  // Starts from the base mesh. Fails if it is not an oriented manifold or has bad indices.
+  Status reset(const QuantizedMesh& base);
+
+  // Applies one vertex split. Every index is checked against the current mesh; a split that
+  // would break the mesh (vl or vr not next to vs, both absent, ...) is refused with an error
+  // and leaves the mesh unchanged.
+  Status refine(const VertexSplit& split);
+
+  // Undoes the last vertex split applied (the mesh must have been refined at least once).
+  // `split` must be the record that was applied last.
+  Status coarsen(const VertexSplit& split);
+
+  uint32_t vertex_count() const { return uint32_t(positions_.size() / 3); }
+  uint32_t face_count() const { return uint32_t(corners_.size() / 3); }
+  uint32_t splits_applied() const { return vertex_count() - base_vertices_; }
+
+  const std::vector<int32_t>& positions() const { return positions_; }  // 3 per vertex
+  const std::vector<uint32_t>& indices() const { return corners_; }     // 3 per face
+
+  QuantizedMesh to_mesh() const { return {positions_, corners_}; }
+
+  // Checks every invariant of the corner table (tests call it after each operation).
+  Status validate() const;
+
+ private:
+  uint32_t fan_start(uint32_t corner) const;
+  void link(uint32_t a, uint32_t b);
+
+  uint32_t base_vertices_ = 0;
+  std::vector<int32_t> positions_;
+  std::vector<uint32_t> corners_;         // vertex of each corner
+  std::vector<uint32_t> opposite_;        // opposite corner, or kInvalidIndex on a border
+  std::vector<uint32_t> vertex_corner_;   // one corner of each vertex
+  std::vector<uint32_t> scratch_;         // corners moved by the last refine, reused
+  std::vector<Int3> vs_before_;           // vs positions before each applied split (for coarsen)
+};
+
+// Convenience: the mesh after the first n vertex splits (n clamped to the sequence length).
+Result<QuantizedMesh> extract_lod(const ProgressiveMesh& pm, size_t n);
+
+}  // namespace pm

@@ -1,0 +1,47 @@
+// Builds a progressive mesh by quadric-error edge collapse (Garland & Heckbert 1997), recorded
+// fine to coarse and reversed into vertex splits (Hoppe 1996).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+#include "common/mesh.h"
+#include "common/pm.h"
+#include "common/quantize.h"
+#include "common/status.h"
+
+namespace pm {
+
+enum class QuadricMetric {
+  kArea,         // sum of plane quadrics, each weighted by its triangle's area
+  kAreaAverage,  // Chen & Hu: area-weighted average, Q_v = sum(a_i Q_i) / sum(a_i)
+};
+
+enum class CollapseMode {
+  kFull,      // the merged vertex moves to the optimal (quadric-minimising) grid point
+  kHalfEdge,  // the merged vertex stays at one endpoint (cheaper to encode)
+};
+
+struct BuildOptions {
+  QuadricMetric metric = QuadricMetric::kArea;
+  CollapseMode mode = CollapseMode::kFull;
+  uint32_t base_faces = 0;         // stop when the mesh has at most this many faces (0: coarsest)
+  double boundary_weight = 100.0;  // weight of the perpendicular planes along open borders
+  // Called now and then with the fraction of work done, for progress bars.
+  std::function<void(double)> progress;
+};
+
+struct BuildStats {
+  uint32_t collapses = 0;
+  uint32_t rejected_link = 0;      // collapses refused by the link (manifold) condition
+  uint32_t rejected_geometry = 0;  // refused by the foldover / degenerate-triangle checks
+};
+
+// Simplifies `mesh` (an oriented manifold on the grid of `quantizer`, see mesh_clean.h) as far
+// as it can go, or down to options.base_faces, and returns the progressive mesh in PM order.
+// Reconstructing every vertex split gives back `mesh` exactly, up to vertex and face order.
+Result<ProgressiveMesh> build_progressive_mesh(const QuantizedMesh& mesh, const Quantizer& quantizer,
+                                               const BuildOptions& options,
+                                               BuildStats* stats = nullptr);
+
+}  // namespace pm

@@ -1,0 +1,1 @@
+// TEMPORARY placeholder (proto is being written).
