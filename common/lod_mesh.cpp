@@ -1,9 +1,263 @@
-// TEMPORARY placeholder.
+// Vertex split and edge collapse on a corner table (Hoppe, "Progressive Meshes", 1996).
+//
+// Which faces around vs go to vt in a split (vs, vl, vr): in turn_next order around vs,
+//   - from the face whose previous vertex is vl (vs, x, vl) up to and including the face whose
+//     next vertex is vr (vs, vr, y); when the walk reaches the border of an open fan it goes on
+//     from the fan start (then vt, not vs, owns that border);
+//   - with no vl, from the fan start; with no vr, up to the fan end;
+//   - none at all when that first face (or, with vl absent, the last one) does not exist: vt
+//     then has only the new faces.
 #include "common/lod_mesh.h"
+
+#include <algorithm>
+#include <string>
+
+#include "common/corner_table.h"
+
 namespace pm {
-Status LodMesh::reset(const QuantizedMesh&) { return Status::internal("todo"); }
-Status LodMesh::refine(const VertexSplit&) { return Status::internal("todo"); }
-Status LodMesh::coarsen(const VertexSplit&) { return Status::internal("todo"); }
-Status LodMesh::validate() const { return Status::internal("todo"); }
-Result<QuantizedMesh> extract_lod(const ProgressiveMesh&, size_t) { return Status::internal("todo"); }
+
+namespace {
+std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_string(v); }
+}  // namespace
+
+void LodMesh::link(uint32_t a, uint32_t b) {
+  if (a != kInvalidIndex) opposite_[a] = b;
+  if (b != kInvalidIndex) opposite_[b] = a;
 }
+
+Status LodMesh::reset(const QuantizedMesh& base) {
+  const uint32_t nv = base.vertex_count(), nf = base.face_count();
+  if (base.positions.size() != size_t(nv) * 3 || base.indices.size() != size_t(nf) * 3) {
+    return Status::invalid_argument("base mesh arrays are not multiples of 3");
+  }
+  for (uint32_t c = 0; c < 3 * nf; ++c) {
+    if (base.indices[c] >= nv) {
+      return Status::corrupt("base face " + std::to_string(c / 3) + " uses vertex " +
+                             std::to_string(base.indices[c]) + " >= vertex count " +
+                             std::to_string(nv));
+    }
+    if (base.indices[c] == base.indices[next_corner(c)]) {
+      return Status::corrupt("base face " + std::to_string(c / 3) + " repeats a vertex");
+    }
+  }
+  positions_ = base.positions;
+  corners_ = base.indices;
+  base_vertices_ = nv;
+  vs_before_.clear();
+  if (!build_opposites(corners_, nv, opposite_)) {
+    return Status::corrupt("base mesh is not an oriented manifold (an edge has too many faces)");
+  }
+  vertex_corner_.assign(nv, kInvalidIndex);
+  for (uint32_t c = 0; c < 3 * nf; ++c) vertex_corner_[corners_[c]] = c;
+  // Each vertex must own exactly one fan: the fan from its corner covers all its corners.
+  std::vector<uint32_t> count(nv, 0);
+  for (uint32_t c = 0; c < 3 * nf; ++c) ++count[corners_[c]];
+  for (uint32_t v = 0; v < nv; ++v) {
+    if (vertex_corner_[v] == kInvalidIndex) {
+      return Status::corrupt("base vertex " + std::to_string(v) + " is used by no face");
+    }
+    scratch_.clear();
+    collect_fan(opposite_.data(), vertex_corner_[v], scratch_, count[v] + 1);
+    if (scratch_.size() != count[v]) {
+      return Status::corrupt("base vertex " + std::to_string(v) + " is non-manifold (" +
+                             std::to_string(count[v]) + " faces in more than one fan)");
+    }
+  }
+  return Status::ok();
+}
+
+Status LodMesh::refine(const VertexSplit& s) {
+  const uint32_t nv = vertex_count();
+  const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
+  auto bad = [&](const std::string& why) {
+    return Status::corrupt("vsplit " + std::to_string(splits_applied()) + " (vs " + idx(vs) +
+                           ", vl " + idx(vl) + ", vr " + idx(vr) + "): " + why);
+  };
+  if (vs >= nv) return bad("vs is not a vertex of the current mesh");
+  if (vl != kInvalidIndex && vl >= nv) return bad("vl is not a vertex of the current mesh");
+  if (vr != kInvalidIndex && vr >= nv) return bad("vr is not a vertex of the current mesh");
+  if (vl == kInvalidIndex && vr == kInvalidIndex) return bad("both wings are absent");
+  if (vl == vr || vl == vs || vr == vs) return bad("repeated vertex");
+  if (nv == kInvalidIndex - 1 || corners_.size() > size_t(UINT32_MAX) - 6) {
+    return bad("mesh too large");
+  }
+
+  // The fan of vs, in turn_next order, and the faces next to the wings.
+  std::vector<uint32_t>& fan = scratch_;
+  fan.clear();
+  const bool closed = collect_fan(opposite_.data(), vertex_corner_[vs], fan, face_count() + 1);
+  const size_t n = fan.size();
+  size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t a = corners_[next_corner(fan[i])], b = corners_[prev_corner(fan[i])];
+    if (b == vl) i_prev_l = i;
+    if (a == vl) i_next_l = i;
+    if (a == vr) i_next_r = i;
+    if (b == vr) i_prev_r = i;
+  }
+  if (vl != kInvalidIndex && i_prev_l == n && i_next_l == n) return bad("vl is not next to vs");
+  if (vr != kInvalidIndex && i_prev_r == n && i_next_r == n) return bad("vr is not next to vs");
+  if ((vl == kInvalidIndex || vr == kInvalidIndex) && closed) {
+    return bad("a split with one wing needs vs on a border");
+  }
+
+  // The run of fan positions [first, first + t_count) (wrapping) that moves to vt.
+  size_t first = 0, t_count = 0;
+  if (vl != kInvalidIndex && vr != kInvalidIndex) {
+    if ((i_prev_l == n) != (i_next_r == n)) return bad("wings do not bound a run of faces");
+    if (i_prev_l != n) {
+      first = i_prev_l;
+      t_count = (i_next_r + n - i_prev_l) % n + 1;
+    }
+  } else if (vl != kInvalidIndex) {
+    if (i_prev_l != n) first = i_prev_l, t_count = n - i_prev_l;
+  } else {
+    if (i_next_r != n) first = 0, t_count = i_next_r + 1;
+  }
+  // The new face's other edges must meet borders where no face lies across them.
+  const uint32_t t_first = t_count ? fan[first] : kInvalidIndex;
+  const uint32_t t_last = t_count ? fan[(first + t_count - 1) % n] : kInvalidIndex;
+  const uint32_t s_left = (vl != kInvalidIndex && i_next_l != n) ? fan[i_next_l] : kInvalidIndex;
+  const uint32_t s_right = (vr != kInvalidIndex && i_prev_r != n) ? fan[i_prev_r] : kInvalidIndex;
+  if (t_count == n && (s_left != kInvalidIndex || s_right != kInvalidIndex) && !closed) {
+    return bad("the wings leave vs no faces but vs has a neighbour face");
+  }
+  if (s_left != kInvalidIndex && t_count && s_left == t_first) return bad("inconsistent wings");
+  if (s_right != kInvalidIndex && t_count && s_right == t_last) return bad("inconsistent wings");
+
+  const uint32_t vt = nv;
+  for (size_t k = 0; k < t_count; ++k) corners_[fan[(first + k) % n]] = vt;
+  positions_.insert(positions_.end(), s.vt_position.begin(), s.vt_position.end());
+  const Int3 before{positions_[3 * vs], positions_[3 * vs + 1], positions_[3 * vs + 2]};
+  vs_before_.push_back(before);
+  std::copy(s.vs_position.begin(), s.vs_position.end(), positions_.begin() + 3 * vs);
+
+  uint32_t fl = kInvalidIndex, fr = kInvalidIndex;
+  if (vl != kInvalidIndex) {
+    fl = uint32_t(corners_.size());
+    corners_.insert(corners_.end(), {vs, vt, vl});
+    opposite_.insert(opposite_.end(), 3, kInvalidIndex);
+  }
+  if (vr != kInvalidIndex) {
+    fr = uint32_t(corners_.size());
+    corners_.insert(corners_.end(), {vt, vs, vr});
+    opposite_.insert(opposite_.end(), 3, kInvalidIndex);
+  }
+  if (fl != kInvalidIndex) {
+    // fl = (vs, vt, vl): edge vt-vl meets the first moved face, edge vl-vs the face left of it.
+    link(fl + 0, t_first != kInvalidIndex ? next_corner(t_first) : kInvalidIndex);
+    link(fl + 1, s_left != kInvalidIndex ? prev_corner(s_left) : kInvalidIndex);
+    vertex_corner_[vl] = fl + 2;
+  }
+  if (fr != kInvalidIndex) {
+    // fr = (vt, vs, vr): edge vs-vr meets the face right of the run, edge vr-vt the last moved.
+    link(fr + 0, s_right != kInvalidIndex ? next_corner(s_right) : kInvalidIndex);
+    link(fr + 1, t_last != kInvalidIndex ? prev_corner(t_last) : kInvalidIndex);
+    vertex_corner_[vr] = fr + 2;
+  }
+  if (fl != kInvalidIndex && fr != kInvalidIndex) link(fl + 2, fr + 2);
+  vertex_corner_.push_back(fl != kInvalidIndex ? fl + 1 : fr + 0);
+  vertex_corner_[vs] = fl != kInvalidIndex ? fl + 0 : fr + 1;
+  return Status::ok();
+}
+
+Status LodMesh::coarsen(const VertexSplit& s) {
+  if (splits_applied() == 0) return Status::invalid_argument("coarsen: already at the base mesh");
+  const uint32_t vt = vertex_count() - 1;
+  const uint32_t faces = s.face_count();
+  if (faces == 0 || faces > face_count()) return Status::invalid_argument("coarsen: bad record");
+  const uint32_t first_corner = uint32_t(corners_.size()) - 3 * faces;
+  const uint32_t vs = corners_[first_corner + (s.vl != kInvalidIndex ? 0 : 1)];
+  if (vs != s.vs) return Status::invalid_argument("coarsen: record is not the last split");
+
+  // Every corner of vt outside the removed faces goes back to vs.
+  std::vector<uint32_t>& fan = scratch_;
+  fan.clear();
+  collect_fan(opposite_.data(), vertex_corner_[vt], fan, face_count() + 1);
+  for (uint32_t c : fan) {
+    if (c < first_corner) corners_[c] = vs;
+  }
+  // Close the gaps: the faces on the two sides of each removed face become neighbours.
+  uint32_t keep_vs = kInvalidIndex, keep_l = kInvalidIndex, keep_r = kInvalidIndex;
+  for (uint32_t f = first_corner; f < corners_.size(); f += 3) {
+    const bool is_left = corners_[f + 1] == vt;  // (vs, vt, vl) versus (vt, vs, vr)
+    const uint32_t across_wing_vt = opposite_[is_left ? f + 0 : f + 1];  // edge vt-wing
+    const uint32_t across_wing_vs = opposite_[is_left ? f + 1 : f + 0];  // edge wing-vs
+    link(across_wing_vt, across_wing_vs);
+    const uint32_t wing = corners_[f + 2];
+    // A corner that survives for the wing and for vs: in a face across one of the two edges.
+    for (uint32_t o : {across_wing_vs, across_wing_vt}) {
+      if (o == kInvalidIndex) continue;
+      const uint32_t a = next_corner(o), b = prev_corner(o);
+      for (uint32_t c : {a, b}) {
+        if (corners_[c] == wing) (is_left ? keep_l : keep_r) = c;
+        if (corners_[c] == vs) keep_vs = c;
+      }
+    }
+  }
+  corners_.resize(first_corner);
+  opposite_.resize(first_corner);
+  // A wing with no other face, or vs with only the removed faces, was created by the split.
+  if (keep_vs == kInvalidIndex) {
+    for (uint32_t c : fan) {
+      if (c < first_corner) keep_vs = c;
+    }
+  }
+  if (s.vl != kInvalidIndex && keep_l != kInvalidIndex) vertex_corner_[s.vl] = keep_l;
+  if (s.vr != kInvalidIndex && keep_r != kInvalidIndex) vertex_corner_[s.vr] = keep_r;
+  if (keep_vs != kInvalidIndex) vertex_corner_[vs] = keep_vs;
+  vertex_corner_.pop_back();
+  positions_.resize(positions_.size() - 3);
+  const Int3 p = vs_before_.back();
+  vs_before_.pop_back();
+  std::copy(p.begin(), p.end(), positions_.begin() + 3 * vs);
+  return Status::ok();
+}
+
+void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {
+  out.clear();
+  if (v < vertex_count()) collect_fan(opposite_.data(), vertex_corner_[v], out, face_count() + 1);
+}
+
+Status LodMesh::validate() const {
+  const uint32_t nv = vertex_count(), nc = uint32_t(corners_.size());
+  if (opposite_.size() != nc || vertex_corner_.size() != nv) return Status::internal("sizes");
+  std::vector<uint32_t> count(nv, 0);
+  for (uint32_t c = 0; c < nc; ++c) {
+    const uint32_t v = corners_[c];
+    if (v >= nv) return Status::internal("corner " + std::to_string(c) + " has a bad vertex");
+    ++count[v];
+    const uint32_t o = opposite_[c];
+    if (o == kInvalidIndex) continue;
+    if (o >= nc || opposite_[o] != c) return Status::internal("opposite not symmetric at " + std::to_string(c));
+    if (corners_[next_corner(c)] != corners_[prev_corner(o)] ||
+        corners_[prev_corner(c)] != corners_[next_corner(o)]) {
+      return Status::internal("opposite corners do not share an edge at " + std::to_string(c));
+    }
+  }
+  std::vector<uint32_t> fan;
+  for (uint32_t v = 0; v < nv; ++v) {
+    const uint32_t c = vertex_corner_[v];
+    if (c >= nc || corners_[c] != v) return Status::internal("vertex " + std::to_string(v) + " has a bad corner");
+    fan.clear();
+    collect_fan(opposite_.data(), c, fan, nc + 1);
+    if (fan.size() != count[v]) {
+      return Status::internal("vertex " + std::to_string(v) + " is non-manifold: fan " +
+                              std::to_string(fan.size()) + " of " + std::to_string(count[v]));
+    }
+    for (uint32_t f : fan) {
+      if (corners_[f] != v) return Status::internal("fan of " + std::to_string(v) + " is broken");
+    }
+  }
+  return Status::ok();
+}
+
+Result<QuantizedMesh> extract_lod(const ProgressiveMesh& pm, size_t n) {
+  LodMesh mesh;
+  PM_RETURN_IF_ERROR(mesh.reset(pm.base));
+  n = std::min(n, pm.vsplits.size());
+  for (size_t i = 0; i < n; ++i) PM_RETURN_IF_ERROR(mesh.refine(pm.vsplits[i]));
+  return mesh.to_mesh();
+}
+
+}  // namespace pm

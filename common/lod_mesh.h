@@ -37,6 +37,9 @@ class LodMesh {
 
   QuantizedMesh to_mesh() const { return {positions_, corners_}; }
 
+  // Replaces `out` with the corners of vertex v (one per incident face), in fan order.
+  void corners_around(uint32_t v, std::vector<uint32_t>& out) const;
+
   // Checks every invariant of the corner table (tests call it after each operation).
   Status validate() const;
 

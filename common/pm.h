@@ -6,13 +6,15 @@
 // new faces to the face array, so every LOD is a prefix of the vertex array and of the face
 // array. The only in-place changes are corners of faces around vs that move from vs to vt.
 //
-//            vl                        vl
-//           /  \                      / | \
-//          /    \        vsplit      /  |  \
-//   ... vs ------ ...   ------->  .. vs---vt ..    new faces: (vs, vt, vl) and (vt, vs, vr)
-//          \    /        <-------    \  |  /
-//           \  /          ecol        \ | /
-//            vr                        vr
+/*
+            vl                        vl
+           /  \                      / | \
+          /    \        vsplit      /  |  \
+   ... vs ------ ...   ------->  .. vs---vt ..    new faces: (vs, vt, vl) and (vt, vs, vr)
+          \    /        <-------    \  |  /
+           \  /          ecol        \ | /
+            vr                        vr
+*/
 //
 // Which faces around vs move to vt: walking around vs from the face whose previous corner is
 // vl (face (vs, x, vl)) across edge (vs, x) to the next face, up to and including the face whose

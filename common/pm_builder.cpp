@@ -1,5 +1,479 @@
-// TEMPORARY placeholder.
+// Progressive-mesh construction by quadric-error edge collapse.
+//   Garland & Heckbert, "Surface Simplification Using Quadric Error Metrics", SIGGRAPH 1997.
+//   Hoppe, "Progressive Meshes", SIGGRAPH 1996 (the vertex-split records).
+//   Chen & Hu 2006 (area-weighted average quadric), Dey et al. 1999 (link condition).
+//
+// The mesh lives in a corner table (corner_table.h). Every edge has one heap entry, stored
+// under its canonical corner (the smaller of its two corners, or its only one on a border),
+// with the collapse's cost and target. The cheapest entry is checked for legality when it comes
+// to the top; after a collapse every edge around the surviving vertex is re-costed. When the heap
+// runs dry, all remaining edges are re-costed once more in case a neighbour's change made one
+// legal again, until a sweep collapses nothing.
 #include "common/pm_builder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "common/corner_table.h"
+#include "common/edge_heap.h"
+#include "common/quadric.h"
+
 namespace pm {
-Result<ProgressiveMesh> build_progressive_mesh(const QuantizedMesh&, const Quantizer&, const BuildOptions&, BuildStats*) { return Status::internal("todo"); }
+
+namespace {
+
+// Collapse targets closer to an edge's midpoint than this many edge lengths are trusted; a
+// quadric minimum farther away comes from an almost flat or straight patch.
+constexpr double kMaxTargetDistance = 1.5;
+// Tikhonov term of the placement solve, relative to the quadric's trace.
+constexpr double kRegularization = 1e-7;
+// A new triangle whose compactness (1 for equilateral) falls below this is a needle.
+constexpr double kMinCompactness = 1e-3;
+
+struct Collapse {
+  uint32_t vs, vt, vl, vr;
+  Int3 vs_position, vt_position;  // before the collapse
+  float cost, error_model;
+};
+
+struct Candidate {
+  Int3 target{};
+  bool keep_a = true;  // the surviving vertex: a = vertex(next(c)) or b = vertex(prev(c))
+  double cost = 0;
+  double weight = 0;
+};
+
+class Builder {
+ public:
+  Builder(const QuantizedMesh& mesh, const Quantizer& q, const BuildOptions& opt)
+      : opt_(opt),
+        quantizer_(q),
+        nv_(mesh.vertex_count()),
+        nf_(mesh.face_count()),
+        pos_(mesh.positions),
+        corners_(mesh.indices),
+        heap_(3 * mesh.face_count()),
+        target_(3 * size_t(mesh.face_count())),
+        keep_a_(3 * size_t(mesh.face_count())),
+        stamp_(mesh.vertex_count(), 0) {
+    center_ = double(int64_t(1) << (q.bits - 1));
+  }
+
+  Status init();
+  void run(BuildStats* stats);
+  ProgressiveMesh finish() const;
+
+ private:
+  Vec3 point(const int32_t* p) const { return {p[0] - center_, p[1] - center_, p[2] - center_}; }
+  Vec3 point(uint32_t v) const { return point(&pos_[3 * v]); }
+  Vec3 point(const Int3& p) const { return point(p.data()); }
+  uint32_t canonical(uint32_t c) const {
+    const uint32_t o = opposite_[c];
+    return (o == kInvalidIndex || c < o) ? c : o;
+  }
+  Int3 snap(const Vec3& x) const {
+    Int3 g;
+    for (int k = 0; k < 3; ++k) {
+      g[k] = int32_t(std::clamp(std::round(x[k] + center_), 0.0, double(quantizer_.max_value())));
+    }
+    return g;
+  }
+
+  Candidate best_candidate(uint32_t c) const;
+  double cost_of(const Quadric& q, const Int3& target) const;
+  void recost(uint32_t c);
+  bool is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats);
+  bool geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
+                   const Int3& target) const;
+  void collapse(uint32_t c, bool keep_a, const Int3& target, double cost);
+  void recost_around(uint32_t v);
+  uint32_t fan_of(uint32_t v, std::vector<uint32_t>& out) const {
+    out.clear();
+    return collect_fan(opposite_.data(), vertex_corner_[v], out, 3 * nf_ + 1);
+  }
+  bool on_border(uint32_t v, std::vector<uint32_t>& scratch) const { return !fan_of(v, scratch); }
+
+  const BuildOptions& opt_;
+  Quantizer quantizer_;
+  uint32_t nv_, nf_;
+  double center_ = 0;
+  std::vector<int32_t> pos_;
+  std::vector<uint32_t> corners_, opposite_, vertex_corner_;
+  std::vector<Quadric> quadric_;
+  EdgeHeap heap_;
+  std::vector<Int3> target_;
+  std::vector<uint8_t> keep_a_;
+  std::vector<Collapse> collapses_;
+  std::vector<uint32_t> stamp_;
+  uint32_t stamp_id_ = 0;
+  uint32_t live_faces_ = 0;
+  // Scratch fans, reused so the collapse loop does not allocate.
+  std::vector<uint32_t> fan_a_, fan_b_, fan_w_;
+};
+
+Status Builder::init() {
+  for (uint32_t c = 0; c < 3 * nf_; ++c) {
+    if (corners_[c] >= nv_) return Status::invalid_argument("face " + std::to_string(c / 3) + " has a bad index");
+    if (corners_[c] == corners_[next_corner(c)]) {
+      return Status::invalid_argument("face " + std::to_string(c / 3) + " repeats a vertex");
+    }
+  }
+  if (!build_opposites(corners_, nv_, opposite_)) {
+    return Status::invalid_argument("mesh is not an oriented manifold (clean it first)");
+  }
+  vertex_corner_.assign(nv_, kInvalidIndex);
+  std::vector<uint32_t> count(nv_, 0);
+  for (uint32_t c = 0; c < 3 * nf_; ++c) {
+    vertex_corner_[corners_[c]] = c;
+    ++count[corners_[c]];
+  }
+  for (uint32_t v = 0; v < nv_; ++v) {
+    if (vertex_corner_[v] == kInvalidIndex) {
+      return Status::invalid_argument("vertex " + std::to_string(v) + " is used by no face");
+    }
+    fan_of(v, fan_a_);
+    if (fan_a_.size() != count[v]) {
+      return Status::invalid_argument("vertex " + std::to_string(v) + " is non-manifold");
+    }
+  }
+  live_faces_ = nf_;
+
+  // Plane quadrics of the faces, and perpendicular planes along borders.
+  quadric_.assign(nv_, Quadric{});
+  for (uint32_t f = 0; f < nf_; ++f) {
+    const uint32_t* v = &corners_[3 * f];
+    const Vec3 p0 = point(v[0]), p1 = point(v[1]), p2 = point(v[2]);
+    const Quadric q = triangle_quadric(p0, p1, p2);
+    for (int k = 0; k < 3; ++k) quadric_[v[k]] += q;
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t c = 3 * f + k;
+      if (opposite_[c] != kInvalidIndex) continue;
+      const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+      const Vec3 pa = point(a), pb = point(b);
+      const Vec3 e = sub(pb, pa);
+      const Vec3 n = cross(sub(p1, p0), sub(p2, p0));
+      Vec3 m = cross(e, n);
+      const double len = length(m);
+      if (len == 0) continue;
+      m = {m[0] / len, m[1] / len, m[2] / len};
+      Quadric bq = Quadric::plane(m, -dot(m, pa), opt_.boundary_weight * dot(e, e));
+      quadric_[a] += bq;
+      quadric_[b] += bq;
+    }
+  }
+  for (uint32_t c = 0; c < 3 * nf_; ++c) {
+    if (canonical(c) == c) recost(c);
+  }
+  return Status::ok();
 }
+
+double Builder::cost_of(const Quadric& q, const Int3& target) const {
+  const double e = q.evaluate(point(target));
+  if (opt_.metric == QuadricMetric::kAreaAverage) return q.weight > 0 ? e / q.weight : e;
+  return e;
+}
+
+Candidate Builder::best_candidate(uint32_t c) const {
+  const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+  const Quadric q = quadric_[a] + quadric_[b];
+  const Int3 pa{pos_[3 * a], pos_[3 * a + 1], pos_[3 * a + 2]};
+  const Int3 pb{pos_[3 * b], pos_[3 * b + 1], pos_[3 * b + 2]};
+  Candidate best;
+  best.weight = q.weight;
+  auto consider = [&](const Int3& t, bool keep_a) {
+    const double cost = cost_of(q, t);
+    if (cost < best.cost) {
+      best.cost = cost;
+      best.target = t;
+      best.keep_a = keep_a;
+    }
+  };
+  best.cost = cost_of(q, pa);
+  best.target = pa;
+  best.keep_a = true;
+  consider(pb, false);
+  if (opt_.mode == CollapseMode::kFull) {
+    const Vec3 xa = point(pa), xb = point(pb);
+    const Vec3 mid{(xa[0] + xb[0]) / 2, (xa[1] + xb[1]) / 2, (xa[2] + xb[2]) / 2};
+    consider(snap(mid), true);
+    Vec3 opt;
+    if (q.minimize(kRegularization * q.trace(), mid, &opt)) {
+      const double reach = kMaxTargetDistance * length(sub(xb, xa));
+      if (length(sub(opt, mid)) <= reach) consider(snap(opt), true);
+    }
+  }
+  return best;
+}
+
+void Builder::recost(uint32_t c) {
+  const Candidate cand = best_candidate(c);
+  target_[c] = cand.target;
+  keep_a_[c] = cand.keep_a;
+  heap_.update(c, float(cand.cost));
+}
+
+// True if moving vertex `moving` to `target` keeps every face of `fan` (except those that also
+// contain `other`, which the collapse removes) non-degenerate and facing the same way.
+bool Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
+                          const Int3& target) const {
+  const Vec3 t = point(target);
+  for (uint32_t c : fan) {
+    const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+    if (a == other || b == other) continue;
+    (void)moving;
+    const Vec3 p = point(corners_[c]), pa = point(a), pb = point(b);
+    const Vec3 n0 = cross(sub(pa, p), sub(pb, p));
+    const Vec3 ea = sub(pa, t), eb = sub(pb, t);
+    const Vec3 n1 = cross(ea, eb);
+    const double area2 = dot(n1, n1);
+    if (area2 == 0) return false;  // exact in the integer grid: a degenerate triangle
+    if (dot(n0, n0) > 0 && dot(n0, n1) <= 0) return false;  // foldover
+    // Needle: compactness 4 sqrt(3) area / sum of squared edge lengths.
+    const Vec3 ab = sub(pb, pa);
+    const double perim2 = dot(ea, ea) + dot(eb, eb) + dot(ab, ab);
+    if (2 * std::sqrt(3.0) * std::sqrt(area2) < kMinCompactness * perim2) return false;
+  }
+  return true;
+}
+
+bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats) {
+  const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+  const uint32_t vs = keep_a ? a : b, vt = keep_a ? b : a;
+  const uint32_t o = opposite_[c];
+  const uint32_t w0 = corners_[c], w1 = o != kInvalidIndex ? corners_[o] : kInvalidIndex;
+
+  const bool closed_s = fan_of(vs, fan_a_);
+  const bool closed_t = fan_of(vt, fan_b_);
+  // An interior edge between two border vertices would pinch the surface.
+  if (o != kInvalidIndex && !closed_s && !closed_t) {
+    if (stats) ++stats->rejected_link;
+    return false;
+  }
+  // Link condition: the only common neighbours of vs and vt are the wing vertices.
+  if (++stamp_id_ == 0) {
+    std::fill(stamp_.begin(), stamp_.end(), 0);
+    stamp_id_ = 1;
+  }
+  for (uint32_t k : fan_a_) {
+    stamp_[corners_[next_corner(k)]] = stamp_id_;
+    stamp_[corners_[prev_corner(k)]] = stamp_id_;
+  }
+  for (uint32_t k : fan_b_) {
+    for (uint32_t x : {corners_[next_corner(k)], corners_[prev_corner(k)]}) {
+      if (x != vs && x != w0 && x != w1 && stamp_[x] == stamp_id_) {
+        if (stats) ++stats->rejected_link;
+        return false;
+      }
+    }
+  }
+  // A wing must keep at least one face (open fan) or three (closed fan), or the surface
+  // degenerates (this is the edge part of the link condition, e.g. a tetrahedron).
+  for (uint32_t w : {w0, w1}) {
+    if (w == kInvalidIndex) continue;
+    const bool closed = fan_of(w, fan_w_);
+    if ((closed && fan_w_.size() <= 3) || (!closed && fan_w_.size() <= 1)) {
+      if (stats) ++stats->rejected_link;
+      return false;
+    }
+  }
+  if (!geometry_ok(fan_a_, vs, vt, target) || !geometry_ok(fan_b_, vt, vs, target)) {
+    if (stats) ++stats->rejected_geometry;
+    return false;
+  }
+  return true;
+}
+
+// Collapses the edge opposite corner c (fans of vs and vt are in fan_a_ / fan_b_ from is_legal).
+void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost) {
+  const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+  const uint32_t vs = keep_a ? a : b, vt = keep_a ? b : a;
+  const uint32_t o = opposite_[c];
+  // Face of c runs a -> b. With vs = a it is (vs, vt, vl); otherwise it is (vt, vs, vr).
+  const uint32_t f_c = c / 3, f_o = o != kInvalidIndex ? o / 3 : kInvalidIndex;
+  const uint32_t fl = keep_a ? f_c : f_o, fr = keep_a ? f_o : f_c;
+  const uint32_t vl = fl != kInvalidIndex ? (keep_a ? corners_[c] : corners_[o]) : kInvalidIndex;
+  const uint32_t vr = fr != kInvalidIndex ? (keep_a ? corners_[o] : corners_[c]) : kInvalidIndex;
+
+  const Quadric merged = quadric_[vs] + quadric_[vt];
+  Collapse rec;
+  rec.vs = vs, rec.vt = vt, rec.vl = vl, rec.vr = vr;
+  rec.vs_position = {pos_[3 * vs], pos_[3 * vs + 1], pos_[3 * vs + 2]};
+  rec.vt_position = {pos_[3 * vt], pos_[3 * vt + 1], pos_[3 * vt + 2]};
+  rec.cost = float(cost);
+  const double mean_sq = opt_.metric == QuadricMetric::kAreaAverage
+                             ? cost
+                             : (merged.weight > 0 ? cost / merged.weight : 0);
+  rec.error_model = float(std::sqrt(mean_sq) * quantizer_.step);
+  collapses_.push_back(rec);
+
+  for (uint32_t f : {fl, fr}) {
+    if (f == kInvalidIndex) continue;
+    for (int k = 0; k < 3; ++k) heap_.remove(3 * f + k);
+  }
+  // Faces of vt (other than the two removed ones) now belong to vs.
+  for (uint32_t k : fan_b_) {
+    if (k / 3 != fl && k / 3 != fr) corners_[k] = vs;
+  }
+  // Close each removed face: the faces across its two other edges become neighbours.
+  for (uint32_t f : {fl, fr}) {
+    if (f == kInvalidIndex) continue;
+    uint32_t at_vs = 0, at_vt = 0, at_w = 0;
+    for (uint32_t k = 3 * f; k < 3 * f + 3; ++k) {
+      if (corners_[k] == vs) at_vs = k;
+      else if (corners_[k] == vt) at_vt = k;
+      else at_w = k;
+    }
+    const uint32_t x = opposite_[at_vs], y = opposite_[at_vt];
+    if (x != kInvalidIndex) opposite_[x] = y;
+    if (y != kInvalidIndex) opposite_[y] = x;
+    const uint32_t w = corners_[at_w];
+    // The wing keeps a corner in a surviving face next to it.
+    for (uint32_t n : {x, y}) {
+      if (n == kInvalidIndex) continue;
+      if (corners_[next_corner(n)] == w) vertex_corner_[w] = next_corner(n);
+      if (corners_[prev_corner(n)] == w) vertex_corner_[w] = prev_corner(n);
+      if (corners_[next_corner(n)] == vs) vertex_corner_[vs] = next_corner(n);
+      if (corners_[prev_corner(n)] == vs) vertex_corner_[vs] = prev_corner(n);
+    }
+    for (uint32_t k = 3 * f; k < 3 * f + 3; ++k) {
+      corners_[k] = kInvalidIndex;
+      opposite_[k] = kInvalidIndex;
+    }
+    --live_faces_;
+  }
+  if (corners_[vertex_corner_[vs]] != vs) {
+    for (uint32_t k : fan_a_) {
+      if (corners_[k] == vs) vertex_corner_[vs] = k;
+    }
+    for (uint32_t k : fan_b_) {
+      if (corners_[k] == vs) vertex_corner_[vs] = k;
+    }
+  }
+  vertex_corner_[vt] = kInvalidIndex;
+  std::copy(target.begin(), target.end(), pos_.begin() + 3 * vs);
+  quadric_[vs] = merged;
+  recost_around(vs);
+}
+
+void Builder::recost_around(uint32_t v) {
+  const bool closed = fan_of(v, fan_a_);
+  auto touch = [&](uint32_t e) {
+    const uint32_t o = opposite_[e];
+    const uint32_t keep = canonical(e);
+    if (o != kInvalidIndex) heap_.remove(keep == e ? o : e);
+    recost(keep);
+  };
+  // Edge (v, next vertex) of each face, plus the start border edge of an open fan.
+  for (uint32_t c : fan_a_) touch(prev_corner(c));
+  if (!closed && !fan_a_.empty()) touch(next_corner(fan_a_[0]));
+}
+
+void Builder::run(BuildStats* stats) {
+  const double total = double(nf_);
+  double next_report = 0.01;
+  for (;;) {
+    uint32_t sweep_collapses = 0;
+    while (!heap_.empty() && live_faces_ > opt_.base_faces) {
+      const uint32_t c = heap_.top();
+      if (is_legal(c, keep_a_[c], target_[c], stats)) {
+        collapse(c, keep_a_[c], target_[c], heap_.top_cost());
+        ++sweep_collapses;
+        if (opt_.progress && 1.0 - live_faces_ / total >= next_report) {
+          opt_.progress(1.0 - live_faces_ / total);
+          next_report += 0.01;
+        }
+        continue;
+      }
+      // Illegal as planned: retry once at the endpoints (still at its honest cost), else drop
+      // it until a change next to it re-costs it.
+      heap_.remove(c);
+      if (opt_.mode == CollapseMode::kFull) {
+        const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+        const Quadric q = quadric_[a] + quadric_[b];
+        Candidate best;
+        best.cost = -1;
+        for (bool keep_a : {true, false}) {
+          const uint32_t v = keep_a ? a : b;
+          const Int3 t{pos_[3 * v], pos_[3 * v + 1], pos_[3 * v + 2]};
+          if (t == target_[c]) continue;
+          const double cost = cost_of(q, t);
+          if ((best.cost < 0 || cost < best.cost) && is_legal(c, keep_a, t, nullptr)) {
+            best.cost = cost, best.target = t, best.keep_a = keep_a;
+          }
+        }
+        if (best.cost >= 0) {
+          target_[c] = best.target;
+          keep_a_[c] = best.keep_a;
+          heap_.update(c, float(best.cost));
+        }
+      }
+    }
+    if (stats) stats->collapses += sweep_collapses;
+    if (sweep_collapses == 0 || live_faces_ <= opt_.base_faces) break;
+    for (uint32_t c = 0; c < 3 * nf_; ++c) {
+      if (corners_[c] != kInvalidIndex && canonical(c) == c) recost(c);
+    }
+    if (heap_.empty()) break;
+  }
+  if (opt_.progress) opt_.progress(1.0);
+}
+
+ProgressiveMesh Builder::finish() const {
+  ProgressiveMesh pm;
+  pm.quantizer = quantizer_;
+  std::vector<uint32_t> id(nv_, kInvalidIndex);
+  uint32_t next = 0;
+  for (uint32_t v = 0; v < nv_; ++v) {
+    if (vertex_corner_[v] == kInvalidIndex) continue;
+    id[v] = next++;
+    pm.base.positions.insert(pm.base.positions.end(), &pos_[3 * v], &pos_[3 * v] + 3);
+  }
+  const size_t m = collapses_.size();
+  for (size_t i = 0; i < m; ++i) id[collapses_[m - 1 - i].vt] = next++;
+  for (uint32_t c = 0; c < 3 * nf_; ++c) {
+    if (corners_[c] != kInvalidIndex) pm.base.indices.push_back(id[corners_[c]]);
+  }
+  auto map = [&](uint32_t v) { return v == kInvalidIndex ? kInvalidIndex : id[v]; };
+  // error after split i = largest cost among collapses 0 .. m-2-i (still applied).
+  std::vector<float> max_cost(m + 1, 0), max_model(m + 1, 0);
+  for (size_t k = 0; k < m; ++k) {
+    max_cost[k + 1] = std::max(max_cost[k], collapses_[k].cost);
+    max_model[k + 1] = std::max(max_model[k], collapses_[k].error_model);
+  }
+  pm.base_error = max_cost[m];
+  pm.base_error_model = max_model[m];
+  pm.vsplits.resize(m);
+  for (size_t i = 0; i < m; ++i) {
+    const Collapse& col = collapses_[m - 1 - i];
+    VertexSplit& s = pm.vsplits[i];
+    s.vs = map(col.vs);
+    s.vl = map(col.vl);
+    s.vr = map(col.vr);
+    s.vs_position = col.vs_position;
+    s.vt_position = col.vt_position;
+    s.error = max_cost[m - 1 - i];
+    s.error_model = max_model[m - 1 - i];
+  }
+  return pm;
+}
+
+}  // namespace
+
+Result<ProgressiveMesh> build_progressive_mesh(const QuantizedMesh& mesh, const Quantizer& quantizer,
+                                               const BuildOptions& options, BuildStats* stats) {
+  if (mesh.face_count() == 0) return Status::invalid_argument("mesh has no faces");
+  if (mesh.face_count() > (UINT32_MAX - 3) / 3) return Status::invalid_argument("mesh too large");
+  for (int32_t p : mesh.positions) {
+    if (p < 0 || p > quantizer.max_value()) {
+      return Status::invalid_argument("position outside the quantization grid");
+    }
+  }
+  Builder builder(mesh, quantizer, options);
+  PM_RETURN_IF_ERROR(builder.init());
+  BuildStats local;
+  builder.run(stats ? stats : &local);
+  return builder.finish();
+}
+
+}  // namespace pm

@@ -1,0 +1,248 @@
+#include "common/pm_builder.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "common/lod_mesh.h"
+#include "common/mesh_clean.h"
+#include "common/mesh_io.h"
+#include "common/quadric.h"
+#include "pm_test_util.h"
+#include "test_meshes.h"
+
+namespace pm {
+namespace {
+
+struct Built {
+  Quantizer quantizer;
+  QuantizedMesh mesh;
+  ProgressiveMesh pm;
+  BuildStats stats;
+};
+
+Built build(const Mesh& mesh, BuildOptions options = {}, int bits = 14) {
+  Built b;
+  auto q = fit_quantizer(mesh, bits);
+  EXPECT_TRUE(q.is_ok()) << q.status().message();
+  b.quantizer = *q;
+  b.mesh = quantize(mesh, b.quantizer);
+  auto pm = build_progressive_mesh(b.mesh, b.quantizer, options, &b.stats);
+  EXPECT_TRUE(pm.is_ok()) << pm.status().message();
+  if (pm.is_ok()) b.pm = std::move(pm).value();
+  return b;
+}
+
+Vec3 face_normal(const LodMesh& m, uint32_t f) {
+  const auto& p = m.positions();
+  const auto& ix = m.indices();
+  Vec3 v[3];
+  for (int k = 0; k < 3; ++k) {
+    const uint32_t i = ix[3 * f + k];
+    v[k] = {double(p[3 * i]), double(p[3 * i + 1]), double(p[3 * i + 2])};
+  }
+  return cross(sub(v[1], v[0]), sub(v[2], v[0]));
+}
+
+// Refines through the whole sequence, checking each step; returns the full mesh.
+QuantizedMesh check_every_lod(const ProgressiveMesh& pm, uint32_t validate_every) {
+  LodMesh m;
+  EXPECT_TRUE(m.reset(pm.base).is_ok());
+  EXPECT_TRUE(m.validate().is_ok()) << m.validate().message();
+  const std::vector<uint32_t> counts = lod_face_counts(pm);
+  std::vector<uint32_t> around;
+  std::vector<std::pair<uint32_t, Vec3>> before;
+  float last_error = pm.base_error;
+  for (size_t i = 0; i < pm.vsplits.size(); ++i) {
+    const VertexSplit& s = pm.vsplits[i];
+    EXPECT_LE(s.error, last_error) << "error not monotone at split " << i;
+    last_error = s.error;
+    m.corners_around(s.vs, around);
+    before.clear();
+    for (uint32_t c : around) before.emplace_back(c / 3, face_normal(m, c / 3));
+    const Status st = m.refine(s);
+    if (!st.is_ok()) {
+      ADD_FAILURE() << st.message();
+      return m.to_mesh();
+    }
+    EXPECT_EQ(m.face_count(), counts[i + 1]) << "split " << i;
+    // Faces that the split changed keep their orientation (no foldover against the parent).
+    for (const auto& [f, n0] : before) {
+      const Vec3 n1 = face_normal(m, f);
+      if (dot(n0, n0) > 0) {
+        EXPECT_GT(dot(n0, n1), 0) << "face " << f << " flips at split " << i;
+      }
+    }
+    if (validate_every && (i % validate_every == 0 || i + 1 == pm.vsplits.size())) {
+      const Status v = m.validate();
+      EXPECT_TRUE(v.is_ok()) << "split " << i << ": " << v.message();
+    }
+  }
+  return m.to_mesh();
+}
+
+// Coarsening from the full mesh to random LODs gives exactly the LOD built by refining.
+void check_coarsen_round_trip(const ProgressiveMesh& pm, int trials) {
+  LodMesh full;
+  ASSERT_TRUE(full.reset(pm.base).is_ok());
+  for (const auto& s : pm.vsplits) ASSERT_TRUE(full.refine(s).is_ok());
+  const QuantizedMesh finest = full.to_mesh();
+  std::mt19937 rng(7);
+  LodMesh m = full;
+  size_t at = pm.vsplits.size();
+  for (int t = 0; t < trials; ++t) {
+    const size_t n = std::uniform_int_distribution<size_t>(0, pm.vsplits.size())(rng);
+    while (at > n) ASSERT_TRUE(m.coarsen(pm.vsplits[--at]).is_ok());
+    while (at < n) ASSERT_TRUE(m.refine(pm.vsplits[at++]).is_ok());
+    auto ref = extract_lod(pm, n);
+    ASSERT_TRUE(ref.is_ok());
+    EXPECT_EQ(m.positions(), ref->positions) << "LOD " << n;
+    EXPECT_EQ(m.indices(), ref->indices) << "LOD " << n;
+    EXPECT_TRUE(m.validate().is_ok()) << m.validate().message();
+  }
+  while (at < pm.vsplits.size()) ASSERT_TRUE(m.refine(pm.vsplits[at++]).is_ok());
+  EXPECT_EQ(m.positions(), finest.positions);
+  EXPECT_EQ(m.indices(), finest.indices);
+}
+
+void check_exact_reconstruction(const Built& b, uint32_t validate_every) {
+  EXPECT_EQ(b.pm.full_vertices(), b.mesh.vertex_count());
+  const QuantizedMesh full = check_every_lod(b.pm, validate_every);
+  EXPECT_EQ(full.face_count(), b.mesh.face_count());
+  EXPECT_EQ(test::triangle_keys(full), test::triangle_keys(b.mesh));
+}
+
+TEST(PmBuilderTest, TetrahedronMustNotCollapse) {
+  const Built b = build(test::tetrahedron());
+  EXPECT_TRUE(b.pm.vsplits.empty());
+  EXPECT_EQ(b.pm.base_faces(), 4u);
+  EXPECT_EQ(test::triangle_keys(b.pm.base), test::triangle_keys(b.mesh));
+}
+
+TEST(PmBuilderTest, FlatGridReachesTwoTrianglesWithZeroErrorAndCornersInPlace) {
+  const Built b = build(test::grid_plane(4));  // planexy-like: 25 vertices, 32 faces
+  check_exact_reconstruction(b, 1);
+  const std::vector<uint32_t> counts = lod_face_counts(b.pm);
+  const auto it = std::find(counts.begin(), counts.end(), 2u);
+  ASSERT_NE(it, counts.end()) << "no LOD with 2 faces; base has " << b.pm.base_faces();
+  const size_t n = size_t(it - counts.begin());
+  const float error = n == 0 ? b.pm.base_error : b.pm.vsplits[n - 1].error;
+  EXPECT_EQ(error, 0.0f);
+  auto lod = extract_lod(b.pm, n);
+  ASSERT_TRUE(lod.is_ok());
+  const int32_t hi = b.quantizer.max_value();
+  std::vector<std::array<int32_t, 3>> corners;
+  for (uint32_t f = 0; f < 2; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = lod->indices[3 * f + k];
+      corners.push_back({lod->positions[3 * v], lod->positions[3 * v + 1], lod->positions[3 * v + 2]});
+    }
+  std::sort(corners.begin(), corners.end());
+  corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+  const std::vector<std::array<int32_t, 3>> expected{{0, 0, 0}, {0, hi, 0}, {hi, 0, 0}, {hi, hi, 0}};
+  EXPECT_EQ(corners, expected);
+}
+
+TEST(PmBuilderTest, CubeKeepsItsEightCornersDownToTwelveFaces) {
+  const Built b = build(test::subdivided_cube(4));
+  check_exact_reconstruction(b, 1);
+  const std::vector<uint32_t> counts = lod_face_counts(b.pm);
+  const auto it = std::find(counts.begin(), counts.end(), 12u);
+  ASSERT_NE(it, counts.end()) << "no LOD with 12 faces; base has " << b.pm.base_faces();
+  const size_t n = size_t(it - counts.begin());
+  auto lod = extract_lod(b.pm, n);
+  ASSERT_TRUE(lod.is_ok());
+  ASSERT_EQ(lod->vertex_count(), 8u);
+  const int32_t hi = b.quantizer.max_value();
+  for (uint32_t v = 0; v < 8; ++v)
+    for (int a = 0; a < 3; ++a) {
+      const int32_t x = lod->positions[3 * v + a];
+      EXPECT_TRUE(x == 0 || x == hi) << "vertex " << v << " axis " << a << " at " << x;
+    }
+  EXPECT_EQ(n == 0 ? b.pm.base_error : b.pm.vsplits[n - 1].error, 0.0f);
+}
+
+TEST(PmBuilderTest, SphereAndCylinderReconstructExactly) {
+  for (const Mesh& mesh : {test::uv_sphere(12, 16), test::open_cylinder(6, 12)}) {
+    const Built b = build(mesh);
+    EXPECT_GT(b.pm.vsplits.size(), 0u);
+    check_exact_reconstruction(b, 1);
+    check_coarsen_round_trip(b.pm, 20);
+  }
+}
+
+TEST(PmBuilderTest, EveryMetricAndModeReconstructsExactly) {
+  for (QuadricMetric metric : {QuadricMetric::kArea, QuadricMetric::kAreaAverage}) {
+    for (CollapseMode mode : {CollapseMode::kFull, CollapseMode::kHalfEdge}) {
+      BuildOptions o;
+      o.metric = metric;
+      o.mode = mode;
+      const Built b = build(test::uv_sphere(10, 14), o);
+      EXPECT_GT(b.pm.vsplits.size(), 100u);
+      check_exact_reconstruction(b, 1);
+    }
+  }
+}
+
+TEST(PmBuilderTest, HalfEdgeCollapseKeepsSurvivorsInPlace) {
+  BuildOptions o;
+  o.mode = CollapseMode::kHalfEdge;
+  const Built b = build(test::uv_sphere(10, 14), o);
+  // Every base vertex sits on an input vertex position.
+  std::vector<std::array<int32_t, 3>> input;
+  for (uint32_t v = 0; v < b.mesh.vertex_count(); ++v)
+    input.push_back({b.mesh.positions[3 * v], b.mesh.positions[3 * v + 1], b.mesh.positions[3 * v + 2]});
+  std::sort(input.begin(), input.end());
+  for (uint32_t v = 0; v < b.pm.base_vertices(); ++v) {
+    const std::array<int32_t, 3> p{b.pm.base.positions[3 * v], b.pm.base.positions[3 * v + 1],
+                                   b.pm.base.positions[3 * v + 2]};
+    EXPECT_TRUE(std::binary_search(input.begin(), input.end(), p));
+  }
+  // And vs does not move when it splits.
+  LodMesh m;
+  ASSERT_TRUE(m.reset(b.pm.base).is_ok());
+  for (const auto& s : b.pm.vsplits) {
+    const Int3 before{m.positions()[3 * s.vs], m.positions()[3 * s.vs + 1], m.positions()[3 * s.vs + 2]};
+    EXPECT_EQ(before, s.vs_position);
+    ASSERT_TRUE(m.refine(s).is_ok());
+  }
+}
+
+TEST(PmBuilderTest, BaseFacesFloorIsHonoured) {
+  BuildOptions o;
+  o.base_faces = 100;
+  const Built b = build(test::uv_sphere(12, 16), o);
+  EXPECT_LE(b.pm.base_faces(), 100u);
+  EXPECT_GE(b.pm.base_faces(), 98u);  // a collapse removes at most two faces
+  check_exact_reconstruction(b, 4);
+}
+
+TEST(PmBuilderTest, RejectsNonManifoldInput) {
+  Mesh m = test::tetrahedron();
+  m.indices.insert(m.indices.end(), {0, 2, 1});  // a second face on directed edges of face 0
+  auto q = fit_quantizer(m, 12);
+  ASSERT_TRUE(q.is_ok());
+  auto pm = build_progressive_mesh(quantize(m, *q), *q, {});
+  EXPECT_FALSE(pm.is_ok());
+}
+
+// The whole corpus (PMSTREAM_TEST_MESHES): import, clean, build, reconstruct exactly.
+TEST(PmBuilderCorpusTest, EveryMeshReconstructsExactly) {
+  std::vector<std::string> files = test::corpus_files();
+  if (files.empty()) files.push_back(test::sample_path());
+  for (const std::string& file : files) {
+    SCOPED_TRACE(file);
+    auto mesh = read_mesh(file);
+    ASSERT_TRUE(mesh.is_ok()) << mesh.status().message();
+    CleanReport report;
+    auto clean = clean_mesh(*mesh, &report);
+    ASSERT_TRUE(clean.is_ok()) << clean.status().message();
+    const Built b = build(*clean);
+    check_exact_reconstruction(b, uint32_t(std::max<size_t>(1, b.pm.vsplits.size() / 8)));
+    check_coarsen_round_trip(b.pm, 6);
+  }
+}
+
+}  // namespace
+}  // namespace pm
