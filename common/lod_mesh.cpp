@@ -1,12 +1,12 @@
 // Vertex split and edge collapse on a corner table (Hoppe, "Progressive Meshes", 1996).
 //
 // Which faces around vs go to vt in a split (vs, vl, vr): in turn_next order around vs,
-//   - from the face whose previous vertex is vl (vs, x, vl) up to and including the face whose
-//     next vertex is vr (vs, vr, y); when the walk reaches the border of an open fan it goes on
+//   - from the face whose previous vertex is vl, (vs, x, vl), up to and including the face whose
+//     next vertex is vr, (vs, vr, y); when the walk reaches the border of an open fan it goes on
 //     from the fan start (then vt, not vs, owns that border);
-//   - with no vl, from the fan start; with no vr, up to the fan end;
-//   - none at all when that first face (or, with vl absent, the last one) does not exist: vt
-//     then has only the new faces.
+//   - if vl is absent or no face (vs, x, vl) exists (edge vt-vl will be a border), the run starts
+//     at the fan start; if vr is absent or no face (vs, vr, y) exists, it ends at the fan end;
+//   - but if neither face exists, no face moves: vt has only the new faces.
 #include "common/lod_mesh.h"
 
 #include <algorithm>
@@ -101,29 +101,26 @@ Status LodMesh::refine(const VertexSplit& s) {
     return bad("a split with one wing needs vs on a border");
   }
 
-  // The run of fan positions [first, first + t_count) (wrapping) that moves to vt.
+  // The run of fan positions [first, first + t_count) (wrapping) that moves to vt. Its first
+  // face is glued to the new face fl across vt-vl, its last to fr across vr-vt; a wing with no
+  // such face means that edge is a border and the run reaches the fan's end instead.
+  const bool glued_l = vl != kInvalidIndex && i_prev_l != n;
+  const bool glued_r = vr != kInvalidIndex && i_next_r != n;
   size_t first = 0, t_count = 0;
-  if (vl != kInvalidIndex && vr != kInvalidIndex) {
-    if ((i_prev_l == n) != (i_next_r == n)) return bad("wings do not bound a run of faces");
-    if (i_prev_l != n) {
-      first = i_prev_l;
-      t_count = (i_next_r + n - i_prev_l) % n + 1;
-    }
-  } else if (vl != kInvalidIndex) {
-    if (i_prev_l != n) first = i_prev_l, t_count = n - i_prev_l;
-  } else {
-    if (i_next_r != n) first = 0, t_count = i_next_r + 1;
+  if (glued_l || glued_r) {
+    if ((!glued_l || !glued_r) && closed) return bad("wings do not bound a run of faces");
+    first = glued_l ? i_prev_l : 0;
+    const size_t last = glued_r ? i_next_r : n - 1;
+    t_count = (last + n - first) % n + 1;
   }
-  // The new face's other edges must meet borders where no face lies across them.
-  const uint32_t t_first = t_count ? fan[first] : kInvalidIndex;
-  const uint32_t t_last = t_count ? fan[(first + t_count - 1) % n] : kInvalidIndex;
+  const uint32_t t_first = glued_l ? fan[first] : kInvalidIndex;
+  const uint32_t t_last = glued_r ? fan[(first + t_count - 1) % n] : kInvalidIndex;
   const uint32_t s_left = (vl != kInvalidIndex && i_next_l != n) ? fan[i_next_l] : kInvalidIndex;
   const uint32_t s_right = (vr != kInvalidIndex && i_prev_r != n) ? fan[i_prev_r] : kInvalidIndex;
-  if (t_count == n && (s_left != kInvalidIndex || s_right != kInvalidIndex) && !closed) {
-    return bad("the wings leave vs no faces but vs has a neighbour face");
+  for (size_t k = 0; k < t_count; ++k) {
+    const uint32_t c = fan[(first + k) % n];
+    if (c == s_left || c == s_right) return bad("the run of faces crosses a wing");
   }
-  if (s_left != kInvalidIndex && t_count && s_left == t_first) return bad("inconsistent wings");
-  if (s_right != kInvalidIndex && t_count && s_right == t_last) return bad("inconsistent wings");
 
   const uint32_t vt = nv;
   for (size_t k = 0; k < t_count; ++k) corners_[fan[(first + k) % n]] = vt;

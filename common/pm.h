@@ -18,7 +18,7 @@
 //
 // Which faces around vs move to vt: walking around vs from the face whose previous corner is
 // vl (face (vs, x, vl)) across edge (vs, x) to the next face, up to and including the face whose
-// next corner is vr (face (vs, vr, y)). See lod_mesh.cpp for the boundary cases.
+// next corner is vr (face (vs, vr, y)). See lod_mesh.cpp for the border cases.
 #pragma once
 
 #include <cstdint>

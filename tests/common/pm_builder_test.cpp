@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "common/lod_mesh.h"
@@ -206,6 +207,32 @@ TEST(PmBuilderTest, HalfEdgeCollapseKeepsSurvivorsInPlace) {
     const Int3 before{m.positions()[3 * s.vs], m.positions()[3 * s.vs + 1], m.positions()[3 * s.vs + 2]};
     EXPECT_EQ(before, s.vs_position);
     ASSERT_TRUE(m.refine(s).is_ok());
+  }
+}
+
+TEST(PmBuilderTest, MeshWithManyHolesReconstructsExactly) {
+  // A bumpy grid with random faces removed: borders everywhere, bowties fixed by clean-up.
+  Mesh m = test::grid_plane(16);
+  for (uint32_t v = 0; v < m.vertex_count(); ++v) {
+    m.positions[3 * v + 2] = 0.05f * float(std::sin(7.0 * m.positions[3 * v]) * std::cos(5.0 * m.positions[3 * v + 1]));
+  }
+  std::mt19937 rng(3);
+  std::vector<uint32_t> kept;
+  for (uint32_t f = 0; f < m.face_count(); ++f) {
+    if (rng() % 5 == 0) continue;
+    kept.insert(kept.end(), &m.indices[3 * f], &m.indices[3 * f] + 3);
+  }
+  m.indices = kept;
+  CleanReport report;
+  auto clean = clean_mesh(m, &report);
+  ASSERT_TRUE(clean.is_ok()) << clean.status().message();
+  for (CollapseMode mode : {CollapseMode::kFull, CollapseMode::kHalfEdge}) {
+    BuildOptions o;
+    o.mode = mode;
+    const Built b = build(*clean, o);
+    EXPECT_GT(b.pm.vsplits.size(), 100u);
+    check_exact_reconstruction(b, 1);
+    check_coarsen_round_trip(b.pm, 30);
   }
 }
 
