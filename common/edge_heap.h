@@ -1,5 +1,6 @@
 // A binary min-heap of edges keyed by collapse cost, with each entry's position tracked so a
-// cost can change or an entry leave in O(log n) (as in pmp's decimation heap).
+// cost can change or an entry leave in O(log n) (as in pmp's decimation heap). Costs live in
+// the heap entries themselves, so sifting compares without chasing ids.
 #pragma once
 
 #include <cstdint>
@@ -12,32 +13,29 @@ namespace pm {
 class EdgeHeap {
  public:
   // Ids are in [0, capacity).
-  explicit EdgeHeap(uint32_t capacity) : position_(capacity, kInvalidIndex), cost_(capacity, 0) {
-    heap_.reserve(capacity);
-  }
+  explicit EdgeHeap(uint32_t capacity) : position_(capacity, kInvalidIndex) {}
 
   bool empty() const { return heap_.empty(); }
   uint32_t size() const { return uint32_t(heap_.size()); }
   bool contains(uint32_t id) const { return position_[id] != kInvalidIndex; }
-  uint32_t top() const { return heap_[0]; }
-  float top_cost() const { return cost_[heap_[0]]; }
-  float cost(uint32_t id) const { return cost_[id]; }
+  uint32_t top() const { return heap_[0].id; }
+  float top_cost() const { return heap_[0].cost; }
 
   // Inserts id, or moves it to its new cost if present.
   void update(uint32_t id, float cost) {
-    if (!contains(id)) {
-      cost_[id] = cost;
-      position_[id] = uint32_t(heap_.size());
-      heap_.push_back(id);
-      sift_up(position_[id]);
+    uint32_t pos = position_[id];
+    if (pos == kInvalidIndex) {
+      pos = uint32_t(heap_.size());
+      heap_.push_back({cost, id});
+      sift_up(pos);
       return;
     }
-    const float old = cost_[id];
-    cost_[id] = cost;
+    const float old = heap_[pos].cost;
+    heap_[pos].cost = cost;
     if (cost < old) {
-      sift_up(position_[id]);
+      sift_up(pos);
     } else {
-      sift_down(position_[id]);
+      sift_down(pos);
     }
   }
 
@@ -45,51 +43,54 @@ class EdgeHeap {
     const uint32_t pos = position_[id];
     if (pos == kInvalidIndex) return;
     position_[id] = kInvalidIndex;
-    const uint32_t last = heap_.back();
+    const Entry last = heap_.back();
     heap_.pop_back();
-    if (last == id) return;
+    if (last.id == id) return;
     heap_[pos] = last;
-    position_[last] = pos;
+    position_[last.id] = pos;
     sift_up(pos);
-    sift_down(position_[last]);
+    sift_down(position_[last.id]);
   }
 
  private:
+  struct Entry {
+    float cost;
+    uint32_t id;
+  };
   // Ties go to the smaller id, so the order is deterministic.
-  bool less(uint32_t a, uint32_t b) const {
-    return cost_[a] < cost_[b] || (cost_[a] == cost_[b] && a < b);
+  static bool less(const Entry& a, const Entry& b) {
+    return a.cost < b.cost || (a.cost == b.cost && a.id < b.id);
   }
-  void place(uint32_t pos, uint32_t id) {
-    heap_[pos] = id;
-    position_[id] = pos;
+  void place(uint32_t pos, const Entry& e) {
+    heap_[pos] = e;
+    position_[e.id] = pos;
   }
   void sift_up(uint32_t pos) {
-    const uint32_t id = heap_[pos];
+    const Entry e = heap_[pos];
     while (pos > 0) {
       const uint32_t parent = (pos - 1) / 2;
-      if (!less(id, heap_[parent])) break;
+      if (!less(e, heap_[parent])) break;
       place(pos, heap_[parent]);
       pos = parent;
     }
-    place(pos, id);
+    place(pos, e);
   }
   void sift_down(uint32_t pos) {
-    const uint32_t id = heap_[pos];
+    const Entry e = heap_[pos];
     const uint32_t n = uint32_t(heap_.size());
     for (;;) {
       uint32_t child = 2 * pos + 1;
       if (child >= n) break;
       if (child + 1 < n && less(heap_[child + 1], heap_[child])) ++child;
-      if (!less(heap_[child], id)) break;
+      if (!less(heap_[child], e)) break;
       place(pos, heap_[child]);
       pos = child;
     }
-    place(pos, id);
+    place(pos, e);
   }
 
-  std::vector<uint32_t> heap_;
+  std::vector<Entry> heap_;
   std::vector<uint32_t> position_;
-  std::vector<float> cost_;
 };
 
 }  // namespace pm

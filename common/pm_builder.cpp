@@ -75,7 +75,8 @@ class Builder {
   Int3 snap(const Vec3& x) const {
     Int3 g;
     for (int k = 0; k < 3; ++k) {
-      g[k] = int32_t(std::clamp(std::round(x[k] + center_), 0.0, double(quantizer_.max_value())));
+      // Clamped first, so truncating x + 0.5 rounds to nearest without a libm call.
+      g[k] = int32_t(std::clamp(x[k] + center_, 0.0, double(quantizer_.max_value())) + 0.5);
     }
     return g;
   }
@@ -88,11 +89,38 @@ class Builder {
                    const Int3& target) const;
   void collapse(uint32_t c, bool keep_a, const Int3& target, double cost);
   void recost_around(uint32_t v);
-  uint32_t fan_of(uint32_t v, std::vector<uint32_t>& out) const {
+  // Replaces `out` with the corners around v, in no particular order. Returns true if the fan
+  // is closed; for an open fan, *start (if given) is its first corner in turn_next order.
+  bool fan_of(uint32_t v, std::vector<uint32_t>& out, uint32_t* start = nullptr) const {
     out.clear();
-    return collect_fan(opposite_.data(), vertex_corner_[v], out, 3 * nf_ + 1);
+    const uint32_t c0 = vertex_corner_[v];
+    uint32_t c = c0;
+    do {
+      out.push_back(c);
+      c = turn_next(opposite_.data(), c);
+    } while (c != kInvalidIndex && c != c0);
+    if (c == c0) return true;
+    uint32_t first = c0;
+    for (c = turn_prev(opposite_.data(), c0); c != kInvalidIndex; c = turn_prev(opposite_.data(), c)) {
+      out.push_back(c);
+      first = c;
+    }
+    if (start) *start = first;
+    return false;
   }
-  bool on_border(uint32_t v, std::vector<uint32_t>& scratch) const { return !fan_of(v, scratch); }
+  // True if wing vertex w would be left degenerate by losing one face: it has one face only on
+  // a border, or three faces around it inside (edge link condition: the tetrahedron case).
+  bool wing_too_small(uint32_t w) const {
+    const uint32_t c0 = vertex_corner_[w];
+    uint32_t c = c0, count = 0;
+    do {
+      ++count;
+      c = turn_next(opposite_.data(), c);
+    } while (c != kInvalidIndex && c != c0 && count < 4);
+    if (c == c0) return count <= 3;
+    if (c != kInvalidIndex) return false;  // four or more faces
+    return count == 1 && turn_prev(opposite_.data(), c0) == kInvalidIndex;
+  }
 
   const BuildOptions& opt_;
   Quantizer quantizer_;
@@ -196,11 +224,13 @@ Candidate Builder::best_candidate(uint32_t c) const {
   if (opt_.mode == CollapseMode::kFull) {
     const Vec3 xa = point(pa), xb = point(pb);
     const Vec3 mid{(xa[0] + xb[0]) / 2, (xa[1] + xb[1]) / 2, (xa[2] + xb[2]) / 2};
-    consider(snap(mid), true);
+    // The regularised optimum; the midpoint only when there is none worth trusting.
     Vec3 opt;
-    if (q.minimize(kRegularization * q.trace(), mid, &opt)) {
-      const double reach = kMaxTargetDistance * length(sub(xb, xa));
-      if (length(sub(opt, mid)) <= reach) consider(snap(opt), true);
+    const double reach = kMaxTargetDistance * length(sub(xb, xa));
+    if (q.minimize(kRegularization * q.trace(), mid, &opt) && length(sub(opt, mid)) <= reach) {
+      consider(snap(opt), true);
+    } else {
+      consider(snap(mid), true);
     }
   }
   return best;
@@ -269,13 +299,9 @@ bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* 
   }
   // A wing must keep at least one face (open fan) or three (closed fan), or the surface
   // degenerates (this is the edge part of the link condition, e.g. a tetrahedron).
-  for (uint32_t w : {w0, w1}) {
-    if (w == kInvalidIndex) continue;
-    const bool closed = fan_of(w, fan_w_);
-    if ((closed && fan_w_.size() <= 3) || (!closed && fan_w_.size() <= 1)) {
-      if (stats) ++stats->rejected_link;
-      return false;
-    }
+  if (wing_too_small(w0) || (w1 != kInvalidIndex && wing_too_small(w1))) {
+    if (stats) ++stats->rejected_link;
+    return false;
   }
   if (!geometry_ok(fan_a_, vs, vt, target) || !geometry_ok(fan_b_, vt, vs, target)) {
     if (stats) ++stats->rejected_geometry;
@@ -357,7 +383,8 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
 }
 
 void Builder::recost_around(uint32_t v) {
-  const bool closed = fan_of(v, fan_a_);
+  uint32_t start = kInvalidIndex;
+  const bool closed = fan_of(v, fan_a_, &start);
   auto touch = [&](uint32_t e) {
     const uint32_t o = opposite_[e];
     const uint32_t keep = canonical(e);
@@ -366,7 +393,7 @@ void Builder::recost_around(uint32_t v) {
   };
   // Edge (v, next vertex) of each face, plus the start border edge of an open fan.
   for (uint32_t c : fan_a_) touch(prev_corner(c));
-  if (!closed && !fan_a_.empty()) touch(next_corner(fan_a_[0]));
+  if (!closed) touch(next_corner(start));
 }
 
 void Builder::run(BuildStats* stats) {
