@@ -1,0 +1,154 @@
+// Encoding and decoding .pm streams (files and wire chunks are the same bytes; see
+// proto/PROTOCOL.md). The encoder lives in pm_encode.cpp and the decoders in pm_file.cpp, so a
+// client that only decodes links no encoder code.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "common/mesh.h"
+#include "common/pm.h"
+#include "common/status.h"
+#include "proto/pm_format.h"
+
+namespace pm {
+
+// --- Encoding --------------------------------------------------------------------------------
+
+struct EncodeOptions {
+  // Batch sizes (vsplit records per VSPL chunk): first_batch, then each batch `growth` times
+  // the previous one, capped at max_batch. Small first batches give a client fast first
+  // progress; large later ones cut framing overhead. All must be >= 1.
+  uint32_t first_batch = 64;
+  uint32_t growth = 2;
+  uint32_t max_batch = 4096;
+};
+
+// The batch sizes encode_pm uses for vsplit_count records (empty when vsplit_count is 0).
+std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options);
+
+// Encodes pm as a complete stream: signature, HEAD, BASE (raw), VSPL batches (raw), DONE.
+// `finest_checksum` goes into the header as is; it must be mesh_checksum() of the finest LOD,
+// which the caller computes with finest_lod_checksum() (common/checksum.h) because that needs
+// the PM to be applied, which the builder has usually done already.
+// Precondition: validate_pm(pm) is ok (asserted in debug builds); options fields >= 1.
+std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
+                               const EncodeOptions& options = {});
+
+// --- Decoding --------------------------------------------------------------------------------
+
+struct DecodeOptions {
+  // A chunk declaring a longer payload is refused as soon as its 8-byte prefix arrives, before
+  // anything is buffered. Also bounds what one chunk can make the decoder allocate.
+  uint32_t max_chunk_payload = kDefaultMaxChunkPayload;
+};
+
+// Where a chunk lies in the stream (a server can send file slices as they are).
+struct ChunkSpan {
+  uint32_t type = 0;
+  uint64_t offset = 0;  // of its first byte (the type)
+  uint64_t size = 0;    // whole chunk: kChunkOverhead + payload length
+};
+
+struct PmDone {};  // the DONE chunk: the stream is complete
+
+// What the decoder delivers, in stream order: one PmHeader, one QuantizedMesh (the base mesh),
+// VsplitBatch-es in vsplit order, then PmDone if the stream is complete.
+using PmEvent = std::variant<PmHeader, QuantizedMesh, VsplitBatch, PmDone>;
+
+// An incremental decoder for a stream that arrives in arbitrary slices (a socket, a file read
+// in blocks, or one byte at a time). It buffers only the chunk in progress and queues an event
+// as soon as a chunk is complete and valid. Every check of proto/PROTOCOL.md is applied here:
+// CRC, chunk order, counts against the header, indices against the vertex count at that
+// point; errors say what and at which byte. Topology (vl next to vs) is left to
+// LodMesh::refine.
+class PmStreamDecoder {
+ public:
+  explicit PmStreamDecoder(const DecodeOptions& options = {});
+
+  // Consumes `size` bytes. Returns the first error found; once an error has been returned, the
+  // decoder is dead and every later call returns the same error. Events of chunks completed
+  // before the error stay queued and are valid.
+  Status feed(const uint8_t* data, size_t size);
+
+  // Declares the end of the input. Ok if the stream ended on a chunk boundary after the base
+  // mesh (complete() then says whether DONE was seen; if not, the events so far form a valid
+  // partial PM). kTruncated if it ended inside a chunk ("truncated chunk at byte N ...") or
+  // before the base mesh. A previous error is returned again. No feed() after finish().
+  Status finish();
+
+  // Removes and returns the oldest undelivered event, or nullopt if there is none.
+  std::optional<PmEvent> next_event();
+
+  bool complete() const { return done_; }  // DONE received
+  const std::optional<PmHeader>& header() const { return header_; }
+  uint32_t batches_received() const { return batches_; }
+  uint32_t vsplits_received() const { return vsplits_; }
+  uint32_t skipped_chunks() const { return skipped_; }  // unknown optional chunks
+  uint64_t bytes_consumed() const { return offset_ + pending_.size(); }
+  const std::vector<ChunkSpan>& chunks() const { return chunks_; }  // complete chunks so far
+
+ private:
+  enum class Stage { kSignature, kHead, kBase, kBatches, kDone };
+
+  static const char* expected_chunks(Stage stage);  // for messages
+  Status feed_impl(const uint8_t* data, size_t size);
+  Status check_prefix(const uint8_t* prefix) const;
+  Status process_chunk(const uint8_t* chunk, size_t size);
+  Status on_head(const uint8_t* payload, size_t size, uint64_t offset);
+  Status on_base(const uint8_t* payload, size_t size, uint64_t offset);
+  Status on_vspl(const uint8_t* payload, size_t size, uint64_t offset);
+  Status on_done(const uint8_t* payload, size_t size, uint64_t offset);
+
+  DecodeOptions options_;
+  Stage stage_ = Stage::kSignature;
+  Status error_;
+  bool finished_ = false;
+  bool done_ = false;
+  uint64_t offset_ = 0;           // stream offset of pending_[0] (start of the chunk in progress)
+  std::vector<uint8_t> pending_;  // the incomplete signature or chunk
+  size_t pending_need_ = 0;       // its full size once its prefix is known, else 0
+  std::optional<PmHeader> header_;
+  uint32_t batches_ = 0;
+  uint32_t vsplits_ = 0;
+  uint64_t faces_ = 0;  // face count after the splits received
+  uint32_t skipped_ = 0;
+  std::vector<ChunkSpan> chunks_;
+  std::deque<PmEvent> events_;
+};
+
+struct DecodeInfo {
+  PmHeader header;
+  bool complete = false;  // DONE received: every vsplit is in the PM
+  uint32_t batches_received = 0;
+  uint32_t vsplits_received = 0;
+  uint32_t skipped_chunks = 0;
+  std::vector<ChunkSpan> chunks;
+};
+
+// Decodes a whole buffer with PmStreamDecoder. A complete stream, or a prefix of one that ends
+// on a chunk boundary after BASE (a partial stream: the base mesh plus the first batches;
+// info->complete is false), gives a ProgressiveMesh; anything else is an error. `info` may be
+// null. Does not check the finest-LOD checksum (that needs every split applied; compare
+// finest_lod_checksum() with info->header.finest_checksum if wanted).
+Result<ProgressiveMesh> decode_pm(const uint8_t* data, size_t size, DecodeInfo* info = nullptr,
+                                  const DecodeOptions& options = {});
+
+// --- Files -----------------------------------------------------------------------------------
+
+inline constexpr uint64_t kDefaultMaxFileSize = uint64_t(4) << 30;
+
+// Writes bytes to path + ".tmp", then renames it to path, so a reader never sees half a file.
+Status write_pm_file(const std::string& path, const std::vector<uint8_t>& bytes);
+
+// Reads a whole file. Fails (naming the path) if it cannot be opened or read, or is larger
+// than max_size bytes (checked before allocating).
+Result<std::vector<uint8_t>> read_file(const std::string& path,
+                                       uint64_t max_size = kDefaultMaxFileSize);
+
+}  // namespace pm

@@ -1,0 +1,26 @@
+#include "alloc_tracker.h"
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+namespace pm::test {
+namespace {
+std::atomic<size_t> g_largest{0};
+}  // namespace
+
+void reset_largest_allocation() { g_largest.store(0, std::memory_order_relaxed); }
+size_t largest_allocation() { return g_largest.load(std::memory_order_relaxed); }
+
+}  // namespace pm::test
+
+void* operator new(size_t size) {
+  size_t seen = pm::test::g_largest.load(std::memory_order_relaxed);
+  while (size > seen &&
+         !pm::test::g_largest.compare_exchange_weak(seen, size, std::memory_order_relaxed)) {
+  }
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
