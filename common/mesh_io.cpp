@@ -1,6 +1,220 @@
-// TEMPORARY placeholder: being implemented (issue 2, import).
+// read_mesh / write_mesh: format dispatch, whole-file reads, the checks every format shares, and
+// the PLY and OBJ writers. The parsers live in mesh_io_{obj,ply,stl,gltf}.cpp.
+//
+// Own parsers rather than Draco's IO layer: on malformed input Draco 1.5 aborts (a PLY header
+// claiming 2^31 vertices throws std::length_error), segfaults (truncated binary PLY, edited glTF
+// JSON), allocates gigabytes (binary STL with a huge triangle count), accepts out-of-range
+// indices and NaN, dedupes positions (so vertex order is lost), and was 4-6x slower on a 19 MB
+// binary PLY with 1M faces (0.87 s against 0.15-0.2 s, most of which is page-faulting memory).
 #include "common/mesh_io.h"
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/mesh_io_internal.h"
+
 namespace pm {
-Result<Mesh> read_mesh(const std::string& path) { return Status::unsupported(path + ": not implemented yet"); }
-Status write_mesh(const std::string& path, const Mesh&) { return Status::unsupported(path + ": not implemented yet"); }
+namespace {
+
+enum class Format { kObj, kPly, kStl, kGltf, kGlb, kUnknown };
+
+Format format_of(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext == ".obj") return Format::kObj;
+  if (ext == ".ply") return Format::kPly;
+  if (ext == ".stl") return Format::kStl;
+  if (ext == ".gltf") return Format::kGltf;
+  if (ext == ".glb") return Format::kGlb;
+  return Format::kUnknown;
+}
+
+Status unknown_extension(const std::string& path, const char* supported) {
+  const std::string ext = std::filesystem::path(path).extension().string();
+  return Status::unsupported(path + ": unknown mesh file extension '" + ext + "' (expected " +
+                             supported + ")");
+}
+
+// Checks every format shares: indices in range, finite coordinates, at least one face.
+Status validate(const Mesh& mesh) {
+  if (mesh.indices.empty()) return Status::parse_error("the file has no faces (empty mesh)");
+  if (mesh.indices.size() % 3 != 0) return Status::internal("index count is not a multiple of 3");
+  const size_t vertex_count = mesh.positions.size() / 3;
+  for (size_t i = 0; i < mesh.indices.size(); ++i) {
+    if (mesh.indices[i] >= vertex_count) {
+      return Status::parse_error(
+          "triangle " + std::to_string(i / 3) + " has out-of-range vertex index " +
+          std::to_string(mesh.indices[i]) + " (" + std::to_string(vertex_count) + " vertices)");
+    }
+  }
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    if (!std::isfinite(mesh.positions[i])) {
+      const float* p = &mesh.positions[i - i % 3];
+      char buf[96];
+      std::snprintf(buf, sizeof buf, " (%g %g %g)", p[0], p[1], p[2]);
+      return Status::parse_error("vertex " + std::to_string(i / 3) +
+                                 " has a NaN or Inf coordinate" + buf);
+    }
+  }
+  return Status::ok();
+}
+
+struct FileCloser {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+
+void append_u32_le(std::string* out, uint32_t v) {
+  const char b[4] = {char(v), char(v >> 8), char(v >> 16), char(v >> 24)};
+  out->append(b, 4);
+}
+
+std::string encode_ply(const Mesh& mesh) {
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment written by pmstream\n";
+  out += "element vertex " + std::to_string(mesh.vertex_count()) + "\n";
+  out += "property float x\nproperty float y\nproperty float z\n";
+  out += "element face " + std::to_string(mesh.face_count()) + "\n";
+  out += "property list uchar int vertex_indices\nend_header\n";
+  const size_t header_size = out.size();
+  out.reserve(header_size + 4 * mesh.positions.size() + 13 * size_t(mesh.face_count()));
+  if constexpr (std::endian::native == std::endian::little) {
+    out.append(reinterpret_cast<const char*>(mesh.positions.data()), 4 * mesh.positions.size());
+  } else {
+    for (float f : mesh.positions) append_u32_le(&out, std::bit_cast<uint32_t>(f));
+  }
+  for (size_t t = 0; t < mesh.face_count(); ++t) {
+    out.push_back(char(3));
+    for (int c = 0; c < 3; ++c) append_u32_le(&out, mesh.indices[3 * t + c]);
+  }
+  return out;
+}
+
+void append_float(std::string* out, float f) {
+  char buf[32];
+  // Shortest representation that reads back to the same float.
+  const auto r = std::to_chars(buf, buf + sizeof buf, f);
+  out->append(buf, r.ptr);
+}
+
+std::string encode_obj(const Mesh& mesh) {
+  std::string out = "# written by pmstream\n";
+  out.reserve(out.size() + 30 * size_t(mesh.vertex_count()) + 24 * size_t(mesh.face_count()));
+  for (size_t v = 0; v < mesh.vertex_count(); ++v) {
+    out += 'v';
+    for (int c = 0; c < 3; ++c) {
+      out += ' ';
+      append_float(&out, mesh.positions[3 * v + c]);
+    }
+    out += '\n';
+  }
+  char buf[16];
+  for (size_t t = 0; t < mesh.face_count(); ++t) {
+    out += 'f';
+    for (int c = 0; c < 3; ++c) {
+      out += ' ';
+      const auto r = std::to_chars(buf, buf + sizeof buf, uint64_t(mesh.indices[3 * t + c]) + 1);
+      out.append(buf, r.ptr);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+}  // namespace
+
+namespace mesh_io {
+
+Result<std::string> read_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return Status::io_error("cannot read: is a directory");
+  }
+  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "rb"));
+  if (!file) return Status::io_error(std::string("cannot open: ") + std::strerror(errno));
+  if (std::fseek(file.get(), 0, SEEK_END) != 0) {
+    return Status::io_error(std::string("cannot seek: ") + std::strerror(errno));
+  }
+  const long size = std::ftell(file.get());
+  if (size < 0) return Status::io_error(std::string("cannot tell size: ") + std::strerror(errno));
+  std::rewind(file.get());
+  std::string data(size_t(size), '\0');
+  if (size > 0 && std::fread(data.data(), 1, data.size(), file.get()) != data.size()) {
+    return Status::io_error(std::string("read failed: ") + std::strerror(errno));
+  }
+  return data;
+}
+
+}  // namespace mesh_io
+
+Result<Mesh> read_mesh(const std::string& path) {
+  const Format format = format_of(path);
+  if (format == Format::kUnknown) {
+    return unknown_extension(path, ".obj, .ply, .stl, .gltf or .glb");
+  }
+  Result<std::string> data = mesh_io::read_file(path);
+  if (!data) return data.status().with_context(path);
+  const std::string_view bytes = *data;
+  Result<Mesh> mesh = Status::internal("unreachable");
+  switch (format) {
+    case Format::kObj:
+      mesh = mesh_io::parse_obj(bytes);
+      break;
+    case Format::kPly:
+      mesh = mesh_io::parse_ply(bytes);
+      break;
+    case Format::kStl:
+      mesh = mesh_io::parse_stl(bytes);
+      break;
+    case Format::kGltf:
+    case Format::kGlb: {
+      const std::string dir = std::filesystem::path(path).parent_path().string();
+      mesh = mesh_io::parse_gltf(bytes, format == Format::kGlb, dir);
+      break;
+    }
+    case Format::kUnknown:
+      break;
+  }
+  if (!mesh) return mesh.status().with_context(path);
+  const Status valid = validate(*mesh);
+  if (!valid) return valid.with_context(path);
+  return mesh;
+}
+
+Status write_mesh(const std::string& path, const Mesh& mesh) {
+  const Format format = format_of(path);
+  if (format != Format::kPly && format != Format::kObj)
+    return unknown_extension(path, ".ply or .obj");
+  if (mesh.positions.size() % 3 != 0 || mesh.indices.size() % 3 != 0) {
+    return Status::invalid_argument(path + ": mesh arrays are not a multiple of 3 long");
+  }
+  for (size_t i = 0; i < mesh.indices.size(); ++i) {
+    if (mesh.indices[i] >= mesh.vertex_count()) {
+      return Status::invalid_argument(path + ": triangle " + std::to_string(i / 3) +
+                                      " has out-of-range vertex index " +
+                                      std::to_string(mesh.indices[i]));
+    }
+  }
+  const std::string bytes = format == Format::kPly ? encode_ply(mesh) : encode_obj(mesh);
+  std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "wb"));
+  if (!file) return Status::io_error(path + ": cannot open for writing: " + std::strerror(errno));
+  if (std::fwrite(bytes.data(), 1, bytes.size(), file.get()) != bytes.size()) {
+    return Status::io_error(path + ": write failed: " + std::strerror(errno));
+  }
+  // fclose flushes; a full disk may only show up here.
+  if (std::fclose(file.release()) != 0) {
+    return Status::io_error(path + ": write failed on close: " + std::strerror(errno));
+  }
+  return Status::ok();
+}
+
 }  // namespace pm

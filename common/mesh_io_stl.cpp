@@ -1,0 +1,129 @@
+// STL reader, binary and ASCII. STL stores each triangle with its own three corners, so the mesh
+// is a triangle soup: vertex 3t..3t+2 belong to triangle t (the clean-up step welds them).
+//
+// Binary vs ASCII: many binary files also begin with "solid", so a file is binary when its size
+// is exactly 84 + 50 * (triangle count in the header), or when it does not begin with "solid".
+#include <algorithm>
+#include <cstring>
+#include <string>
+
+#include "common/mesh_io_internal.h"
+#include "common/mesh_io_text.h"
+
+namespace pm::mesh_io {
+namespace {
+
+constexpr size_t kHeaderSize = 84;    // 80-byte comment + uint32 triangle count
+constexpr size_t kTriangleSize = 50;  // normal, 3 corners (float32 x 12), uint16 attribute
+
+uint32_t load_u32_le(const char* p) {
+  const auto* b = reinterpret_cast<const unsigned char*>(p);
+  return uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24;
+}
+
+float load_f32_le(const char* p) {
+  const uint32_t bits = load_u32_le(p);
+  float f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
+Result<Mesh> parse_binary_stl(std::string_view data) {
+  if (data.size() < kHeaderSize) {
+    return Status::truncated(std::string("binary STL is ") + std::to_string(data.size()) +
+                             " bytes, shorter than its 84-byte header");
+  }
+  const uint64_t count = load_u32_le(data.data() + 80);
+  // Check the count against the file size before allocating anything.
+  if (count > (data.size() - kHeaderSize) / kTriangleSize) {
+    return Status::truncated(std::string("binary STL header at byte 80 claims ") +
+                             std::to_string(count) + " triangles (" +
+                             std::to_string(kHeaderSize + count * kTriangleSize) +
+                             " bytes) but the file has " + std::to_string(data.size()) + " bytes");
+  }
+  if (3 * count > UINT32_MAX) return Status::unsupported("more than 2^32-1 vertices");
+  Mesh mesh;
+  mesh.positions.resize(9 * count);
+  mesh.indices.resize(3 * count);
+  const char* p = data.data() + kHeaderSize;
+  float* out = mesh.positions.data();
+  for (uint64_t t = 0; t < count; ++t, p += kTriangleSize) {
+    for (int i = 0; i < 9; ++i) *out++ = load_f32_le(p + 12 + 4 * i);  // skip the normal
+  }
+  for (uint32_t i = 0; i < 3 * count; ++i) mesh.indices[i] = i;
+  return mesh;
+}
+
+Result<Mesh> parse_ascii_stl(std::string_view data) {
+  Mesh mesh;
+  TextCursor cur(data);
+  int corners = -1;  // corners of the current loop, -1 outside `outer loop`
+  uint64_t facet = 0;
+  uint32_t first = 0;
+  bool in_facet = false;
+  for (; !cur.at_end(); cur.next_line()) {
+    const std::string_view keyword = cur.token();
+    if (keyword.empty() || keyword == "solid" || keyword == "endsolid") continue;
+    if (keyword == "facet") {
+      if (in_facet) return Status::parse_error(cur.line_prefix() + ": 'facet' inside a facet");
+      in_facet = true;
+    } else if (keyword == "outer") {
+      if (!in_facet || corners >= 0) {
+        return Status::parse_error(cur.line_prefix() + ": 'outer loop' outside a facet");
+      }
+      corners = 0;
+    } else if (keyword == "vertex") {
+      if (corners < 0) return Status::parse_error(cur.line_prefix() + ": 'vertex' outside a loop");
+      float xyz[3];
+      for (float& c : xyz) {
+        const std::string_view t = cur.token();
+        if (!parse_number(t, &c)) {
+          return Status::parse_error(cur.line_prefix() + ": bad vertex coordinate " + quote(t));
+        }
+      }
+      const uint64_t v = mesh.positions.size() / 3;
+      if (v >= UINT32_MAX) return Status::unsupported("more than 2^32-1 vertices");
+      mesh.positions.insert(mesh.positions.end(), xyz, xyz + 3);
+      // Loops of more than three corners are not standard STL; fan-triangulate them anyway.
+      if (corners == 0) first = uint32_t(v);
+      if (corners >= 2)
+        mesh.indices.insert(mesh.indices.end(), {first, uint32_t(v) - 1, uint32_t(v)});
+      ++corners;
+    } else if (keyword == "endloop") {
+      if (corners < 3) {
+        return Status::parse_error(cur.line_prefix() + ": facet " + std::to_string(facet) +
+                                   " has " + std::to_string(std::max(corners, 0)) +
+                                   " vertices, needs at least 3");
+      }
+      corners = -1;
+    } else if (keyword == "endfacet") {
+      if (!in_facet || corners >= 0) {
+        return Status::parse_error(cur.line_prefix() + ": 'endfacet' without a closed loop");
+      }
+      in_facet = false;
+      ++facet;
+    } else {
+      return Status::parse_error(cur.line_prefix() + ": unexpected " + quote(keyword) +
+                                 " in ASCII STL");
+    }
+  }
+  if (in_facet) {
+    return Status::truncated(std::string("ASCII STL ends inside facet ") + std::to_string(facet) +
+                             " (line " + std::to_string(cur.line()) + ")");
+  }
+  return mesh;
+}
+
+}  // namespace
+
+Result<Mesh> parse_stl(std::string_view data) {
+  const size_t start = data.find_first_not_of(" \t\r\n");
+  const bool says_solid = start != std::string_view::npos && data.substr(start, 5) == "solid";
+  const bool binary_size_matches =
+      data.size() >= kHeaderSize &&
+      data.size() == kHeaderSize + uint64_t(load_u32_le(data.data() + 80)) * kTriangleSize;
+  if (!says_solid || binary_size_matches) return parse_binary_stl(data);
+  return parse_ascii_stl(data);
+}
+
+}  // namespace pm::mesh_io
