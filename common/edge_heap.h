@@ -21,6 +21,17 @@ class EdgeHeap {
   uint32_t top() const { return heap_[0].id; }
   float top_cost() const { return heap_[0].cost; }
 
+  // Replaces the contents with (id, cost) pairs in O(n) (Floyd's heap construction).
+  void build(const std::vector<uint32_t>& ids, const std::vector<float>& costs) {
+    for (const Entry& e : heap_) position_[e.id] = kInvalidIndex;
+    heap_.resize(ids.size());
+    for (size_t i = 0; i < ids.size(); ++i) {
+      heap_[i] = {costs[i], ids[i]};
+      position_[ids[i]] = uint32_t(i);
+    }
+    for (size_t i = heap_.size() / 2; i-- > 0;) sift_down(uint32_t(i));
+  }
+
   // Inserts id, or moves it to its new cost if present.
   void update(uint32_t id, float cost) {
     uint32_t pos = position_[id];

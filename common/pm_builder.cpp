@@ -54,8 +54,7 @@ class Builder {
         pos_(mesh.positions),
         corners_(mesh.indices),
         heap_(3 * mesh.face_count()),
-        target_(3 * size_t(mesh.face_count())),
-        keep_a_(3 * size_t(mesh.face_count())),
+        forced_(3 * size_t(mesh.face_count()), kFree),
         stamp_(mesh.vertex_count(), 0) {
     center_ = double(int64_t(1) << (q.bits - 1));
   }
@@ -83,7 +82,11 @@ class Builder {
 
   Candidate best_candidate(uint32_t c) const;
   double cost_of(const Quadric& q, const Int3& target) const;
-  void recost(uint32_t c);
+  void recost(uint32_t c) {
+    forced_[c] = kFree;
+    heap_.update(c, float(best_candidate(c).cost));
+  }
+  void recost_all();
   bool is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats);
   bool geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
                    const Int3& target) const;
@@ -130,8 +133,10 @@ class Builder {
   std::vector<uint32_t> corners_, opposite_, vertex_corner_;
   std::vector<Quadric> quadric_;
   EdgeHeap heap_;
-  std::vector<Int3> target_;
-  std::vector<uint8_t> keep_a_;
+  // Per corner: whether its edge's plan is pinned to an endpoint after the free plan failed.
+  // Cleared whenever the edge is re-costed, since its neighbourhood has changed.
+  enum : uint8_t { kFree = 0, kKeepA = 1, kKeepB = 2 };
+  std::vector<uint8_t> forced_;
   std::vector<Collapse> collapses_;
   std::vector<uint32_t> stamp_;
   uint32_t stamp_id_ = 0;
@@ -190,9 +195,8 @@ Status Builder::init() {
       quadric_[b] += bq;
     }
   }
-  for (uint32_t c = 0; c < 3 * nf_; ++c) {
-    if (canonical(c) == c) recost(c);
-  }
+  collapses_.reserve(nv_);
+  recost_all();
   return Status::ok();
 }
 
@@ -217,6 +221,12 @@ Candidate Builder::best_candidate(uint32_t c) const {
       best.keep_a = keep_a;
     }
   };
+  if (forced_[c] != kFree) {
+    best.keep_a = forced_[c] == kKeepA;
+    best.target = best.keep_a ? pa : pb;
+    best.cost = cost_of(q, best.target);
+    return best;
+  }
   best.cost = cost_of(q, pa);
   best.target = pa;
   best.keep_a = true;
@@ -236,11 +246,19 @@ Candidate Builder::best_candidate(uint32_t c) const {
   return best;
 }
 
-void Builder::recost(uint32_t c) {
-  const Candidate cand = best_candidate(c);
-  target_[c] = cand.target;
-  keep_a_[c] = cand.keep_a;
-  heap_.update(c, float(cand.cost));
+// All live edges at once: cheaper than inserting them one by one.
+void Builder::recost_all() {
+  std::vector<uint32_t> ids;
+  std::vector<float> costs;
+  ids.reserve(3 * size_t(live_faces_) / 2 + 16);
+  costs.reserve(ids.capacity());
+  for (uint32_t c = 0; c < 3 * nf_; ++c) {
+    if (corners_[c] == kInvalidIndex || canonical(c) != c) continue;
+    forced_[c] = kFree;
+    ids.push_back(c);
+    costs.push_back(float(best_candidate(c).cost));
+  }
+  heap_.build(ids, costs);
 }
 
 // True if moving vertex `moving` to `target` keeps every face of `fan` (except those that also
@@ -403,8 +421,11 @@ void Builder::run(BuildStats* stats) {
     uint32_t sweep_collapses = 0;
     while (!heap_.empty() && live_faces_ > opt_.base_faces) {
       const uint32_t c = heap_.top();
-      if (is_legal(c, keep_a_[c], target_[c], stats)) {
-        collapse(c, keep_a_[c], target_[c], heap_.top_cost());
+      // The plan is recomputed rather than stored: it is deterministic and cheap, and storing
+      // it per corner would cost 16 bytes a corner of memory traffic.
+      const Candidate plan = best_candidate(c);
+      if (is_legal(c, plan.keep_a, plan.target, stats)) {
+        collapse(c, plan.keep_a, plan.target, plan.cost);
         ++sweep_collapses;
         if (opt_.progress && 1.0 - live_faces_ / total >= next_report) {
           opt_.progress(1.0 - live_faces_ / total);
@@ -412,35 +433,29 @@ void Builder::run(BuildStats* stats) {
         }
         continue;
       }
-      // Illegal as planned: retry once at the endpoints (still at its honest cost), else drop
-      // it until a change next to it re-costs it.
+      // Illegal as planned: in full mode retry at an endpoint, which the next pop collapses if
+      // it is still the cheapest; otherwise drop the edge until a change next to it re-costs it.
       heap_.remove(c);
-      if (opt_.mode == CollapseMode::kFull) {
+      if (opt_.mode == CollapseMode::kFull && forced_[c] == kFree) {
         const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
         const Quadric q = quadric_[a] + quadric_[b];
-        Candidate best;
-        best.cost = -1;
+        double best = -1;
         for (bool keep_a : {true, false}) {
           const uint32_t v = keep_a ? a : b;
           const Int3 t{pos_[3 * v], pos_[3 * v + 1], pos_[3 * v + 2]};
-          if (t == target_[c]) continue;
+          if (t == plan.target) continue;
           const double cost = cost_of(q, t);
-          if ((best.cost < 0 || cost < best.cost) && is_legal(c, keep_a, t, nullptr)) {
-            best.cost = cost, best.target = t, best.keep_a = keep_a;
+          if ((best < 0 || cost < best) && is_legal(c, keep_a, t, nullptr)) {
+            best = cost;
+            forced_[c] = keep_a ? kKeepA : kKeepB;
           }
         }
-        if (best.cost >= 0) {
-          target_[c] = best.target;
-          keep_a_[c] = best.keep_a;
-          heap_.update(c, float(best.cost));
-        }
+        if (best >= 0) heap_.update(c, float(best));
       }
     }
     if (stats) stats->collapses += sweep_collapses;
     if (sweep_collapses == 0 || live_faces_ <= opt_.base_faces) break;
-    for (uint32_t c = 0; c < 3 * nf_; ++c) {
-      if (corners_[c] != kInvalidIndex && canonical(c) == c) recost(c);
-    }
+    recost_all();
     if (heap_.empty()) break;
   }
   if (opt_.progress) opt_.progress(1.0);
