@@ -82,6 +82,8 @@ class Builder {
 
   Candidate best_candidate(uint32_t c) const;
   double cost_of(const Quadric& q, const Int3& target) const;
+  void star_terms(uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g, double* h) const;
+  void keep_volume(const Quadric& q, double r, const Vec3& g, double h, Vec3* x) const;
   void recost(uint32_t c) {
     forced_[c] = kFree;
     heap_.update(c, float(best_candidate(c).cost));
@@ -142,7 +144,8 @@ class Builder {
   uint32_t stamp_id_ = 0;
   uint32_t live_faces_ = 0;
   // Scratch fans, reused so the collapse loop does not allocate.
-  std::vector<uint32_t> fan_a_, fan_b_, fan_w_;
+  std::vector<uint32_t> fan_a_, fan_b_;
+  mutable std::vector<uint32_t> fan_v_;  // for star_terms, called from const planning code
 };
 
 Status Builder::init() {
@@ -208,9 +211,19 @@ double Builder::cost_of(const Quadric& q, const Int3& target) const {
 
 Candidate Builder::best_candidate(uint32_t c) const {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
-  const Quadric q = quadric_[a] + quadric_[b];
   const Int3 pa{pos_[3 * a], pos_[3 * a + 1], pos_[3 * a + 2]};
   const Int3 pb{pos_[3 * b], pos_[3 * b + 1], pos_[3 * b + 2]};
+  Quadric q = quadric_[a] + quadric_[b];
+  Vec3 g{0, 0, 0};
+  double h = 0;
+  const bool full = opt_.mode == CollapseMode::kFull;
+  if (full && (opt_.preserve_volume || opt_.memoryless_weight > 0)) {
+    Quadric memoryless;
+    star_terms(a, b, &memoryless, &g, &h);
+    const double weight = q.weight;  // the memoryless term adds error, not area
+    q += memoryless;
+    q.weight = weight;
+  }
   Candidate best;
   best.weight = q.weight;
   auto consider = [&](const Int3& t, bool keep_a) {
@@ -231,19 +244,77 @@ Candidate Builder::best_candidate(uint32_t c) const {
   best.target = pa;
   best.keep_a = true;
   consider(pb, false);
-  if (opt_.mode == CollapseMode::kFull) {
-    const Vec3 xa = point(pa), xb = point(pb);
-    const Vec3 mid{(xa[0] + xb[0]) / 2, (xa[1] + xb[1]) / 2, (xa[2] + xb[2]) / 2};
-    // The regularised optimum; the midpoint only when there is none worth trusting.
-    Vec3 opt;
-    const double reach = kMaxTargetDistance * length(sub(xb, xa));
-    if (q.minimize(kRegularization * q.trace(), mid, &opt) && length(sub(opt, mid)) <= reach) {
-      consider(snap(opt), true);
-    } else {
-      consider(snap(mid), true);
-    }
+  if (!full) return best;
+  const Vec3 xa = point(pa), xb = point(pb);
+  const Vec3 mid{(xa[0] + xb[0]) / 2, (xa[1] + xb[1]) / 2, (xa[2] + xb[2]) / 2};
+  // The regularised optimum; the midpoint only when there is none worth trusting.
+  Vec3 opt;
+  const double r = kRegularization * q.trace();
+  if (!q.minimize(r, mid, &opt)) {
+    consider(snap(mid), true);
+    return best;
+  }
+  if (opt_.preserve_volume) keep_volume(q, r, g, h, &opt);
+  if (length(sub(opt, mid)) > kMaxTargetDistance * length(sub(xb, xa))) {
+    consider(snap(mid), true);
+    return best;
+  }
+  // The best of the 8 grid points around the optimum rather than the nearest one: at 14 bits
+  // the rounding is a visible part of a fine LOD's error, and the quadric knows which way
+  // the surface lies.
+  for (int corner = 0; corner < 8; ++corner) {
+    Vec3 y;
+    for (int k = 0; k < 3; ++k) y[k] = std::floor(opt[k] + center_) + ((corner >> k) & 1) - center_;
+    consider(snap(y), true);
   }
   return best;
+}
+
+// One walk over the two stars of edge (a, b) gathers what the placement needs from the mesh as
+// it is now: the memoryless quadric (faces weighted by area^2 / star area, scaled by the
+// option's weight) and the volume constraint g.x = h under which the collapse leaves the
+// enclosed volume unchanged (face t sweeps a tetrahedron of signed volume n_t.(x - p_t)/6,
+// with n_t its doubled-area normal).
+void Builder::star_terms(uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g, double* h) const {
+  Quadric m;
+  double area = 0;
+  *g = {0, 0, 0};
+  *h = 0;
+  for (uint32_t v : {a, b}) {
+    fan_of(v, fan_v_);
+    for (uint32_t k : fan_v_) {
+      const uint32_t y = corners_[next_corner(k)], z = corners_[prev_corner(k)];
+      if (v == b && (y == a || z == a)) continue;  // faces of both stars count once
+      const Vec3 p = point(v), py = point(y), pz = point(z);
+      const Vec3 n = cross(sub(py, p), sub(pz, p));
+      *g = {(*g)[0] + n[0], (*g)[1] + n[1], (*g)[2] + n[2]};
+      *h += dot(n, p);
+      const double len = length(n);
+      if (len == 0) continue;
+      const Vec3 unit{n[0] / len, n[1] / len, n[2] / len};
+      m += Quadric::plane(unit, -dot(unit, p), 0.25 * len * len);  // area^2
+      area += 0.5 * len;
+    }
+  }
+  *memoryless = Quadric{};
+  if (area > 0 && opt_.memoryless_weight > 0) {
+    const double f = opt_.memoryless_weight / area;
+    memoryless->a00 = f * m.a00, memoryless->a01 = f * m.a01, memoryless->a02 = f * m.a02;
+    memoryless->a11 = f * m.a11, memoryless->a12 = f * m.a12, memoryless->a22 = f * m.a22;
+    memoryless->b0 = f * m.b0, memoryless->b1 = f * m.b1, memoryless->b2 = f * m.b2;
+    memoryless->c = f * m.c;
+  }
+}
+
+// Moves x, within the valley of q, onto the plane g.x = h: minimising q subject to that
+// constraint (a Lagrange multiplier) gives x' = x - A^-1 g (g.x - h) / (g.A^-1 g).
+void Builder::keep_volume(const Quadric& q, double r, const Vec3& g, double h, Vec3* x) const {
+  Vec3 ag;
+  if (!q.solve(r, g, &ag)) return;
+  const double denom = dot(g, ag);
+  if (!(denom > 0)) return;
+  const double t = (dot(g, *x) - h) / denom;
+  *x = {(*x)[0] - t * ag[0], (*x)[1] - t * ag[1], (*x)[2] - t * ag[2]};
 }
 
 // All live edges at once: cheaper than inserting them one by one.
@@ -437,19 +508,18 @@ void Builder::run(BuildStats* stats) {
       // it is still the cheapest; otherwise drop the edge until a change next to it re-costs it.
       heap_.remove(c);
       if (opt_.mode == CollapseMode::kFull && forced_[c] == kFree) {
-        const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
-        const Quadric q = quadric_[a] + quadric_[b];
         double best = -1;
-        for (bool keep_a : {true, false}) {
-          const uint32_t v = keep_a ? a : b;
-          const Int3 t{pos_[3 * v], pos_[3 * v + 1], pos_[3 * v + 2]};
-          if (t == plan.target) continue;
-          const double cost = cost_of(q, t);
-          if ((best < 0 || cost < best) && is_legal(c, keep_a, t, nullptr)) {
-            best = cost;
-            forced_[c] = keep_a ? kKeepA : kKeepB;
+        uint8_t best_pin = kFree;
+        for (uint8_t pin : {kKeepA, kKeepB}) {
+          forced_[c] = pin;
+          const Candidate alt = best_candidate(c);
+          if (alt.target == plan.target) continue;
+          if ((best < 0 || alt.cost < best) && is_legal(c, alt.keep_a, alt.target, nullptr)) {
+            best = alt.cost;
+            best_pin = pin;
           }
         }
+        forced_[c] = best_pin;
         if (best >= 0) heap_.update(c, float(best));
       }
     }

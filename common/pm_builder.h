@@ -27,6 +27,13 @@ struct BuildOptions {
   CollapseMode mode = CollapseMode::kFull;
   uint32_t base_faces = 0;         // stop when the mesh has at most this many faces (0: coarsest)
   double boundary_weight = 100.0;  // weight of the perpendicular planes along open borders
+  // Full mode: among the quadric-optimal points, take the one that keeps the enclosed volume
+  // (Lindstrom & Turk's volume constraint on top of the quadric).
+  bool preserve_volume = true;
+  // Weight of a memoryless term (Lindstrom & Turk 1999): the plane quadric of the faces around
+  // the edge as they are now, each weighted by its area squared over the star's area. It
+  // lowers the RMS error of coarse LODs; 0 turns it off. See bench/RESULTS.md.
+  double memoryless_weight = 10.0;
   // Called now and then with the fraction of work done, for progress bars.
   std::function<void(double)> progress;
 };

@@ -63,8 +63,13 @@ struct Quadric {
   // and picks, among the near-optimal points, the one closest to `center`. Returns false if
   // the system is still singular.
   bool minimize(double r, const Vec3& center, Vec3* out) const {
+    return solve(r, {r * center[0] - b0, r * center[1] - b1, r * center[2] - b2}, out);
+  }
+
+  // Solves (A + r I) x = rhs; false if the matrix is (numerically) singular.
+  bool solve(double r, const Vec3& rhs, Vec3* out) const {
     const double m00 = a00 + r, m11 = a11 + r, m22 = a22 + r;
-    const double r0 = r * center[0] - b0, r1 = r * center[1] - b1, r2 = r * center[2] - b2;
+    const double r0 = rhs[0], r1 = rhs[1], r2 = rhs[2];
     // Cramer's rule via cofactors of the symmetric matrix.
     const double c00 = m11 * m22 - a12 * a12;
     const double c01 = a02 * a12 - a01 * m22;

@@ -161,7 +161,10 @@ TEST(PmBuilderTest, CubeKeepsItsEightCornersDownToTwelveFaces) {
       const int32_t x = lod->positions[3 * v + a];
       EXPECT_TRUE(x == 0 || x == hi) << "vertex " << v << " axis " << a << " at " << x;
     }
-  EXPECT_EQ(n == 0 ? b.pm.base_error : b.pm.vsplits[n - 1].error, 0.0f);
+  // Zero up to rounding in the quadric sums: far below one grid step (a corner or edge vertex
+  // off by one step would show as about a step).
+  const float error_model = n == 0 ? b.pm.base_error_model : b.pm.vsplits[n - 1].error_model;
+  EXPECT_LT(error_model, 1e-3 * b.quantizer.step);
 }
 
 TEST(PmBuilderTest, SphereAndCylinderReconstructExactly) {
