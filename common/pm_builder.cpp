@@ -262,10 +262,19 @@ Candidate Builder::best_candidate(uint32_t c) const {
   // The best of the 8 grid points around the optimum rather than the nearest one: at 14 bits
   // the rounding is a visible part of a fine LOD's error, and the quadric knows which way
   // the surface lies.
+  if (!opt_.snap_search) {
+    consider(snap(opt), true);
+    return best;
+  }
+  const int32_t top = quantizer_.max_value();
+  Int3 low;
+  for (int k = 0; k < 3; ++k) {
+    low[k] = int32_t(std::clamp(opt[k] + center_, 0.0, double(top)));  // floor: non-negative
+  }
   for (int corner = 0; corner < 8; ++corner) {
-    Vec3 y;
-    for (int k = 0; k < 3; ++k) y[k] = std::floor(opt[k] + center_) + ((corner >> k) & 1) - center_;
-    consider(snap(y), true);
+    Int3 t;
+    for (int k = 0; k < 3; ++k) t[k] = std::min(low[k] + ((corner >> k) & 1), top);
+    consider(t, true);
   }
   return best;
 }
@@ -282,18 +291,18 @@ void Builder::star_terms(uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g, d
   *h = 0;
   for (uint32_t v : {a, b}) {
     fan_of(v, fan_v_);
+    const Vec3 p = point(v);
     for (uint32_t k : fan_v_) {
       const uint32_t y = corners_[next_corner(k)], z = corners_[prev_corner(k)];
       if (v == b && (y == a || z == a)) continue;  // faces of both stars count once
-      const Vec3 p = point(v), py = point(y), pz = point(z);
+      const Vec3 py = point(y), pz = point(z);
       const Vec3 n = cross(sub(py, p), sub(pz, p));
       *g = {(*g)[0] + n[0], (*g)[1] + n[1], (*g)[2] + n[2]};
       *h += dot(n, p);
-      const double len = length(n);
-      if (len == 0) continue;
-      const Vec3 unit{n[0] / len, n[1] / len, n[2] / len};
-      m += Quadric::plane(unit, -dot(unit, p), 0.25 * len * len);  // area^2
-      area += 0.5 * len;
+      // The plane quadric of unit normal n/|n| weighted by area^2 = |n|^2 / 4 is the plain
+      // outer product of n: no normalisation needed.
+      m += Quadric::plane(n, -dot(n, p), 0.25);
+      area += 0.5 * length(n);
     }
   }
   *memoryless = Quadric{};

@@ -34,9 +34,21 @@ struct BuildOptions {
   // the edge as they are now, each weighted by its area squared over the star's area. It
   // lowers the RMS error of coarse LODs; 0 turns it off. See bench/RESULTS.md.
   double memoryless_weight = 10.0;
+  // Full mode: snap the optimum to the best of its 8 surrounding grid points by quadric error
+  // rather than to the nearest one.
+  bool snap_search = true;
   // Called now and then with the fraction of work done, for progress bars.
   std::function<void(double)> progress;
 };
+
+// The quality options above, off: plain area-weighted QEM, for speed (see bench/RESULTS.md).
+inline BuildOptions fast_build_options() {
+  BuildOptions o;
+  o.preserve_volume = false;
+  o.memoryless_weight = 0;
+  o.snap_search = false;
+  return o;
+}
 
 struct BuildStats {
   uint32_t collapses = 0;
