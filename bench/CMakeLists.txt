@@ -1,0 +1,30 @@
+# pm_bench_simplify: the simplification benchmark (bench/RESULTS.md). meshoptimizer, OpenMesh and
+# CGAL are benchmark-only dependencies: they are found here and nowhere else.
+find_package(meshoptimizer REQUIRED)
+find_package(OpenMesh REQUIRED)
+find_package(CGAL REQUIRED)
+# CGAL's Garland-Heckbert policies solve their 4x4 systems with Eigen.
+find_package(Eigen3 3.1 REQUIRED)
+include(CGAL_Eigen3_support)
+if(NOT TARGET CGAL::Eigen3_support)
+  message(FATAL_ERROR "bench needs Eigen 3 (libeigen3-dev) for CGAL's Garland-Heckbert policies")
+endif()
+
+add_executable(pm_bench_simplify
+  bench_simplify.cpp
+  heap_counter.cpp
+  metro.cpp
+  metro_self_test.cpp
+  simplifier.cpp
+  simplify_cgal.cpp
+  simplify_meshopt.cpp
+  simplify_openmesh.cpp
+  simplify_pmstream.cpp
+  triangle_grid.cpp)
+target_link_libraries(pm_bench_simplify PRIVATE
+  pm_common
+  meshoptimizer::meshoptimizer
+  OpenMeshTools
+  CGAL::CGAL
+  CGAL::Eigen3_support
+  nlohmann_json::nlohmann_json)
