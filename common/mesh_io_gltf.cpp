@@ -214,7 +214,17 @@ class GltfReader {
       return Status::unsupported(where + ": remote buffer URI '" + uri + "' is not supported");
     }
     const std::string decoded = percent_decode(uri);
-    const std::filesystem::path file = std::filesystem::path(base_dir_) / decoded;
+    // A buffer must sit beside the glTF file or below it: a relative path without "..", so a
+    // model file (on a server, say) cannot make us read arbitrary files.
+    const std::filesystem::path relative(decoded);
+    bool escapes = relative.is_absolute() || relative.has_root_name() || decoded.empty() ||
+                   decoded.find('\0') != std::string::npos;
+    for (const auto& part : relative) escapes = escapes || part == "..";
+    if (escapes) {
+      return Status::parse_error(where + ": buffer URI '" + uri +
+                                 "' must be a relative path inside the glTF file's folder");
+    }
+    const std::filesystem::path file = std::filesystem::path(base_dir_) / relative;
     Result<std::string> bytes = read_file(file.string());
     if (!bytes) return bytes.status().with_context(where + " file '" + file.string() + "'");
     owned_.push_back(std::move(bytes).value());

@@ -300,6 +300,29 @@ TEST(MeshIoTest, ReadsGlbWithNodeTransforms) {
   EXPECT_EQ(r->indices, (std::vector<uint32_t>{0, 1, 2, 3, 5, 4}));
 }
 
+TEST(MeshIoTest, GltfBufferUrisCannotLeaveTheFilesFolder) {
+  TempDir dir;
+  Bytes bin;
+  const float pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  for (float f : pos) bin.put(f);
+  dir.write("inside.bin", bin.str());
+  const std::string body = R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
+    "bufferViews":[{"buffer":0,"byteLength":36}],)";
+  for (const std::string uri : {"../inside.bin", "/etc/passwd", "sub/../../inside.bin",
+                                "%2E%2E/inside.bin"}) {
+    const Result<Mesh> r = read_mesh(dir.write(
+        "t.gltf", R"({"asset":{"version":"2.0"},)" + body + R"("buffers":[{"byteLength":36,"uri":")" +
+                      uri + R"("}]})"));
+    ASSERT_FALSE(r.is_ok()) << uri;
+    EXPECT_NE(r.status().message().find("relative path"), std::string::npos) << r.status().message();
+  }
+  const Result<Mesh> ok = read_mesh(dir.write(
+      "t.gltf", R"({"asset":{"version":"2.0"},)" + body +
+                    R"("buffers":[{"byteLength":36,"uri":"inside.bin"}]})"));
+  EXPECT_TRUE(ok.is_ok()) << ok.status().message();
+}
+
 TEST(MeshIoTest, ReadsGltfWithDataUriAndExternalBuffer) {
   TempDir dir;
   // Buffer: three float VEC3 corners, fan mode without indices, and a stride of 16.
