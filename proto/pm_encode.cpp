@@ -1,8 +1,13 @@
 // The .pm encoder (proto/PROTOCOL.md). Kept apart from the decoders so clients do not link it.
 #include <algorithm>
 #include <cassert>
+#include <string>
+#include <utility>
 
+#include "common/checksum.h"
+#include "common/pm_renumber.h"
 #include "proto/byte_writer.h"
+#include "proto/draco_base.h"
 #include "proto/pm_file.h"
 #include "proto/pm_format.h"
 
@@ -44,6 +49,18 @@ void write_base_raw(ByteWriter& w, const QuantizedMesh& base) {
   end_chunk(w, start);
 }
 
+// `draco` is a bitstream that decodes to exactly `base` (the caller checked).
+void write_base_draco(ByteWriter& w, const QuantizedMesh& base, const std::vector<uint8_t>& draco) {
+  const size_t start = begin_chunk(w, kChunkBase);
+  w.reserve_more(kBasePrefixSize + draco.size() + kChunkCrcSize);
+  w.write_u8(kBaseEncodingDraco);
+  w.write_zeros(3);
+  w.write_u32(base.vertex_count());
+  w.write_u32(base.face_count());
+  w.write_bytes(draco.data(), draco.size());
+  end_chunk(w, start);
+}
+
 // Writes vsplits [first, first + count) as one VSPL chunk with raw records.
 void write_batch_raw(ByteWriter& w, const ProgressiveMesh& pm, uint32_t first, uint32_t count,
                      uint32_t faces_after) {
@@ -72,6 +89,66 @@ void write_batch_raw(ByteWriter& w, const ProgressiveMesh& pm, uint32_t first, u
   end_chunk(w, start);
 }
 
+// Draco-encodes base and decodes the result, as a client will.
+Status draco_round_trip(const ProgressiveMesh& pm, const EncodeOptions& options,
+                        std::vector<uint8_t>* bytes, QuantizedMesh* decoded) {
+  const int bits = pm.quantizer.bits;
+  PM_ASSIGN_OR_RETURN(*bytes, encode_base_draco(pm.base, bits, options.draco_compression_level));
+  PM_ASSIGN_OR_RETURN(*decoded, decode_base_draco(bytes->data(), bytes->size(), bits,
+                                                  pm.base_vertices(), pm.base_faces()));
+  return Status::ok();
+}
+
+// encode_pm with the BASE chunk given: Draco bytes that decode to pm.base, or empty for raw.
+std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_checksum,
+                                  const EncodeOptions& options, const std::vector<uint8_t>& draco,
+                                  EncodeReport* report) {
+  assert(validate_pm(pm).is_ok());
+#ifndef NDEBUG
+  if (!draco.empty()) {
+    auto decoded = decode_base_draco(draco.data(), draco.size(), pm.quantizer.bits,
+                                     pm.base_vertices(), pm.base_faces());
+    assert(decoded.is_ok() && decoded->positions == pm.base.positions &&
+           decoded->indices == pm.base.indices);
+  }
+#endif
+  const std::vector<uint32_t> batches = plan_batches(uint32_t(pm.vsplits.size()), options);
+  const PmHeader header = make_header(pm, finest_checksum, uint32_t(batches.size()));
+
+  const size_t base_bytes =
+      draco.empty() ? pm.base.positions.size() * 4 + pm.base.indices.size() * 4 : draco.size();
+  std::vector<uint8_t> out;
+  out.reserve(kPmSignature.size() + 4 * kChunkOverhead + kHeadPayloadSize + kBasePrefixSize +
+              base_bytes + batches.size() * (kChunkOverhead + kVsplPrefixSize) +
+              pm.vsplits.size() * kRawVsplitSize);
+  out.assign(kPmSignature.begin(), kPmSignature.end());
+  ByteWriter w(&out);
+  write_head(w, header);
+  const size_t base_start = w.size();
+  if (draco.empty()) {
+    write_base_raw(w, pm.base);
+  } else {
+    write_base_draco(w, pm.base, draco);
+  }
+  if (report != nullptr) {
+    report->base_encoding = draco.empty() ? BaseEncoding::kRaw : BaseEncoding::kDraco;
+    report->base_chunk_bytes = w.size() - base_start;
+  }
+
+  uint32_t first = 0;
+  uint32_t faces = pm.base_faces();
+  for (uint32_t count : batches) {
+    for (uint32_t i = first; i < first + count; ++i) faces += pm.vsplits[i].face_count();
+    write_batch_raw(w, pm, first, count, faces);
+    first += count;
+  }
+
+  // DONE has an empty payload in 1.0.
+  end_chunk(w, begin_chunk(w, kChunkDone));
+  if (report != nullptr) report->total_bytes = out.size();
+  return out;
+}
+
 }  // namespace
 
 std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options) {
@@ -87,33 +164,57 @@ std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& o
   return sizes;
 }
 
-std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
-                               const EncodeOptions& options) {
-  assert(validate_pm(pm).is_ok());
-  const std::vector<uint32_t> batches = plan_batches(uint32_t(pm.vsplits.size()), options);
-  const PmHeader header = make_header(pm, finest_checksum, uint32_t(batches.size()));
-
-  std::vector<uint8_t> out;
-  out.reserve(kPmSignature.size() + 4 * kChunkOverhead + kHeadPayloadSize + kBasePrefixSize +
-              pm.base.positions.size() * 4 + pm.base.indices.size() * 4 +
-              batches.size() * (kChunkOverhead + kVsplPrefixSize) +
-              pm.vsplits.size() * kRawVsplitSize);
-  out.assign(kPmSignature.begin(), kPmSignature.end());
-  ByteWriter w(&out);
-  write_head(w, header);
-  write_base_raw(w, pm.base);
-
-  uint32_t first = 0;
-  uint32_t faces = pm.base_faces();
-  for (uint32_t count : batches) {
-    for (uint32_t i = first; i < first + count; ++i) faces += pm.vsplits[i].face_count();
-    write_batch_raw(w, pm, first, count, faces);
-    first += count;
+Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOptions& options) {
+  EncodedBase out;
+  if (options.base_encoding == BaseEncoding::kRaw) return out;
+  if (options.base_encoding != BaseEncoding::kDraco) {
+    return Status::invalid_argument("unknown base encoding " +
+                                    std::to_string(int(options.base_encoding)));
   }
-
-  // DONE has an empty payload in 1.0.
-  end_chunk(w, begin_chunk(w, kChunkDone));
+  QuantizedMesh decoded;
+  PM_RETURN_IF_ERROR(draco_round_trip(pm, options, &out.bytes, &decoded)
+                         .with_context("Draco base mesh round trip"));
+  // Draco's decoded order becomes the PM's, so the bitstream needs no mapping table.
+  const Status renumbered = renumber_base_to_match(pm, decoded);
+  if (!renumbered.is_ok()) {
+    return Status::internal("the Draco-decoded base does not match the PM's base: " +
+                            renumbered.message());
+  }
+  out.encoding = BaseEncoding::kDraco;
   return out;
+}
+
+std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
+                               const EncodeOptions& options, EncodeReport* report) {
+  return write_stream(pm, finest_checksum, options, {}, report);
+}
+
+std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
+                               const EncodeOptions& options, const EncodedBase& base,
+                               EncodeReport* report) {
+  assert(base.encoding == BaseEncoding::kRaw || !base.bytes.empty());
+  return write_stream(pm, finest_checksum, options,
+                      base.encoding == BaseEncoding::kDraco ? base.bytes : std::vector<uint8_t>{},
+                      report);
+}
+
+Result<std::vector<uint8_t>> encode_pm_file(ProgressiveMesh pm, const EncodeOptions& options,
+                                            ProgressiveMesh* prepared, uint32_t* finest_checksum,
+                                            EncodeReport* report) {
+  if (options.first_batch < 1 || options.growth < 1 || options.max_batch < 1) {
+    return Status::invalid_argument("batch sizes must be >= 1");
+  }
+  PM_RETURN_IF_ERROR(validate_pm(pm));
+  PM_ASSIGN_OR_RETURN(const EncodedBase base, prepare_for_encoding(pm, options));
+  // After the renumbering: the checksum covers vertex and face order.
+  Result<uint32_t> checksum = finest_lod_checksum(pm);
+  if (!checksum.is_ok()) {
+    return Status::invalid_argument("the PM does not reconstruct: " + checksum.status().message());
+  }
+  std::vector<uint8_t> bytes = encode_pm(pm, *checksum, options, base, report);
+  if (finest_checksum != nullptr) *finest_checksum = *checksum;
+  if (prepared != nullptr) *prepared = std::move(pm);
+  return bytes;
 }
 
 }  // namespace pm

@@ -10,6 +10,7 @@
 
 #include "common/crc32c.h"
 #include "proto/byte_reader.h"
+#include "proto/draco_base.h"
 
 namespace pm {
 namespace {
@@ -237,22 +238,38 @@ Status PmStreamDecoder::on_base(const uint8_t* payload, size_t size, uint64_t of
                            std::to_string(h.base_vertices) + " and " +
                            std::to_string(h.base_faces));
   }
-  if (encoding != kBaseEncodingRaw) {
-    return Status::unsupported("base mesh encoding " + std::to_string(encoding) +
-                               " is not supported by this decoder (it supports 0 = raw)");
-  }
-  // Both arrays must fill the payload exactly; checked before allocating either.
-  const uint64_t need = uint64_t(vertices) * kRawVertexSize + uint64_t(faces) * kRawFaceSize;
-  if (need != r.remaining()) {
-    return Status::corrupt("base mesh of " + std::to_string(vertices) + " vertices and " +
-                           std::to_string(faces) + " faces needs " + std::to_string(need) +
-                           " bytes of arrays, the payload has " + std::to_string(r.remaining()));
-  }
+  const uint64_t raw_size = uint64_t(vertices) * kRawVertexSize + uint64_t(faces) * kRawFaceSize;
   QuantizedMesh base;
-  base.positions.resize(size_t(vertices) * 3);
-  base.indices.resize(size_t(faces) * 3);
-  for (int32_t& p : base.positions) PM_RETURN_IF_ERROR(r.read_i32(&p, "position"));
-  for (uint32_t& i : base.indices) PM_RETURN_IF_ERROR(r.read_u32(&i, "index"));
+  if (encoding == kBaseEncodingRaw) {
+    // Both arrays must fill the payload exactly; checked before allocating either.
+    if (raw_size != r.remaining()) {
+      return Status::corrupt("base mesh of " + std::to_string(vertices) + " vertices and " +
+                             std::to_string(faces) + " faces needs " + std::to_string(raw_size) +
+                             " bytes of arrays, the payload has " + std::to_string(r.remaining()));
+    }
+    base.positions.resize(size_t(vertices) * 3);
+    base.indices.resize(size_t(faces) * 3);
+    for (int32_t& p : base.positions) PM_RETURN_IF_ERROR(r.read_i32(&p, "position"));
+    for (uint32_t& i : base.indices) PM_RETURN_IF_ERROR(r.read_u32(&i, "index"));
+  } else if (encoding == kBaseEncodingDraco) {
+    // A few Draco bytes can stand for a huge mesh, so the counts are capped by what a raw BASE
+    // under the same payload limit could hold: the memory Draco needs stays proportional.
+    if (raw_size > options_.max_chunk_payload) {
+      return Status::corrupt("Draco base mesh of " + std::to_string(vertices) + " vertices and " +
+                             std::to_string(faces) + " faces is larger than a " +
+                             std::to_string(options_.max_chunk_payload) +
+                             "-byte raw base could hold");
+    }
+    // The chunk CRC was checked before this point, so damaged bytes never reach Draco; only a
+    // peer that writes a valid CRC over crafted bytes can, and decode_base_draco checks Draco's
+    // counts before and after (see proto/draco_base.h for what that does not cover).
+    PM_ASSIGN_OR_RETURN(
+        base, decode_base_draco(r.current(), r.remaining(), h.quantizer.bits, vertices, faces));
+  } else {
+    return Status::unsupported("base mesh encoding " + std::to_string(encoding) +
+                               " is not supported by this decoder (it supports 0 = raw, "
+                               "1 = Draco)");
+  }
   PM_RETURN_IF_ERROR(check_base_mesh(base, h));
   faces_ = faces;
   events_.emplace_back(std::move(base));

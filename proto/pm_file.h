@@ -14,11 +14,17 @@
 #include "common/mesh.h"
 #include "common/pm.h"
 #include "common/status.h"
+#include "proto/draco_base.h"
 #include "proto/pm_format.h"
 
 namespace pm {
 
 // --- Encoding --------------------------------------------------------------------------------
+
+enum class BaseEncoding : uint8_t {
+  kRaw = kBaseEncodingRaw,
+  kDraco = kBaseEncodingDraco,  // about 1/12 of raw at compression level 7 (proto/draco_base.h)
+};
 
 struct EncodeOptions {
   // Batch sizes (vsplit records per VSPL chunk): first_batch, then each batch `growth` times
@@ -27,18 +33,64 @@ struct EncodeOptions {
   uint32_t first_batch = 64;
   uint32_t growth = 2;
   uint32_t max_batch = 4096;
+  // How the BASE chunk is encoded, applied by prepare_for_encoding and encode_pm_file (Draco
+  // renumbers the base, so the PM must be renumbered to follow it before the checksum).
+  BaseEncoding base_encoding = BaseEncoding::kDraco;
+  int draco_compression_level = kDefaultDracoCompressionLevel;  // 0-10, as draco_encoder -cl
 };
 
 // The batch sizes encode_pm uses for vsplit_count records (empty when vsplit_count is 0).
 std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options);
 
-// Encodes pm as a complete stream: signature, HEAD, BASE (raw), VSPL batches (raw), DONE.
+// The encoded mesh of a BASE chunk, as prepare_for_encoding made it for a PM's base.
+struct EncodedBase {
+  BaseEncoding encoding = BaseEncoding::kRaw;
+  std::vector<uint8_t> bytes;  // the Draco bitstream; empty for raw (written from pm.base)
+};
+
+// What encode_pm wrote.
+struct EncodeReport {
+  BaseEncoding base_encoding = BaseEncoding::kRaw;
+  uint64_t base_chunk_bytes = 0;  // whole BASE chunk, framing included
+  uint64_t total_bytes = 0;
+};
+
+// Server flow, step 1 (right after build_progressive_mesh, before the checksum). For Draco:
+// encodes pm's base, decodes the bitstream as a client will, and renumbers pm
+// (common/pm_renumber.h) so that its base is exactly the decoded one; returns the bitstream,
+// which encode_pm must then write as it is (Draco's order is not stable: encoding the
+// renumbered base again would renumber it again). For raw: nothing to do.
+// The finest-LOD checksum depends on the numbering: compute it (finest_lod_checksum) after this.
+// Fails, leaving pm unchanged, on a bad option, if Draco cannot encode the base (e.g. it has no
+// face), or if the decoded base does not match pm's (kInternal: Draco dropped, merged or flipped
+// something).
+Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOptions& options = {});
+
+// Encodes pm as a complete stream: signature, HEAD, BASE, VSPL batches (raw), DONE.
 // `finest_checksum` goes into the header as is; it must be mesh_checksum() of the finest LOD,
 // which the caller computes with finest_lod_checksum() (common/checksum.h) because that needs
 // the PM to be applied, which the builder has usually done already.
+// BASE is `base`, which must come from prepare_for_encoding(pm) for this very pm (a Draco
+// bitstream that decodes to exactly pm.base; asserted in debug builds). Without `base`, BASE is
+// raw whatever options.base_encoding says (a Draco BASE needs the renumbering first).
+// `report` (may be null) says what was written.
 // Precondition: validate_pm(pm) is ok (asserted in debug builds); options fields >= 1.
 std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
-                               const EncodeOptions& options = {});
+                               const EncodeOptions& options = {}, EncodeReport* report = nullptr);
+std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
+                               const EncodeOptions& options, const EncodedBase& base,
+                               EncodeReport* report = nullptr);
+
+// The whole server flow in one call: prepare_for_encoding, finest_lod_checksum (after the
+// renumbering), validate_pm, encode_pm. `pm` is taken by value because it is renumbered;
+// `prepared` (may be null) receives the renumbered PM, which is what a client decodes, and
+// `finest_checksum` and `report` (may be null) what went into the stream. Fails as
+// prepare_for_encoding does, or with kInvalidArgument if the PM does not reconstruct or is not
+// valid for the format.
+Result<std::vector<uint8_t>> encode_pm_file(ProgressiveMesh pm, const EncodeOptions& options = {},
+                                            ProgressiveMesh* prepared = nullptr,
+                                            uint32_t* finest_checksum = nullptr,
+                                            EncodeReport* report = nullptr);
 
 // --- Decoding --------------------------------------------------------------------------------
 

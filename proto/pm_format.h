@@ -66,7 +66,7 @@ inline constexpr uint32_t kDefaultMaxChunkPayload = 64u << 20;
 // Payload encodings. New ids may be added in a minor version; a decoder refuses an id it does
 // not know with kUnsupported (a server only sends encodings the client said it supports).
 inline constexpr uint8_t kBaseEncodingRaw = 0;
-inline constexpr uint8_t kBaseEncodingDraco = 1;  // reserved for the codec work
+inline constexpr uint8_t kBaseEncodingDraco = 1;  // Draco 2.2 bitstream, proto/draco_base.h
 inline constexpr uint8_t kVsplitEncodingRaw = 0;
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits

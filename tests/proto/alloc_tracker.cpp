@@ -24,3 +24,12 @@ void* operator new(size_t size) {
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, size_t) noexcept { std::free(p); }
+// Draco allocates with new (std::nothrow) and frees with plain delete; under ASan the nothrow
+// form would otherwise come from the sanitizer and mismatch the free() above.
+void* operator new(size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return ::operator new(size);
+  } catch (const std::bad_alloc&) {
+    return nullptr;
+  }
+}

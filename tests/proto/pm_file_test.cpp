@@ -639,8 +639,10 @@ TEST(PmFileTest, RejectsBadBaseMesh) {
   expect_patched_error(c, p + kBasePrefixSize + 4, 1u << 10, kC,
                        "vertex 0 coordinate 1 is 1024, outside [0, 1023]");
   expect_patched_error(c, p + 4, 5, kC, "base mesh has 5 vertices and 4 faces, HEAD says 4 and 4");
-  expect_patched_error(c, p + 0, 1, StatusCode::kUnsupported,
-                       "base mesh encoding 1 is not supported by this decoder");
+  expect_patched_error(c, p + 0, 2, StatusCode::kUnsupported,
+                       "base mesh encoding 2 is not supported by this decoder");
+  // Encoding 1 (Draco) over raw arrays: refused before Draco sees them.
+  expect_patched_error(c, p + 0, 1, kC, "not a Draco bitstream");
 }
 
 TEST(PmFileTest, RejectsInconsistentHeader) {
