@@ -425,9 +425,10 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
   rec.vs_position = {pos_[3 * vs], pos_[3 * vs + 1], pos_[3 * vs + 2]};
   rec.vt_position = {pos_[3 * vt], pos_[3 * vt + 1], pos_[3 * vt + 2]};
   rec.cost = float(cost);
-  const double mean_sq = opt_.metric == QuadricMetric::kAreaAverage
-                             ? cost
-                             : (merged.weight > 0 ? cost / merged.weight : 0);
+  // The model-unit estimate comes from the accumulated quadric alone (the area-weighted mean
+  // squared distance to the original planes), not from the planning terms added to the cost.
+  const double accumulated = merged.evaluate(point(target));
+  const double mean_sq = merged.weight > 0 ? accumulated / merged.weight : 0;
   rec.error_model = float(std::sqrt(mean_sq) * quantizer_.step);
   collapses_.push_back(rec);
 

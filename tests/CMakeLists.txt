@@ -14,3 +14,11 @@ endfunction()
 
 pm_add_test_suite(common_tests common pm_common)
 pm_add_test_suite(proto_tests proto pm_proto pm_common)
+
+# --- tools (pmstream-build, pmstream-client) -------------------------------------------------
+# tools_tests runs the real executables (paths below) and unit-tests their in-process parts.
+pm_add_test_suite(tools_tests tools pm_precompute pm_client_cli pm_proto pm_common)
+target_compile_definitions(tools_tests PRIVATE
+  PM_BUILD_EXE="$<TARGET_FILE:pmstream-build>"
+  PM_CLIENT_EXE="$<TARGET_FILE:pmstream-client>")
+add_dependencies(tools_tests pmstream-build pmstream-client)

@@ -1,0 +1,177 @@
+// pmstream-client decode: .pm file -> mesh file of one LOD.
+#include <cinttypes>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "client/cli/cli_common.h"
+#include "client/cli/commands.h"
+#include "client/cli/lod_select.h"
+#include "client/cli/pm_reader.h"
+#include "common/checksum.h"
+#include "common/lod_mesh.h"
+#include "common/mesh_io.h"
+#include "common/quantize.h"
+
+namespace pm::cli {
+namespace {
+
+constexpr const char* kCommand = "decode";
+
+const char* kDecodeUsage =
+    "Usage: pmstream-client decode MODEL.pm [--faces N | --vertices N | --error E] -o OUT\n"
+    "\n"
+    "Rebuilds one level of detail of a progressive mesh and writes it as binary PLY (.ply) or\n"
+    "OBJ (.obj), with positions in model units.\n"
+    "\n"
+    "  --faces N      the finest LOD with at most N faces\n"
+    "  --vertices N   the finest LOD with at most N vertices\n"
+    "  --error E      the coarsest LOD (fewest vertex splits) whose error estimate, in model\n"
+    "                 units (RMS distance, see 'info'), is at most E\n"
+    "  (none)         the full mesh; its checksum is verified against the file header\n"
+    "  -o, --output OUT.ply|OUT.obj   output file (required)\n"
+    "  -h, --help     this text\n"
+    "\n"
+    "If even the base mesh has more faces or vertices than asked for, the base mesh is written\n"
+    "and a warning printed. A file cut off at a chunk boundary after the base mesh decodes as\n"
+    "far as it goes (with a warning); any other damage is an error.\n"
+    "Exit status: 0 success, 1 input or output error, 2 usage error, 3 internal error.\n";
+
+struct DecodeArgs {
+  std::string input;
+  std::string output;
+  LodTarget target;
+};
+
+// Returns 0 to go on, or the exit code (help printed, usage error).
+int parse(const std::vector<std::string>& args, DecodeArgs* out) {
+  ArgCursor cur(args);
+  int targets = 0;
+  while (cur.next()) {
+    const std::string& name = cur.name();
+    if (name == "-h" || name == "--help") {
+      std::fputs(kDecodeUsage, stdout);
+      return -1;
+    }
+    if (name == "-o" || name == "--output") {
+      Result<std::string> v = cur.value();
+      if (!v) return usage_error(kCommand, v.status().message());
+      out->output = *v;
+    } else if (name == "--faces" || name == "--vertices") {
+      Result<std::string> v = cur.value();
+      if (!v) return usage_error(kCommand, v.status().message());
+      Result<uint64_t> n = parse_count(name, *v);
+      if (!n) return usage_error(kCommand, n.status().message());
+      out->target.kind =
+          name == "--faces" ? LodTarget::Kind::kMaxFaces : LodTarget::Kind::kMaxVertices;
+      out->target.count = *n;
+      ++targets;
+    } else if (name == "--error") {
+      Result<std::string> v = cur.value();
+      if (!v) return usage_error(kCommand, v.status().message());
+      Result<double> e = parse_non_negative(name, *v);
+      if (!e) return usage_error(kCommand, e.status().message());
+      out->target.kind = LodTarget::Kind::kMaxError;
+      out->target.error = *e;
+      ++targets;
+    } else if (cur.is_option()) {
+      return usage_error(kCommand, "unknown option '" + name + "'");
+    } else if (!out->input.empty()) {
+      return usage_error(kCommand,
+                         "more than one input file ('" + out->input + "' and '" + name + "')");
+    } else {
+      out->input = name;
+    }
+  }
+  if (out->input.empty()) return usage_error(kCommand, "no .pm file given");
+  if (out->output.empty()) return usage_error(kCommand, "no output file given (use -o OUT.ply)");
+  if (targets > 1) {
+    return usage_error(kCommand, "give at most one of --faces, --vertices and --error");
+  }
+  const std::string ext = file_extension(out->output);
+  if (ext != ".ply" && ext != ".obj") {
+    return usage_error(kCommand, out->output + ": output must end in .ply or .obj");
+  }
+  return 0;
+}
+
+const char* target_text(const LodTarget& t) {
+  switch (t.kind) {
+    case LodTarget::Kind::kMaxFaces:
+      return "faces";
+    case LodTarget::Kind::kMaxVertices:
+      return "vertices";
+    default:
+      return "error";
+  }
+}
+
+}  // namespace
+
+int run_decode(const std::vector<std::string>& args) {
+  DecodeArgs a;
+  if (const int rc = parse(args, &a); rc != 0) return rc < 0 ? kExitOk : rc;
+
+  Result<PmFile> file = read_pm_file(a.input);
+  if (!file) return fail(kCommand, file.status());
+  const PmFile& f = *file;
+  const ProgressiveMesh& pm = f.pm;
+  if (!f.complete) {
+    std::fprintf(stderr,
+                 "%s %s: warning: %s is a partial stream (%zu of %u vertex splits, no DONE "
+                 "chunk); decoding what is there\n",
+                 kProgram, kCommand, a.input.c_str(), pm.vsplits.size(), f.header.vsplit_count);
+  }
+
+  const LodChoice choice = choose_lod(pm, a.target);
+  if (!choice.satisfied) {
+    if (a.target.kind == LodTarget::Kind::kMaxError) {
+      std::fprintf(stderr,
+                   "%s %s: warning: no LOD in %s has error <= %g; writing the finest one there "
+                   "is (error %g)\n",
+                   kProgram, kCommand, a.input.c_str(), a.target.error,
+                   lod_error_model(pm, choice.vsplits));
+    } else {
+      std::fprintf(stderr,
+                   "%s %s: warning: the base mesh of %s already has more than %" PRIu64
+                   " %s; writing the base mesh\n",
+                   kProgram, kCommand, a.input.c_str(), a.target.count, target_text(a.target));
+    }
+  }
+
+  // Apply the splits one by one so that a bad one is reported by its index.
+  LodMesh lod;
+  if (Status s = lod.reset(pm.base); !s) {
+    return fail(kCommand, s.with_context(a.input + ": base mesh"));
+  }
+  for (size_t i = 0; i < choice.vsplits; ++i) {
+    if (Status s = lod.refine(pm.vsplits[i]); !s) {
+      return fail(kCommand, s.with_context(a.input + ": vertex split " + std::to_string(i)));
+    }
+  }
+  const QuantizedMesh grid = lod.to_mesh();
+
+  // Only the finest LOD has a checksum in the header; it proves the whole stream rebuilt.
+  const bool finest = f.complete && choice.vsplits == f.header.vsplit_count;
+  if (finest) {
+    const uint32_t got = mesh_checksum(grid);
+    if (got != f.header.finest_checksum) {
+      char msg[160];
+      std::snprintf(msg, sizeof(msg),
+                    "checksum mismatch: the rebuilt finest LOD has 0x%08x, the header says "
+                    "0x%08x",
+                    unsigned(got), unsigned(f.header.finest_checksum));
+      return fail(kCommand, Status::corrupt(msg).with_context(a.input));
+    }
+  }
+
+  const Mesh mesh = dequantize(grid, pm.quantizer);
+  if (Status s = write_mesh(a.output, mesh); !s) return fail(kCommand, s);
+  std::printf("%s: %u vertices, %u faces (%zu of %zu vertex splits%s), error %.6g model units%s\n",
+              a.output.c_str(), mesh.vertex_count(), mesh.face_count(), choice.vsplits,
+              pm.vsplits.size(), f.complete ? "" : " received", lod_error_model(pm, choice.vsplits),
+              finest ? ", checksum ok" : "");
+  return kExitOk;
+}
+
+}  // namespace pm::cli

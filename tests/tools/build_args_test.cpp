@@ -1,0 +1,66 @@
+#include "server/precompute/build_args.h"
+
+#include <gtest/gtest.h>
+
+namespace pm {
+namespace {
+
+TEST(BuildArgsTest, DefaultsMatchTheDocs) {
+  Result<BuildArgs> a = parse_build_args({"in.ply", "-o", "out.pm"});
+  ASSERT_TRUE(a) << a.status().message();
+  EXPECT_EQ(a->precompute.input, "in.ply");
+  EXPECT_EQ(a->precompute.output, "out.pm");
+  EXPECT_EQ(a->precompute.bits, 14);
+  EXPECT_EQ(a->precompute.build.base_faces, 0u);
+  EXPECT_EQ(a->precompute.build.metric, QuadricMetric::kArea);
+  EXPECT_EQ(a->precompute.build.mode, CollapseMode::kFull);
+  EXPECT_FALSE(a->json);
+  EXPECT_FALSE(a->quiet);
+}
+
+TEST(BuildArgsTest, ParsesEveryOptionInBothForms) {
+  Result<BuildArgs> a =
+      parse_build_args({"--output=out.pm", "--bits=24", "--base-faces", "50", "--metric", "average",
+                        "--mode=half", "--json", "--quiet", "in.obj"});
+  ASSERT_TRUE(a) << a.status().message();
+  EXPECT_EQ(a->precompute.output, "out.pm");
+  EXPECT_EQ(a->precompute.bits, 24);
+  EXPECT_EQ(a->precompute.build.base_faces, 50u);
+  EXPECT_EQ(a->precompute.build.metric, QuadricMetric::kAreaAverage);
+  EXPECT_EQ(a->precompute.build.mode, CollapseMode::kHalfEdge);
+  EXPECT_TRUE(a->json);
+  EXPECT_TRUE(a->quiet);
+}
+
+TEST(BuildArgsTest, HelpWinsOverEverythingElse) {
+  Result<BuildArgs> a = parse_build_args({"--bits", "99", "--help"});
+  // --bits 99 is rejected before --help is seen; --help first is always fine.
+  EXPECT_FALSE(a);
+  Result<BuildArgs> b = parse_build_args({"--help", "--bits", "99"});
+  ASSERT_TRUE(b);
+  EXPECT_TRUE(b->help);
+}
+
+TEST(BuildArgsTest, RejectsBadValuesWithAMessage) {
+  const std::vector<std::vector<std::string>> cases = {
+      {"in.ply", "-o", "o.pm", "--bits", "30"},
+      {"in.ply", "-o", "o.pm", "--bits", "+9"},
+      {"in.ply", "-o", "o.pm", "--bits", ""},
+      {"in.ply", "-o", "o.pm", "--metric", "x"},
+      {"in.ply", "-o", "o.pm", "--mode"},
+      {"in.ply", "-o", "o.pm", "--json=1"},
+      {"in.ply"},
+      {"in.ply", "-o", "in.ply"},
+  };
+  for (const auto& args : cases) {
+    Result<BuildArgs> a = parse_build_args(args);
+    EXPECT_FALSE(a) << ::testing::PrintToString(args);
+    if (!a) {
+      EXPECT_EQ(a.status().code(), StatusCode::kInvalidArgument);
+      EXPECT_FALSE(a.status().message().empty());
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pm
