@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The pmstream test command: installs missing packages, builds Release into build/ and runs
-# every test, then builds with AddressSanitizer + UBSan into build-asan/ and runs them again.
-# Usage: scripts/test.sh [--no-asan]
+# every test, then builds with AddressSanitizer + UBSan into build-asan/ and runs them again,
+# then fuzzes the .pm decoder and the mesh parsers for a bounded time (scripts/fuzz.sh).
+# Usage: scripts/test.sh [--no-asan] [--no-fuzz]
 # Environment: PMSTREAM_TEST_MESHES (the real-mesh corpus; defaults to ../shared/meshes beside
 # the repository when that folder exists, else corpus tests skip), PM_JOBS (default 2).
 set -uo pipefail
@@ -10,9 +11,11 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 jobs=${PM_JOBS:-2}
 asan=1
+fuzz=1
 for arg in "$@"; do
   case "$arg" in
     --no-asan) asan=0 ;;
+    --no-fuzz) fuzz=0 ;;
     -h|--help) sed -n '2,6s/^# \{0,1\}//p' "$0"; exit 0 ;;
     *) echo "test.sh: unknown argument '$arg'" >&2; exit 2 ;;
   esac
@@ -68,6 +71,16 @@ echo "PMSTREAM_TEST_MESHES=${PMSTREAM_TEST_MESHES:-(unset: corpus tests skip)}"
 run_stage release "$root/build" -DCMAKE_BUILD_TYPE=Release -DPM_SANITIZE=OFF
 if [ "$asan" = 1 ]; then
   run_stage asan "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPM_SANITIZE=ON
+fi
+if [ "$fuzz" = 1 ]; then
+  t0=$(date +%s)
+  echo "=== fuzz: scripts/fuzz.sh 60"
+  if "$root/scripts/fuzz.sh" 60; then
+    results+=("fuzz: ok, no findings ($(elapsed "$t0"))")
+  else
+    results+=("fuzz: FAILED ($(elapsed "$t0"))")
+    failed=1
+  fi
 fi
 
 echo
