@@ -23,6 +23,7 @@ function(pm_add_fuzzer name source)
   target_link_libraries(${name} PRIVATE ${ARGN})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 endfunction()
 
 pm_add_fuzzer(pm_decode_fuzzer pm_decode_fuzzer.cpp pm_proto pm_common)

@@ -27,6 +27,7 @@
 #include "common/mesh_io_internal.h"
 #include "common/pm_builder.h"
 #include "common/quantize.h"
+#include "pm_test_util.h"
 #include "proto/pm_file.h"
 
 namespace pm {
@@ -74,27 +75,6 @@ bool read_mesh_accepts(const Mesh& m) {
   return true;
 }
 
-// Oriented triangles as position triples, each rotated to its smallest rotation, sorted, like
-// tests/pm_test_util.h: equal keys mean the same mesh up to vertex and face order.
-std::vector<std::array<int32_t, 9>> triangle_keys(const QuantizedMesh& m) {
-  std::vector<std::array<int32_t, 9>> keys;
-  keys.reserve(m.face_count());
-  for (uint32_t f = 0; f < m.face_count(); ++f) {
-    std::array<int32_t, 9> best{};
-    for (int r = 0; r < 3; ++r) {
-      std::array<int32_t, 9> k;
-      for (int j = 0; j < 3; ++j) {
-        const uint32_t v = m.indices[3 * f + (r + j) % 3];
-        for (int a = 0; a < 3; ++a) k[3 * j + a] = m.positions[3 * v + a];
-      }
-      if (r == 0 || k < best) best = k;
-    }
-    keys.push_back(best);
-  }
-  std::sort(keys.begin(), keys.end());
-  return keys;
-}
-
 void check_clean(const Mesh& in, const Mesh& out, const CleanReport& r) {
   if (!is_oriented_manifold(out.indices.data(), out.face_count(), out.vertex_count())) {
     fail("clean_mesh returned a mesh that is not an oriented manifold");
@@ -131,7 +111,7 @@ void build_and_reconstruct(const Mesh& cleaned, uint8_t control) {
   }
   s = lod.validate();
   if (!s.is_ok()) fail("validate after the full reconstruction:", s);
-  if (triangle_keys(lod.to_mesh()) != triangle_keys(grid)) {
+  if (test::triangle_keys(lod.to_mesh()) != test::triangle_keys(grid)) {
     fail("the finest LOD is not the quantized input");
   }
 
