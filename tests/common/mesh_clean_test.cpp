@@ -368,7 +368,7 @@ TEST(MeshCleanTest, RandomSoupsAlwaysEndManifold) {
   EXPECT_GT(cleaned, 2000);
 }
 
-// Expected clean-up of corpus meshes, from /work/shared/meshes/README.md.
+// Expected clean-up of corpus meshes, from the shared mesh folder's README.md.
 struct CorpusExpectation {
   const char* file;
   int unreferenced;  // -1: not checked
