@@ -28,3 +28,7 @@ target_link_libraries(pm_bench_simplify PRIVATE
   CGAL::CGAL
   CGAL::Eigen3_support
   nlohmann_json::nlohmann_json)
+
+# pm_vsplit_stats: entropy of the vertex-split fields of a built PM (codec design numbers).
+add_executable(pm_vsplit_stats vsplit_stats.cpp)
+target_link_libraries(pm_vsplit_stats PRIVATE pm_common)
