@@ -32,6 +32,8 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0}
 start=$(date +%s)
 results=()
 failed=0
+total_passed=0
+total_failed=0
 
 elapsed() { local s=$(( $(date +%s) - $1 )); printf '%dm%02ds' $((s / 60)) $((s % 60)); }
 
@@ -51,7 +53,19 @@ run_stage() {
   fi
   echo "=== $name: ctest"
   log="$dir/ctest-summary.log"
-  if (cd "$dir" && ctest --output-on-failure -j"$jobs" --no-tests=error) 2>&1 | tee "$log"; then
+  local ok=0
+  (cd "$dir" && ctest --output-on-failure -j"$jobs" --no-tests=error) 2>&1 | tee "$log" && ok=1
+  # ctest's "N% tests passed, F tests failed out of T": add this stage to the totals.
+  local line
+  line=$(grep -E 'tests passed, [0-9]+ tests? failed out of [0-9]+' "$log" | tail -1)
+  if [ -n "$line" ]; then
+    local f t
+    f=$(echo "$line" | sed -E 's/.*passed, ([0-9]+) tests? failed out of ([0-9]+).*/\1/')
+    t=$(echo "$line" | sed -E 's/.*failed out of ([0-9]+).*/\1/')
+    total_passed=$((total_passed + t - f))
+    total_failed=$((total_failed + f))
+  fi
+  if [ "$ok" = 1 ]; then
     summary=$(grep -E 'tests passed' "$log" | tail -1)
     results+=("$name: ok, ${summary:-tests passed} ($(elapsed "$t0"))")
   else
@@ -90,4 +104,6 @@ if [ "$failed" = 0 ]; then
 else
   echo "test.sh: FAILED in $(elapsed "$start")"
 fi
+# The closing line: test cases of every ctest stage together.
+echo "tests: $total_passed passed, $total_failed failed"
 exit "$failed"
