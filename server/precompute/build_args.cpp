@@ -40,6 +40,9 @@ std::string build_usage() {
          "  --base-encoding draco|raw\n"
          "                        how the base mesh is stored: Draco-compressed (default) or raw\n"
          "  --json                print the statistics as one JSON object instead of the summary\n"
+         "  --fast                plain quadric simplification, about 2x faster to build; the\n"
+         "                        default adds volume preservation, a memoryless error term and\n"
+         "                        a grid search, for 5-15 % lower error (bench/RESULTS.md)\n"
          "  --quiet               no progress bar and no summary (errors and --json still print)\n"
          "  -h, --help            this text\n"
          "\n"
@@ -129,6 +132,13 @@ Result<BuildArgs> parse_build_args(const std::vector<std::string>& args) {
         return Status::invalid_argument("--base-encoding must be 'draco' or 'raw' (got '" + value +
                                         "')");
       }
+    } else if (name == "--fast") {
+      // Plain area-weighted QEM: the quality terms off, metric and mode as chosen.
+      PM_RETURN_IF_ERROR(no_value());
+      const BuildOptions fast = fast_build_options();
+      out.precompute.build.preserve_volume = fast.preserve_volume;
+      out.precompute.build.memoryless_weight = fast.memoryless_weight;
+      out.precompute.build.snap_search = fast.snap_search;
     } else if (name == "--json") {
       PM_RETURN_IF_ERROR(no_value());
       out.json = true;

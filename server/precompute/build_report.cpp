@@ -122,6 +122,7 @@ nlohmann::json build_report_json(const BuildArgs& args, const PrecomputeReport& 
         {"base_faces", o.build.base_faces},
         {"metric", metric_name(o.build.metric)},
         {"mode", mode_name(o.build.mode)},
+        {"fast", o.build.memoryless_weight == 0 && !o.build.preserve_volume && !o.build.snap_search},
         {"base_encoding", encoding_name(o.encode.base_encoding)}}},
       {"quantization_step", r.quantizer.step},
       {"base_vertices", r.base_vertices},

@@ -32,6 +32,22 @@ TEST(BuildArgsTest, ParsesEveryOptionInBothForms) {
   EXPECT_TRUE(a->quiet);
 }
 
+TEST(BuildArgsTest, FastTurnsOffTheQualityTermsOnly) {
+  Result<BuildArgs> a = parse_build_args({"in.ply", "-o", "out.pm", "--metric", "average", "--fast"});
+  ASSERT_TRUE(a) << a.status().message();
+  const BuildOptions& b = a->precompute.build;
+  EXPECT_FALSE(b.preserve_volume);
+  EXPECT_EQ(b.memoryless_weight, 0.0);
+  EXPECT_FALSE(b.snap_search);
+  EXPECT_EQ(b.metric, QuadricMetric::kAreaAverage);  // kept
+  Result<BuildArgs> d = parse_build_args({"in.ply", "-o", "out.pm"});
+  ASSERT_TRUE(d);
+  EXPECT_TRUE(d->precompute.build.preserve_volume);
+  EXPECT_GT(d->precompute.build.memoryless_weight, 0.0);
+  EXPECT_TRUE(d->precompute.build.snap_search);
+  EXPECT_FALSE(parse_build_args({"in.ply", "-o", "out.pm", "--fast=1"}));
+}
+
 TEST(BuildArgsTest, HelpWinsOverEverythingElse) {
   Result<BuildArgs> a = parse_build_args({"--bits", "99", "--help"});
   // --bits 99 is rejected before --help is seen; --help first is always fine.
