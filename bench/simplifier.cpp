@@ -1,6 +1,18 @@
 #include "bench/simplifier.h"
 
+#include <string>
+
 namespace pm {
+
+void note_early_stops(SimplifyResult& r) {
+  for (size_t i = 0; i < r.targets.size() && i < r.levels.size(); ++i) {
+    if (r.levels[i].face_count() > r.targets[i]) {
+      r.note += (r.note.empty() ? "" : "; ") + std::string("stopped early: ") +
+                std::to_string(r.levels[i].face_count()) + " faces for target " +
+                std::to_string(r.targets[i]);
+    }
+  }
+}
 
 Mesh compact_mesh(const float* positions, size_t vertex_count, const uint32_t* indices,
                   size_t index_count) {

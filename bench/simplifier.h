@@ -58,6 +58,9 @@ SimplifyResult simplify_pmstream(const QuantizedMesh& mesh, const Quantizer& qua
                                  const std::string& tool_name);
 
 // Copies the vertices that `indices` uses out of `positions` and renumbers them.
+// Notes every level that stopped above its target ("stopped early: F faces for target T").
+void note_early_stops(SimplifyResult& r);
+
 Mesh compact_mesh(const float* positions, size_t vertex_count, const uint32_t* indices,
                   size_t index_count);
 

@@ -149,13 +149,7 @@ SimplifyResult simplify_cgal(const Mesh& mesh, const std::vector<uint32_t>& targ
   r.seconds = t.median_seconds;
   r.cpu_seconds = t.median_cpu_seconds;
   r.runs = t.runs;
-  for (size_t i = 0; i < targets.size(); ++i) {
-    if (r.levels[i].face_count() > targets[i]) {
-      r.note += (r.note.empty() ? "" : "; ") + std::string("stopped early: ") +
-                std::to_string(r.levels[i].face_count()) + " faces for target " +
-                std::to_string(targets[i]);
-    }
-  }
+  note_early_stops(r);
   return r;
 }
 

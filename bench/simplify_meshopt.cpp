@@ -48,11 +48,8 @@ SimplifyResult simplify_meshopt(const Mesh& mesh, const std::vector<uint32_t>& t
       r.runs = t.runs;
     }
     r.levels[i] = compact_mesh(mesh.positions.data(), mesh.vertex_count(), out.data(), count);
-    if (count / 3 > targets[i]) {
-      r.note += (r.note.empty() ? "" : "; ") + std::string("stopped early: ") +
-                std::to_string(count / 3) + " faces for target " + std::to_string(targets[i]);
-    }
   }
+  note_early_stops(r);
   return r;
 }
 
