@@ -9,7 +9,8 @@ packages=(build-essential cmake pkg-config libboost-dev libdraco-dev draco nlohm
           # the fuzzer and the sanitizer build
           clang libclang-rt-14-dev)
 # libeigen3-dev: bench/CMakeLists.txt needs it for CGAL's Garland-Heckbert policies.
-bench=(libmeshoptimizer-dev libopenmesh-dev libcgal-dev libeigen3-dev)
+# nginx, wrk, python3: bench/server_bench.py (the streaming server against nginx + wrk).
+bench=(libmeshoptimizer-dev libopenmesh-dev libcgal-dev libeigen3-dev nginx wrk python3)
 
 for arg in "$@"; do
   case "$arg" in
