@@ -15,6 +15,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(draco REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED)  # TLS (wss, https) in the streaming server
 
 # Warnings and sanitizers travel with this interface target, not global flags.
 add_library(pm_options INTERFACE)

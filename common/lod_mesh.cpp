@@ -18,6 +18,33 @@ namespace pm {
 
 namespace {
 std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_string(v); }
+
+// collect_fan (corner_table.h) in one walk: the same corners in the same order for an open fan
+// (from its start), and for a closed fan the same cycle starting at c. The walk is a chain of
+// dependent loads, which is what refine() waits for; collect_fan walks a closed fan twice.
+// `out` is replaced. At most `limit` corners are visited.
+bool collect_fan_once(const uint32_t* opposite, uint32_t c, std::vector<uint32_t>& out,
+                      uint32_t limit) {
+  out.clear();
+  uint32_t cur = c;
+  for (uint32_t i = 0; i < limit; ++i) {
+    out.push_back(cur);
+    cur = turn_next(opposite, cur);
+    if (cur == c) return true;
+    if (cur == kInvalidIndex) break;
+  }
+  // Open (or over the limit): the corners before c go in front, in turn_next order.
+  const size_t after = out.size();
+  for (cur = turn_prev(opposite, c); cur != kInvalidIndex && out.size() < limit;
+       cur = turn_prev(opposite, cur)) {
+    out.push_back(cur);
+  }
+  if (out.size() > after) {
+    std::reverse(out.begin() + std::ptrdiff_t(after), out.end());
+    std::rotate(out.begin(), out.begin() + std::ptrdiff_t(after), out.end());
+  }
+  return false;
+}
 }  // namespace
 
 void LodMesh::link(uint32_t a, uint32_t b) {
@@ -85,7 +112,7 @@ Status LodMesh::refine(const VertexSplit& s) {
   // The fan of vs, in turn_next order, and the faces next to the wings.
   std::vector<uint32_t>& fan = scratch_;
   fan.clear();
-  const bool closed = collect_fan(opposite_.data(), vertex_corner_[vs], fan, face_count() + 1);
+  const bool closed = collect_fan_once(opposite_.data(), vertex_corner_[vs], fan, face_count() + 1);
   const size_t n = fan.size();
   size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
   for (size_t i = 0; i < n; ++i) {
@@ -111,20 +138,23 @@ Status LodMesh::refine(const VertexSplit& s) {
     if ((!glued_l || !glued_r) && closed) return bad("wings do not bound a run of faces");
     first = glued_l ? i_prev_l : 0;
     const size_t last = glued_r ? i_next_r : n - 1;
-    t_count = (last + n - first) % n + 1;
+    t_count = last >= first ? last - first + 1 : last + n - first + 1;
   }
+  // Fan position of the k-th corner of the run (k < t_count <= n), without a division.
+  auto run_at = [&](size_t k) { return first + k < n ? first + k : first + k - n; };
   const uint32_t t_first = glued_l ? fan[first] : kInvalidIndex;
-  const uint32_t t_last = glued_r ? fan[(first + t_count - 1) % n] : kInvalidIndex;
+  const uint32_t t_last = glued_r ? fan[run_at(t_count - 1)] : kInvalidIndex;
   const uint32_t s_left = (vl != kInvalidIndex && i_next_l != n) ? fan[i_next_l] : kInvalidIndex;
   const uint32_t s_right = (vr != kInvalidIndex && i_prev_r != n) ? fan[i_prev_r] : kInvalidIndex;
   for (size_t k = 0; k < t_count; ++k) {
-    const uint32_t c = fan[(first + k) % n];
+    const uint32_t c = fan[run_at(k)];
     if (c == s_left || c == s_right) return bad("the run of faces crosses a wing");
   }
 
   const uint32_t vt = nv;
-  for (size_t k = 0; k < t_count; ++k) corners_[fan[(first + k) % n]] = vt;
-  positions_.insert(positions_.end(), s.vt_position.begin(), s.vt_position.end());
+  for (size_t k = 0; k < t_count; ++k) corners_[fan[run_at(k)]] = vt;
+  // push_back, not range insert: this runs millions of times a second.
+  for (int a = 0; a < 3; ++a) positions_.push_back(s.vt_position[a]);
   const Int3 before{positions_[3 * vs], positions_[3 * vs + 1], positions_[3 * vs + 2]};
   vs_before_.push_back(before);
   std::copy(s.vs_position.begin(), s.vs_position.end(), positions_.begin() + 3 * vs);
@@ -132,13 +162,17 @@ Status LodMesh::refine(const VertexSplit& s) {
   uint32_t fl = kInvalidIndex, fr = kInvalidIndex;
   if (vl != kInvalidIndex) {
     fl = uint32_t(corners_.size());
-    corners_.insert(corners_.end(), {vs, vt, vl});
-    opposite_.insert(opposite_.end(), 3, kInvalidIndex);
+    corners_.push_back(vs);
+    corners_.push_back(vt);
+    corners_.push_back(vl);
+    for (int k = 0; k < 3; ++k) opposite_.push_back(kInvalidIndex);
   }
   if (vr != kInvalidIndex) {
     fr = uint32_t(corners_.size());
-    corners_.insert(corners_.end(), {vt, vs, vr});
-    opposite_.insert(opposite_.end(), 3, kInvalidIndex);
+    corners_.push_back(vt);
+    corners_.push_back(vs);
+    corners_.push_back(vr);
+    for (int k = 0; k < 3; ++k) opposite_.push_back(kInvalidIndex);
   }
   if (fl != kInvalidIndex) {
     // fl = (vs, vt, vl): edge vt-vl meets the first moved face, edge vl-vs the face left of it.
@@ -169,6 +203,8 @@ Status LodMesh::coarsen(const VertexSplit& s) {
 
   // Every corner of vt outside the removed faces goes back to vs.
   std::vector<uint32_t>& fan = scratch_;
+  // collect_fan, not collect_fan_once: which corner vs keeps below depends on the order, and
+  // the vsplit codec sees it through corners_around().
   fan.clear();
   collect_fan(opposite_.data(), vertex_corner_[vt], fan, face_count() + 1);
   for (uint32_t c : fan) {
@@ -209,6 +245,14 @@ Status LodMesh::coarsen(const VertexSplit& s) {
   vs_before_.pop_back();
   std::copy(p.begin(), p.end(), positions_.begin() + 3 * vs);
   return Status::ok();
+}
+
+void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
+  positions_.reserve(size_t(vertices) * 3);
+  vertex_corner_.reserve(vertices);
+  vs_before_.reserve(vertices > base_vertices_ ? vertices - base_vertices_ : 0);
+  corners_.reserve(size_t(faces) * 3);
+  opposite_.reserve(size_t(faces) * 3);
 }
 
 void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {

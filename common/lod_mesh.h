@@ -37,6 +37,34 @@ class LodMesh {
 
   QuantizedMesh to_mesh() const { return {positions_, corners_}; }
 
+  // Reserves room for a mesh of up to `vertices` vertices and `faces` faces, so that refining
+  // up to that size does not reallocate (optional; a hint, not a limit).
+  void reserve(uint32_t vertices, uint32_t faces);
+
+  // Memory hints for applying a run of splits (they change nothing; any v is allowed): call
+  // prefetch_vertex(vs) some splits ahead, then prefetch_fan(vs) a few splits ahead, so that
+  // the fan walk of refine() finds its first face in cache.
+  void prefetch_vertex(uint32_t v) const {
+    if (v < vertex_corner_.size()) {
+      __builtin_prefetch(&vertex_corner_[v]);
+      __builtin_prefetch(&positions_[3 * size_t(v)]);
+    }
+  }
+  void prefetch_fan(uint32_t v) const {
+    if (v >= vertex_corner_.size()) return;
+    const uint32_t c = vertex_corner_[v];
+    if (c < corners_.size()) {
+      __builtin_prefetch(&corners_[c - c % 3]);
+      __builtin_prefetch(&opposite_[c - c % 3]);
+    }
+  }
+
+  // The corners around vs before the last successful refine() (its whole fan, in turn_next
+  // order from the fan start, or from some corner of a closed fan; the moved corners now hold
+  // vt), or around vt before the last successful coarsen() (the removed faces included).
+  // Scratch: valid until the next call that changes the mesh.
+  const std::vector<uint32_t>& last_fan() const { return scratch_; }
+
   // Replaces `out` with the corners of vertex v (one per incident face), in fan order.
   void corners_around(uint32_t v, std::vector<uint32_t>& out) const;
 

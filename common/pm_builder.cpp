@@ -142,6 +142,14 @@ class Builder {
   std::vector<Collapse> collapses_;
   std::vector<uint32_t> stamp_;
   uint32_t stamp_id_ = 0;
+  // Independent rounds: the round that last locked each vertex (a collapsed vertex and its
+  // neighbours), the edges popped while locked (re-costed when the round ends), and counts.
+  std::vector<uint32_t> locked_;
+  uint32_t round_ = 1;
+  uint32_t round_collapses_ = 0;
+  std::vector<uint32_t> deferred_;
+  float deferred_cost_ = INFINITY;  // cheapest edge put aside in this round
+  void end_round();
   uint32_t live_faces_ = 0;
   // Scratch fans, reused so the collapse loop does not allocate.
   std::vector<uint32_t> fan_a_, fan_b_;
@@ -217,7 +225,8 @@ Candidate Builder::best_candidate(uint32_t c) const {
   Vec3 g{0, 0, 0};
   double h = 0;
   const bool full = opt_.mode == CollapseMode::kFull;
-  if (full && (opt_.preserve_volume || opt_.memoryless_weight > 0)) {
+  const bool segment = opt_.mode == CollapseMode::kSegment;
+  if ((full || segment) && (opt_.preserve_volume || opt_.memoryless_weight > 0)) {
     Quadric memoryless;
     star_terms(a, b, &memoryless, &g, &h);
     const double weight = q.weight;  // the memoryless term adds error, not area
@@ -244,6 +253,14 @@ Candidate Builder::best_candidate(uint32_t c) const {
   best.target = pa;
   best.keep_a = true;
   consider(pb, false);
+  if (opt_.mode == CollapseMode::kSegment) {
+    for (int j = 1; j < kSegmentSteps; ++j) {
+      Int3 t;
+      for (int k = 0; k < 3; ++k) t[k] = segment_point(pa[k], pb[k], j);
+      consider(t, true);
+    }
+    return best;
+  }
   if (!full) return best;
   const Vec3 xa = point(pa), xb = point(pb);
   const Vec3 mid{(xa[0] + xb[0]) / 2, (xa[1] + xb[1]) / 2, (xa[2] + xb[2]) / 2};
@@ -495,19 +512,62 @@ void Builder::recost_around(uint32_t v) {
   if (!closed) touch(next_corner(start));
 }
 
+// Ends a round of independent collapses: its locks lapse and the edges it put aside come back.
+void Builder::end_round() {
+  ++round_;
+  round_collapses_ = 0;
+  deferred_cost_ = INFINITY;
+  for (uint32_t c : deferred_) {
+    if (corners_[c] == kInvalidIndex) continue;  // its face was collapsed since
+    const uint32_t k = canonical(c);
+    if (!heap_.contains(k)) recost(k);
+  }
+  deferred_.clear();
+}
+
 void Builder::run(BuildStats* stats) {
   const double total = double(nf_);
   double next_report = 0.01;
+  const bool rounds = opt_.independent_rounds;
+  if (rounds) locked_.assign(nv_, 0);
   for (;;) {
     uint32_t sweep_collapses = 0;
-    while (!heap_.empty() && live_faces_ > opt_.base_faces) {
+    while (live_faces_ > opt_.base_faces) {
+      if (heap_.empty()) {
+        if (deferred_.empty()) break;
+        end_round();
+        continue;
+      }
       const uint32_t c = heap_.top();
+      const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
+      // In a round, an edge next to a collapse of the same round waits for the next round.
+      if (rounds && (locked_[a] == round_ || locked_[b] == round_)) {
+        deferred_cost_ = std::min(deferred_cost_, heap_.top_cost());
+        heap_.remove(c);
+        deferred_.push_back(c);
+        continue;
+      }
+      if (rounds && !deferred_.empty() && heap_.top_cost() > opt_.round_cost_ratio * deferred_cost_) {
+        end_round();
+        continue;
+      }
       // The plan is recomputed rather than stored: it is deterministic and cheap, and storing
       // it per corner would cost 16 bytes a corner of memory traffic.
       const Candidate plan = best_candidate(c);
       if (is_legal(c, plan.keep_a, plan.target, stats)) {
+        const uint32_t vs = plan.keep_a ? a : b;
         collapse(c, plan.keep_a, plan.target, plan.cost);
         ++sweep_collapses;
+        if (rounds) {
+          // collapse() left the fan of vs in fan_a_: lock vs and its ring for this round.
+          locked_[vs] = round_;
+          for (uint32_t k : fan_a_) {
+            locked_[corners_[next_corner(k)]] = round_;
+            locked_[corners_[prev_corner(k)]] = round_;
+          }
+          const double live = double(nv_ - collapses_.size());
+          if (++round_collapses_ >= std::max(1.0, opt_.round_fraction * live)) end_round();
+        }
         if (opt_.progress && 1.0 - live_faces_ / total >= next_report) {
           opt_.progress(1.0 - live_faces_ / total);
           next_report += 0.01;
@@ -534,6 +594,7 @@ void Builder::run(BuildStats* stats) {
       }
     }
     if (stats) stats->collapses += sweep_collapses;
+    if (rounds) end_round();
     if (sweep_collapses == 0 || live_faces_ <= opt_.base_faces) break;
     recost_all();
     if (heap_.empty()) break;

@@ -20,7 +20,19 @@ enum class QuadricMetric {
 enum class CollapseMode {
   kFull,      // the merged vertex moves to the optimal (quadric-minimising) grid point
   kHalfEdge,  // the merged vertex stays at one endpoint (cheaper to encode)
+  // The merged vertex at the best of the 17 grid points round(a + j (b - a) / 16), j = 0..16,
+  // on the edge: the coded encoding then needs j (about 3 bits) instead of a free point's
+  // offset from the edge (about 18 bits a split on bunny, docs/codec-notes.md).
+  kSegment,
 };
+
+// The grid point of kSegment placement j (0..16) on the edge from a to b, per coordinate:
+// floor((16 a + j (b - a) + 8) / 16). The same point from b with 16 - j. PROTOCOL.md 5.5
+// inverts it.
+inline int32_t segment_point(int32_t a, int32_t b, int j) {
+  return int32_t((16 * int64_t(a) + j * (int64_t(b) - a) + 8) >> 4);
+}
+inline constexpr int kSegmentSteps = 16;
 
 struct BuildOptions {
   QuadricMetric metric = QuadricMetric::kArea;
@@ -37,6 +49,16 @@ struct BuildOptions {
   // Full mode: snap the optimum to the best of its 8 surrounding grid points by quadric error
   // rather than to the nearest one.
   bool snap_search = true;
+  // Collapse in rounds of independent edges (no endpoint of one next to an endpoint of another
+  // in the round), as Pajarola & Rossignac's compressed progressive meshes do: the splits of a
+  // round commute, so a coder can send them in vertex order and code vs as a marking (about 4
+  // bits instead of log2 V). Each round takes the cheapest such collapses, up to
+  // round_fraction of the vertices, and ends early once the cheapest edge left costs more than
+  // round_cost_ratio times the cheapest edge it had to put aside (so a round never trades a
+  // cheap collapse for an expensive one). False: the strict greedy order.
+  bool independent_rounds = true;
+  double round_fraction = 0.125;
+  double round_cost_ratio = 2.0;
   // Called now and then with the fraction of work done, for progress bars.
   std::function<void(double)> progress;
 };

@@ -1,5 +1,6 @@
 // The .pm encoder (proto/PROTOCOL.md). Kept apart from the decoders so clients do not link it.
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <string>
 #include <utility>
@@ -10,6 +11,8 @@
 #include "proto/draco_base.h"
 #include "proto/pm_file.h"
 #include "proto/pm_format.h"
+#include "proto/split_rounds.h"
+#include "proto/vsplit_encoder.h"
 
 namespace pm {
 namespace {
@@ -61,21 +64,28 @@ void write_base_draco(ByteWriter& w, const QuantizedMesh& base, const std::vecto
   end_chunk(w, start);
 }
 
-// Writes vsplits [first, first + count) as one VSPL chunk with raw records.
-void write_batch_raw(ByteWriter& w, const ProgressiveMesh& pm, uint32_t first, uint32_t count,
-                     uint32_t faces_after) {
+// Writes vsplits [first, first + count) as one VSPL chunk: with `coded` records if not null
+// (the coded payload after the prefix), else raw.
+void write_batch(ByteWriter& w, const ProgressiveMesh& pm, uint32_t first, uint32_t count,
+                 uint32_t faces_after, const std::vector<uint8_t>* coded) {
   assert(count > 0);
   const VertexSplit& last = pm.vsplits[first + count - 1];
   const size_t start = begin_chunk(w, kChunkVspl);
-  w.reserve_more(kVsplPrefixSize + size_t(count) * kRawVsplitSize + kChunkCrcSize);
+  w.reserve_more(kVsplPrefixSize + (coded ? coded->size() : size_t(count) * kRawVsplitSize) +
+                 kChunkCrcSize);
   w.write_u32(first);
   w.write_u32(count);
   w.write_u32(pm.base_vertices() + first + count);
   w.write_u32(faces_after);
   w.write_f32(last.error);
   w.write_f32(last.error_model);
-  w.write_u8(kVsplitEncodingRaw);
+  w.write_u8(coded ? kVsplitEncodingCoded : kVsplitEncodingRaw);
   w.write_zeros(3);
+  if (coded != nullptr) {
+    w.write_bytes(coded->data(), coded->size());
+    end_chunk(w, start);
+    return;
+  }
   for (uint32_t i = first; i < first + count; ++i) {
     const VertexSplit& s = pm.vsplits[i];
     w.write_u32(s.vs);
@@ -132,15 +142,37 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
   }
   if (report != nullptr) {
     report->base_encoding = draco.empty() ? BaseEncoding::kRaw : BaseEncoding::kDraco;
+    report->coded_batches = 0;
     report->base_chunk_bytes = w.size() - base_start;
   }
 
+  // Coded batches track the mesh; a PM whose splits do not apply is written raw from there on.
+  VsplitEncoder coder;
+  bool coding = options.vsplit_encoding == VsplitEncoding::kCoded && coder.reset(pm.base).is_ok();
+  coder.measure_field_bits(report != nullptr);
+  std::vector<uint8_t> coded;
   uint32_t first = 0;
   uint32_t faces = pm.base_faces();
+  float error = pm.base_error, error_model = pm.base_error_model;
+  const size_t vsplit_start = w.size();
   for (uint32_t count : batches) {
     for (uint32_t i = first; i < first + count; ++i) faces += pm.vsplits[i].face_count();
-    write_batch_raw(w, pm, first, count, faces);
+    coded.clear();
+    if (coding) coding = coder.encode_batch(pm.vsplits, first, count, error, error_model, &coded).is_ok();
+    // Raw when coding is off or failed, or when it would not be smaller.
+    const bool use_coded = coding && !coded.empty();
+    write_batch(w, pm, first, count, faces, use_coded ? &coded : nullptr);
+    if (report != nullptr) report->coded_batches += use_coded;
+    error = pm.vsplits[first + count - 1].error;
+    error_model = pm.vsplits[first + count - 1].error_model;
     first += count;
+  }
+  if (report != nullptr) {
+    report->vsplit_chunk_bytes = w.size() - vsplit_start;
+    report->vs_bits = coder.field_bits().vs;
+    report->wing_bits = coder.field_bits().wings;
+    report->position_bits = coder.field_bits().positions;
+    report->error_bits = coder.field_bits().errors;
   }
 
   // DONE has an empty payload in 1.0.
@@ -150,6 +182,16 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
 }
 
 }  // namespace
+
+void round_errors_for_coding(ProgressiveMesh& pm) {
+  // Truncating the bit pattern keeps the order of non-negative floats, so the errors stay
+  // non-increasing along the sequence.
+  auto round = [](float& x) { x = std::bit_cast<float>(std::bit_cast<uint32_t>(x) & kCodedErrorMask); };
+  for (VertexSplit& s : pm.vsplits) {
+    round(s.error);
+    round(s.error_model);
+  }
+}
 
 std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options) {
   assert(options.first_batch >= 1 && options.growth >= 1 && options.max_batch >= 1);
@@ -166,7 +208,17 @@ std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& o
 
 Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOptions& options) {
   EncodedBase out;
-  if (options.base_encoding == BaseEncoding::kRaw) return out;
+  // Coded records: errors to 8 significant bits, and each round of independent splits in vs
+  // order (a PM whose splits do not apply is left in its order; it is written raw anyway).
+  const auto prepare_vsplits = [&] {
+    if (options.vsplit_encoding != VsplitEncoding::kCoded) return;
+    round_errors_for_coding(pm);
+    (void)order_rounds_by_vs(pm);
+  };
+  if (options.base_encoding == BaseEncoding::kRaw) {
+    prepare_vsplits();
+    return out;
+  }
   if (options.base_encoding != BaseEncoding::kDraco) {
     return Status::invalid_argument("unknown base encoding " +
                                     std::to_string(int(options.base_encoding)));
@@ -181,6 +233,7 @@ Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOption
                             renumbered.message());
   }
   out.encoding = BaseEncoding::kDraco;
+  prepare_vsplits();
   return out;
 }
 

@@ -272,6 +272,11 @@ Status PmStreamDecoder::on_base(const uint8_t* payload, size_t size, uint64_t of
   }
   PM_RETURN_IF_ERROR(check_base_mesh(base, h));
   faces_ = faces;
+  last_error_ = h.base_error;
+  last_error_model_ = h.base_error_model;
+  // A base that is not a manifold is the client's error to report (LodMesh::reset); here it
+  // only makes later coded batches undecodable.
+  (void)vsplit_decoder_.reset(base);
   events_.emplace_back(std::move(base));
   stage_ = Stage::kBatches;
   return Status::ok();
@@ -309,28 +314,37 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
                            ", expected " +
                            std::to_string(uint64_t(h.base_vertices) + vsplits_ + count));
   }
-  if (encoding != kVsplitEncodingRaw) {
-    return Status::unsupported("vsplit encoding " + std::to_string(encoding) +
-                               " is not supported by this decoder (it supports 0 = raw)");
-  }
-  if (uint64_t(count) * kRawVsplitSize != r.remaining()) {
-    return Status::corrupt(std::to_string(count) + " raw vsplits need " +
-                           std::to_string(uint64_t(count) * kRawVsplitSize) +
-                           " bytes of records, the payload has " + std::to_string(r.remaining()));
-  }
-  b.vsplits.resize(count);
   uint64_t faces = faces_;
-  for (uint32_t k = 0; k < count; ++k) {
-    VertexSplit& s = b.vsplits[k];
-    PM_RETURN_IF_ERROR(r.read_u32(&s.vs, "vs"));
-    PM_RETURN_IF_ERROR(r.read_u32(&s.vl, "vl"));
-    PM_RETURN_IF_ERROR(r.read_u32(&s.vr, "vr"));
-    for (int32_t& p : s.vs_position) PM_RETURN_IF_ERROR(r.read_i32(&p, "vs position"));
-    for (int32_t& p : s.vt_position) PM_RETURN_IF_ERROR(r.read_i32(&p, "vt position"));
-    PM_RETURN_IF_ERROR(r.read_f32(&s.error, "error"));
-    PM_RETURN_IF_ERROR(r.read_f32(&s.error_model, "model error"));
-    PM_RETURN_IF_ERROR(check_vsplit(s, vsplits_ + k, h));
-    faces += s.face_count();
+  if (encoding == kVsplitEncodingRaw) {
+    if (uint64_t(count) * kRawVsplitSize != r.remaining()) {
+      return Status::corrupt(std::to_string(count) + " raw vsplits need " +
+                             std::to_string(uint64_t(count) * kRawVsplitSize) +
+                             " bytes of records, the payload has " + std::to_string(r.remaining()));
+    }
+    b.vsplits.resize(count);
+    for (uint32_t k = 0; k < count; ++k) {
+      VertexSplit& s = b.vsplits[k];
+      PM_RETURN_IF_ERROR(r.read_u32(&s.vs, "vs"));
+      PM_RETURN_IF_ERROR(r.read_u32(&s.vl, "vl"));
+      PM_RETURN_IF_ERROR(r.read_u32(&s.vr, "vr"));
+      for (int32_t& p : s.vs_position) PM_RETURN_IF_ERROR(r.read_i32(&p, "vs position"));
+      for (int32_t& p : s.vt_position) PM_RETURN_IF_ERROR(r.read_i32(&p, "vt position"));
+      PM_RETURN_IF_ERROR(r.read_f32(&s.error, "error"));
+      PM_RETURN_IF_ERROR(r.read_f32(&s.error_model, "model error"));
+      PM_RETURN_IF_ERROR(check_vsplit(s, vsplits_ + k, h));
+      faces += s.face_count();
+    }
+    // Kept in step for later coded batches; a failure only matters if one comes.
+    if (vsplit_decoder_.usable()) (void)vsplit_decoder_.apply_raw(b.vsplits);
+  } else if (encoding == kVsplitEncodingCoded) {
+    PM_RETURN_IF_ERROR(vsplit_decoder_.decode_batch(r.current(), r.remaining(), r.offset(),
+                                                    vsplits_, count, h, last_error_,
+                                                    last_error_model_, &b.vsplits));
+    for (const VertexSplit& s : b.vsplits) faces += s.face_count();
+  } else {
+    return Status::unsupported("vsplit encoding " + std::to_string(encoding) +
+                               " is not supported by this decoder (it supports 0 = raw, "
+                               "1 = coded)");
   }
   if (faces != b.faces_after || faces > h.full_faces) {
     return Status::corrupt("face count after the batch is " + std::to_string(b.faces_after) +
@@ -353,6 +367,8 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
   vsplits_ += count;
   ++batches_;
   faces_ = faces;
+  last_error_ = b.error_after;
+  last_error_model_ = b.error_model_after;
   events_.emplace_back(std::move(b));
   return Status::ok();
 }

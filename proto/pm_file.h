@@ -16,6 +16,7 @@
 #include "common/status.h"
 #include "proto/draco_base.h"
 #include "proto/pm_format.h"
+#include "proto/vsplit_decoder.h"
 
 namespace pm {
 
@@ -26,21 +27,38 @@ enum class BaseEncoding : uint8_t {
   kDraco = kBaseEncodingDraco,  // about 1/12 of raw at compression level 7 (proto/draco_base.h)
 };
 
+enum class VsplitEncoding : uint8_t {
+  kRaw = kVsplitEncodingRaw,      // 44 bytes a record
+  kCoded = kVsplitEncodingCoded,  // range-coded against the current mesh (PROTOCOL.md 3.6)
+};
+
 struct EncodeOptions {
   // Batch sizes (vsplit records per VSPL chunk): first_batch, then each batch `growth` times
   // the previous one, capped at max_batch. Small first batches give a client fast first
   // progress; large later ones cut framing overhead. All must be >= 1.
-  uint32_t first_batch = 64;
+  uint32_t first_batch = 16;
   uint32_t growth = 2;
-  uint32_t max_batch = 4096;
+  uint32_t max_batch = 1024;  // coded: about 7 KB a batch (full collapses, 14 bits)
   // How the BASE chunk is encoded, applied by prepare_for_encoding and encode_pm_file (Draco
   // renumbers the base, so the PM must be renumbered to follow it before the checksum).
   BaseEncoding base_encoding = BaseEncoding::kDraco;
   int draco_compression_level = kDefaultDracoCompressionLevel;  // 0-10, as draco_encoder -cl
+  // How VSPL records are encoded. Coded batches need a PM whose splits apply to its base
+  // (LodMesh::refine); from the first split that does not, and for any batch that would come
+  // out larger coded than raw, encode_pm writes raw. For coded, prepare_for_encoding also
+  // rounds the errors to 8 significant bits and orders each round of independent splits by vs
+  // (both before the checksum), which is what makes the coding compact.
+  VsplitEncoding vsplit_encoding = VsplitEncoding::kCoded;
 };
 
 // The batch sizes encode_pm uses for vsplit_count records (empty when vsplit_count is 0).
 std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options);
+
+// Errors kept to 8 significant bits (sign, exponent and 7 mantissa bits of the float: 0.8 %
+// relative precision), which the coded encoding stores in about a bit a record.
+inline constexpr uint32_t kCodedErrorMask = 0xFFFF0000u;
+// Rounds every split's error and error_model that way (prepare_for_encoding does it for coded).
+void round_errors_for_coding(ProgressiveMesh& pm);
 
 // The encoded mesh of a BASE chunk, as prepare_for_encoding made it for a PM's base.
 struct EncodedBase {
@@ -52,6 +70,10 @@ struct EncodedBase {
 struct EncodeReport {
   BaseEncoding base_encoding = BaseEncoding::kRaw;
   uint64_t base_chunk_bytes = 0;  // whole BASE chunk, framing included
+  uint64_t vsplit_chunk_bytes = 0;  // all VSPL chunks, framing included
+  uint32_t coded_batches = 0;       // VSPL chunks written with the coded encoding
+  // Ideal size of the coded records by field, in bits (vs, wings vl/vr, positions, errors).
+  double vs_bits = 0, wing_bits = 0, position_bits = 0, error_bits = 0;
   uint64_t total_bytes = 0;
 };
 
@@ -66,7 +88,8 @@ struct EncodeReport {
 // something).
 Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOptions& options = {});
 
-// Encodes pm as a complete stream: signature, HEAD, BASE, VSPL batches (raw), DONE.
+// Encodes pm as a complete stream: signature, HEAD, BASE, VSPL batches (options.vsplit_encoding,
+// falling back to raw as described there), DONE.
 // `finest_checksum` goes into the header as is; it must be mesh_checksum() of the finest LOD,
 // which the caller computes with finest_lod_checksum() (common/checksum.h) because that needs
 // the PM to be applied, which the builder has usually done already.
@@ -117,8 +140,11 @@ using PmEvent = std::variant<PmHeader, QuantizedMesh, VsplitBatch, PmDone>;
 // in blocks, or one byte at a time). It buffers only the chunk in progress and queues an event
 // as soon as a chunk is complete and valid. Every check of proto/PROTOCOL.md is applied here:
 // CRC, chunk order, counts against the header, indices against the vertex count at that
-// point; errors say what and at which byte. Topology (vl next to vs) is left to
-// LodMesh::refine.
+// point; errors say what and at which byte. The decoder tracks the current mesh (a LodMesh)
+// because coded batches are relative to it: a coded split that does not apply is an error
+// naming the record. For raw batches topology (vl next to vs) is left to the client's
+// LodMesh::refine, as before: a raw stream that does not apply only fails at a later coded
+// batch.
 class PmStreamDecoder {
  public:
   explicit PmStreamDecoder(const DecodeOptions& options = {});
@@ -144,6 +170,10 @@ class PmStreamDecoder {
   uint32_t skipped_chunks() const { return skipped_; }  // unknown optional chunks
   uint64_t bytes_consumed() const { return offset_ + pending_.size(); }
   const std::vector<ChunkSpan>& chunks() const { return chunks_; }  // complete chunks so far
+  // The mesh after every split received so far, or null if it could not be tracked (a base
+  // that is not an oriented manifold, or a raw split that does not apply). A client may use it
+  // instead of applying the splits again.
+  const LodMesh* current_mesh() const { return vsplit_decoder_.usable() ? &vsplit_decoder_.mesh() : nullptr; }
 
  private:
   enum class Stage { kSignature, kHead, kBase, kBatches, kDone };
@@ -170,6 +200,8 @@ class PmStreamDecoder {
   uint32_t vsplits_ = 0;
   uint64_t faces_ = 0;  // face count after the splits received
   uint32_t skipped_ = 0;
+  float last_error_ = 0, last_error_model_ = 0;  // after the splits received
+  VsplitDecoder vsplit_decoder_;
   std::vector<ChunkSpan> chunks_;
   std::deque<PmEvent> events_;
 };

@@ -149,32 +149,39 @@ Status check_base_mesh(const QuantizedMesh& base, const PmHeader& h) {
 }
 
 Status check_vsplit(const VertexSplit& s, uint32_t index, const PmHeader& h) {
-  const std::string name = "vsplit " + std::to_string(index);
+  // Built only for a message: this runs once per record.
+  const auto name_of = [index] { return "vsplit " + std::to_string(index); };
   // Vertices that exist before split `index`.
   const uint64_t n = uint64_t(h.base_vertices) + index;
   if (s.vs >= n) {
-    return Status::corrupt(name + " has vs " + std::to_string(s.vs) + " >= vertex count " +
+    return Status::corrupt(name_of() + " has vs " + std::to_string(s.vs) + " >= vertex count " +
                            std::to_string(n));
   }
   if (s.vl != kInvalidIndex && s.vl >= n) {
-    return Status::corrupt(name + " has vl " + std::to_string(s.vl) + " >= vertex count " +
+    return Status::corrupt(name_of() + " has vl " + std::to_string(s.vl) + " >= vertex count " +
                            std::to_string(n));
   }
   if (s.vr != kInvalidIndex && s.vr >= n) {
-    return Status::corrupt(name + " has vr " + std::to_string(s.vr) + " >= vertex count " +
+    return Status::corrupt(name_of() + " has vr " + std::to_string(s.vr) + " >= vertex count " +
                            std::to_string(n));
   }
   if (s.vl == kInvalidIndex && s.vr == kInvalidIndex) {
-    return Status::corrupt(name + " has neither vl nor vr");
+    return Status::corrupt(name_of() + " has neither vl nor vr");
   }
   if (s.vl == s.vr || s.vl == s.vs || s.vr == s.vs) {
-    return Status::corrupt(name + " repeats a vertex: vs " + std::to_string(s.vs) + ", vl " +
+    return Status::corrupt(name_of() + " repeats a vertex: vs " + std::to_string(s.vs) + ", vl " +
                            index_string(s.vl) + ", vr " + index_string(s.vr));
   }
-  PM_RETURN_IF_ERROR(check_position(s.vs_position.data(), h.quantizer, name + " vs position"));
-  PM_RETURN_IF_ERROR(check_position(s.vt_position.data(), h.quantizer, name + " vt position"));
+  const auto on_grid = [&](const Int3& p) {
+    return p[0] >= 0 && p[0] <= h.quantizer.max_value() && p[1] >= 0 &&
+           p[1] <= h.quantizer.max_value() && p[2] >= 0 && p[2] <= h.quantizer.max_value();
+  };
+  if (!on_grid(s.vs_position) || !on_grid(s.vt_position)) {
+    PM_RETURN_IF_ERROR(check_position(s.vs_position.data(), h.quantizer, name_of() + " vs position"));
+    PM_RETURN_IF_ERROR(check_position(s.vt_position.data(), h.quantizer, name_of() + " vt position"));
+  }
   if (!std::isfinite(s.error) || !std::isfinite(s.error_model)) {
-    return Status::corrupt(name + " has a non-finite error");
+    return Status::corrupt(name_of() + " has a non-finite error");
   }
   return Status::ok();
 }

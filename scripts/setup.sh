@@ -6,6 +6,8 @@ set -euo pipefail
 
 packages=(build-essential cmake pkg-config libboost-dev libdraco-dev draco nlohmann-json3-dev
           libgtest-dev libssl-dev
+          # the server tests' load-balancer check (docker/nginx.conf on loopback)
+          nginx
           # the fuzzer and the sanitizer build
           clang libclang-rt-14-dev)
 # libeigen3-dev: bench/CMakeLists.txt needs it for CGAL's Garland-Heckbert policies.

@@ -22,3 +22,25 @@ target_compile_definitions(tools_tests PRIVATE
   PM_BUILD_EXE="$<TARGET_FILE:pmstream-build>"
   PM_CLIENT_EXE="$<TARGET_FILE:pmstream-client>")
 add_dependencies(tools_tests pmstream-build pmstream-client)
+
+# --- client mesh library (client/lib): streaming reconstruction, render buffers, geomorphs ----
+pm_add_test_suite(client_tests client pm_client pm_proto pm_common)
+
+# --- network client (client/net) ------------------------------------------------------------
+# Unit tests, and end-to-end runs against the real server (pm_server, in process on an
+# ephemeral loopback port) with the in-process session and the pmstream-client executable.
+pm_add_test_suite(client_net_tests client_net pm_client_net pm_server pm_precompute pm_proto
+                  pm_common nlohmann_json::nlohmann_json)
+target_compile_definitions(client_net_tests PRIVATE PM_CLIENT_EXE="$<TARGET_FILE:pmstream-client>")
+add_dependencies(client_net_tests pmstream-client)
+
+# --- streaming server (server/net) ----------------------------------------------------------
+# Unit tests, and integration tests over real loopback sockets against the server in process
+# (ephemeral port) and the pmstream-server executable (SIGTERM); the nginx test runs when
+# nginx is installed and is skipped otherwise.
+pm_add_test_suite(server_tests server pm_server pm_precompute pm_proto pm_common
+                  nlohmann_json::nlohmann_json)
+target_compile_definitions(server_tests PRIVATE
+  PM_SERVER_EXE="$<TARGET_FILE:pmstream-server>"
+  PM_DOCKER_DIR="${PROJECT_SOURCE_DIR}/docker")
+add_dependencies(server_tests pmstream-server)

@@ -1,5 +1,5 @@
 // pmstream-client: the client command line. Each subcommand lives in its own file
-// (decode_command.cpp, info_command.cpp; fetch and load come with the network client).
+// (decode_command.cpp, info_command.cpp; fetch and load in client/net/).
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -20,6 +20,8 @@ struct Subcommand {
 constexpr Subcommand kSubcommands[] = {
     {"decode", "write one LOD of a .pm file as PLY or OBJ", pm::cli::run_decode},
     {"info", "print the header, sizes and LOD table of a .pm file", pm::cli::run_info},
+    {"fetch", "stream a model from a server and write LODs as they arrive", pm::cli::run_fetch},
+    {"load", "load-test a server with many concurrent streams", pm::cli::run_load},
 };
 
 void print_usage(std::FILE* out) {

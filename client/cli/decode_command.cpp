@@ -7,11 +7,8 @@
 #include "client/cli/cli_common.h"
 #include "client/cli/commands.h"
 #include "client/cli/lod_select.h"
+#include "client/cli/lod_writer.h"
 #include "client/cli/pm_reader.h"
-#include "common/checksum.h"
-#include "common/lod_mesh.h"
-#include "common/mesh_io.h"
-#include "common/quantize.h"
 
 namespace pm::cli {
 namespace {
@@ -139,36 +136,21 @@ int run_decode(const std::vector<std::string>& args) {
     }
   }
 
-  // Apply the splits one by one so that a bad one is reported by its index.
-  LodMesh lod;
-  if (Status s = lod.reset(pm.base); !s) {
-    return fail(kCommand, s.with_context(a.input + ": base mesh"));
-  }
-  for (size_t i = 0; i < choice.vsplits; ++i) {
-    if (Status s = lod.refine(pm.vsplits[i]); !s) {
-      return fail(kCommand, s.with_context(a.input + ": vertex split " + std::to_string(i)));
-    }
-  }
-  const QuantizedMesh grid = lod.to_mesh();
+  Result<QuantizedMesh> rebuilt = rebuild_lod(pm, choice.vsplits, a.input);
+  if (!rebuilt) return fail(kCommand, rebuilt.status());
+  const QuantizedMesh& grid = *rebuilt;
 
   // Only the finest LOD has a checksum in the header; it proves the whole stream rebuilt.
   const bool finest = f.complete && choice.vsplits == f.header.vsplit_count;
   if (finest) {
-    const uint32_t got = mesh_checksum(grid);
-    if (got != f.header.finest_checksum) {
-      char msg[160];
-      std::snprintf(msg, sizeof(msg),
-                    "checksum mismatch: the rebuilt finest LOD has 0x%08x, the header says "
-                    "0x%08x",
-                    unsigned(got), unsigned(f.header.finest_checksum));
-      return fail(kCommand, Status::corrupt(msg).with_context(a.input));
+    if (Status s = check_finest_checksum(grid, f.header.finest_checksum, a.input); !s) {
+      return fail(kCommand, s);
     }
   }
 
-  const Mesh mesh = dequantize(grid, pm.quantizer);
-  if (Status s = write_mesh(a.output, mesh); !s) return fail(kCommand, s);
+  if (Status s = write_lod(grid, pm, a.output); !s) return fail(kCommand, s);
   std::printf("%s: %u vertices, %u faces (%zu of %zu vertex splits%s), error %.6g model units%s\n",
-              a.output.c_str(), mesh.vertex_count(), mesh.face_count(), choice.vsplits,
+              a.output.c_str(), grid.vertex_count(), grid.face_count(), choice.vsplits,
               pm.vsplits.size(), f.complete ? "" : " received", lod_error_model(pm, choice.vsplits),
               finest ? ", checksum ok" : "");
   return kExitOk;

@@ -35,10 +35,15 @@ std::string build_usage() {
          "                        mesh can go)\n"
          "  --metric area|average quadric weighting: area-weighted sum (default) or Chen-Hu\n"
          "                        area-weighted average\n"
-         "  --mode full|half      full: merged vertex at the optimal grid point (default);\n"
-         "                        half: merged vertex stays at an endpoint\n"
+         "  --mode full|half|segment\n"
+         "                        full: merged vertex at the optimal grid point (default);\n"
+         "                        half: merged vertex stays at an endpoint; segment: at one of\n"
+         "                        17 points on the edge (about 30 % smaller coded stream)\n"
          "  --base-encoding draco|raw\n"
          "                        how the base mesh is stored: Draco-compressed (default) or raw\n"
+         "  --vsplit-encoding coded|raw\n"
+         "                        how the vertex splits are stored: range-coded against the\n"
+         "                        current mesh (default) or 44-byte raw records\n"
          "  --json                print the statistics as one JSON object instead of the summary\n"
          "  --fast                plain quadric simplification, about 2x faster to build; the\n"
          "                        default adds volume preservation, a memoryless error term and\n"
@@ -119,8 +124,11 @@ Result<BuildArgs> parse_build_args(const std::vector<std::string>& args) {
         out.precompute.build.mode = CollapseMode::kFull;
       } else if (value == "half") {
         out.precompute.build.mode = CollapseMode::kHalfEdge;
+      } else if (value == "segment") {
+        out.precompute.build.mode = CollapseMode::kSegment;
       } else {
-        return Status::invalid_argument("--mode must be 'full' or 'half' (got '" + value + "')");
+        return Status::invalid_argument("--mode must be 'full', 'half' or 'segment' (got '" +
+                                        value + "')");
       }
     } else if (name == "--base-encoding") {
       PM_RETURN_IF_ERROR(take_value());
@@ -131,6 +139,16 @@ Result<BuildArgs> parse_build_args(const std::vector<std::string>& args) {
       } else {
         return Status::invalid_argument("--base-encoding must be 'draco' or 'raw' (got '" + value +
                                         "')");
+      }
+    } else if (name == "--vsplit-encoding") {
+      PM_RETURN_IF_ERROR(take_value());
+      if (value == "coded") {
+        out.precompute.encode.vsplit_encoding = VsplitEncoding::kCoded;
+      } else if (value == "raw") {
+        out.precompute.encode.vsplit_encoding = VsplitEncoding::kRaw;
+      } else {
+        return Status::invalid_argument("--vsplit-encoding must be 'coded' or 'raw' (got '" +
+                                        value + "')");
       }
     } else if (name == "--fast") {
       // Plain area-weighted QEM: the quality terms off, metric and mode as chosen.

@@ -11,7 +11,12 @@ namespace pm {
 namespace {
 
 const char* metric_name(QuadricMetric m) { return m == QuadricMetric::kArea ? "area" : "average"; }
-const char* mode_name(CollapseMode m) { return m == CollapseMode::kFull ? "full" : "half"; }
+const char* mode_name(CollapseMode m) {
+  return m == CollapseMode::kFull ? "full" : m == CollapseMode::kHalfEdge ? "half" : "segment";
+}
+const char* vsplit_encoding_name(VsplitEncoding e) {
+  return e == VsplitEncoding::kCoded ? "coded" : "raw";
+}
 const char* encoding_name(BaseEncoding e) { return e == BaseEncoding::kDraco ? "draco" : "raw"; }
 
 std::string fmt(const char* format, double v) {
@@ -78,7 +83,7 @@ std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& 
       << " model units\n";
   out << "options     metric " << metric_name(o.build.metric) << ", mode "
       << mode_name(o.build.mode) << ", base encoding " << encoding_name(o.encode.base_encoding)
-      << ", base faces "
+      << ", vsplit encoding " << vsplit_encoding_name(o.encode.vsplit_encoding) << ", base faces "
       << (o.build.base_faces == 0 ? std::string("as few as possible")
                                   : "<= " + std::to_string(o.build.base_faces))
       << "\n";
@@ -123,7 +128,8 @@ nlohmann::json build_report_json(const BuildArgs& args, const PrecomputeReport& 
         {"metric", metric_name(o.build.metric)},
         {"mode", mode_name(o.build.mode)},
         {"fast", o.build.memoryless_weight == 0 && !o.build.preserve_volume && !o.build.snap_search},
-        {"base_encoding", encoding_name(o.encode.base_encoding)}}},
+        {"base_encoding", encoding_name(o.encode.base_encoding)},
+        {"vsplit_encoding", vsplit_encoding_name(o.encode.vsplit_encoding)}}},
       {"quantization_step", r.quantizer.step},
       {"base_vertices", r.base_vertices},
       {"base_faces", r.base_faces},

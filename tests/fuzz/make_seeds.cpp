@@ -129,7 +129,11 @@ void write_pm_seeds(const fs::path& dir, const Mesh& bunny) {
     }
     // Small batches give the small meshes several VSPL chunks; the bunny keeps the defaults.
     EncodeOptions options = s.name == "bunny" ? EncodeOptions{} : EncodeOptions{2, 2, 16};
-    write_pm_variants(dir, s.name, *pm, checksum, options);
+    write_pm_variants(dir, s.name, *pm, checksum, options);  // coded VSPL batches (the default)
+    EncodeOptions raw = options;
+    raw.vsplit_encoding = VsplitEncoding::kRaw;
+    write_seed(dir, s.name + "-raw.pm", 0, as_chars(encode_pm(*pm, checksum, raw)));
+    write_seed(dir, s.name + "-raw-slices.pm", 2 | 8, as_chars(encode_pm(*pm, checksum, raw)));
 #if __has_include("proto/draco_base.h")
     // A Draco BASE chunk: with control bit 3 (fix CRCs) mutations reach Draco's decoder.
     options.base_encoding = BaseEncoding::kDraco;

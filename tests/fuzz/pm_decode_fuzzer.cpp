@@ -172,6 +172,14 @@ void check_round_trip(const ProgressiveMesh& pm, const DecodeOptions& options) {
   Result<ProgressiveMesh> again = decode_pm(bytes.data(), bytes.size(), &info, big);
   if (!again.is_ok()) fail("re-encoded PM does not decode:", again.status());
   if (!info.complete || !same_pm(pm, *again)) fail("re-encoded PM decodes differently");
+  // The default encoding codes the splits that apply to the mesh; raw records of the same PM
+  // must decode to the same thing.
+  EncodeOptions raw{3, 2, 50};
+  raw.vsplit_encoding = VsplitEncoding::kRaw;
+  const std::vector<uint8_t> raw_bytes = encode_pm(pm, 0, raw);
+  Result<ProgressiveMesh> from_raw = decode_pm(raw_bytes.data(), raw_bytes.size(), nullptr, big);
+  if (!from_raw.is_ok()) fail("raw re-encoded PM does not decode:", from_raw.status());
+  if (!same_pm(*again, *from_raw)) fail("coded and raw encodings of one PM decode differently");
 }
 
 // Walks the chunks by their length fields and stores the right CRC into each complete one.

@@ -117,10 +117,10 @@ TEST(PmFileTest, BatchPlanStartsSmallGrowsAndCaps) {
   EXPECT_EQ(plan_batches(60, kTestOptions), (std::vector<uint32_t>{4, 8, 16, 16, 16}));
   const std::vector<uint32_t> d = plan_batches(20000, EncodeOptions{});
   ASSERT_GE(d.size(), 8u);
-  EXPECT_EQ(d[0], 64u);
-  EXPECT_EQ(d[1], 128u);
-  EXPECT_EQ(d[6], 4096u);
-  EXPECT_EQ(d[7], 4096u);
+  EXPECT_EQ(d[0], 16u);
+  EXPECT_EQ(d[1], 32u);
+  EXPECT_EQ(d[6], 1024u);
+  EXPECT_EQ(d[7], 1024u);
   uint64_t sum = 0;
   for (uint32_t n : d) sum += n;
   EXPECT_EQ(sum, 20000u);
@@ -432,17 +432,19 @@ TEST(PmFileTest, RefusesNewerMajorVersion) {
   bytes[kHeadAt + 8] = 2;      // major 2
   bytes[kHeadAt + 8 + 2] = 3;  // minor 3
   fix_crc(bytes, kHeadAt);
+  const std::string ours = "(1." + std::to_string(kPmVersionMinor) + ")";
   expect_error(bytes, StatusCode::kUnsupported,
-               "HEAD chunk at byte 8: format version 2.3 is newer than this decoder (1.0)");
+               "HEAD chunk at byte 8: format version 2.3 is newer than this decoder " + ours);
 
   // A 2.x HEAD may have another layout; the version is still read and reported.
   std::vector<uint8_t> v2(kPmSignature.begin(), kPmSignature.end());
   const std::vector<uint8_t> head = test::make_chunk(kChunkHead, {2, 0, 0, 0, 0xAA});
   v2.insert(v2.end(), head.begin(), head.end());
-  expect_error(v2, StatusCode::kUnsupported, "format version 2.0 is newer than this decoder (1.0)");
+  expect_error(v2, StatusCode::kUnsupported, "format version 2.0 is newer than this decoder " + ours);
 
   bytes = test_stream();
   bytes[kHeadAt + 8] = 0;
+  bytes[kHeadAt + 8 + 2] = 0;
   fix_crc(bytes, kHeadAt);
   expect_error(bytes, StatusCode::kUnsupported, "format version 0.0 is older");
 }

@@ -1,0 +1,382 @@
+// pm_bench_codec: what a whole pmstream stream costs against Draco, and what each byte buys.
+//
+//   pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict]
+//                  [--no-rd] [--fidelity] [--samples N] [--round-ratio R]
+//
+// For each mesh: the .pm stream (Draco base + coded vsplits) in bytes and bits per vertex
+// beside the real draco_encoder executable (-qp 11 and 14, -cl 7 and 10) on the same file;
+// decode + reconstruct time of the whole stream beside an in-process Draco decode of the
+// draco_encoder file (medians); and the rate-distortion table: at byte budgets from 2 % to
+// 100 % of the Draco -qp B -cl 7 file, the RMS error (bench/metro.h) of the LOD the stream
+// gives versus the finest LOD of a Draco-encoded meshoptimizer chain (1, 4, 16, 64, 100 % of
+// the faces, sent coarse to fine) that fits. --fidelity instead compares builder options
+// (strict order or independent rounds, full, segment or half-edge placement) by RMS error at
+// fixed vertex counts and by stream size.
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/mesh/triangle_soup_mesh_builder.h>
+#include <meshoptimizer.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "bench/metro.h"
+#include "bench/simplifier.h"
+#include "bench/timing.h"
+#include "common/lod_mesh.h"
+#include "common/mesh_clean.h"
+#include "common/mesh_io.h"
+#include "common/pm_builder.h"
+#include "common/quantize.h"
+#include "proto/pm_file.h"
+
+namespace pm {
+namespace {
+
+struct Args {
+  std::vector<std::string> meshes;
+  int bits = 14;
+  int runs = 5;
+  bool strict = false;
+  CollapseMode mode = BuildOptions{}.mode;
+  bool rd = true;
+  bool fidelity = false;
+  uint64_t samples = 0;  // Metro samples per direction (0: 10 per face)
+  double round_ratio = BuildOptions{}.round_cost_ratio;
+};
+
+double bpv(uint64_t bytes, uint32_t vertices) { return 8.0 * double(bytes) / double(vertices); }
+
+// What independent rounds and segment placement cost in accuracy: RMS error (Metro, relative
+// to the bounding-box diagonal) at a few vertex counts for each builder configuration, and
+// the coded size of the whole stream.
+int fidelity_table(const std::string& path, const Args& args) {
+  Result<Mesh> input = read_mesh(path);
+  if (!input.is_ok()) return 1;
+  Result<Mesh> clean = clean_mesh(*input, nullptr);
+  if (!clean.is_ok()) return 1;
+  Result<Quantizer> q = fit_quantizer(*clean, args.bits);
+  if (!q.is_ok()) return 1;
+  const QuantizedMesh grid = quantize(*clean, *q);
+  MetroReference metro(*clean, args.samples, 1);
+  const std::vector<double> fractions = {0.01, 0.04, 0.16, 0.5};
+  std::printf("\n## %s: RMS / diagonal at a fraction of the vertices, and stream size\n",
+              std::filesystem::path(path).filename().string().c_str());
+  std::printf("| builder | 1 %% | 4 %% | 16 %% | 50 %% | build s | stream bytes | bits/vertex |\n"
+              "|---|---|---|---|---|---|---|---|\n");
+  struct Config {
+    const char* name;
+    CollapseMode mode;
+    bool rounds;
+  };
+  for (const Config& c : {Config{"full, strict", CollapseMode::kFull, false},
+                          Config{"full, rounds", CollapseMode::kFull, true},
+                          Config{"segment, strict", CollapseMode::kSegment, false},
+                          Config{"segment, rounds", CollapseMode::kSegment, true},
+                          Config{"half-edge, rounds", CollapseMode::kHalfEdge, true}}) {
+    BuildOptions build;
+    build.mode = c.mode;
+    build.independent_rounds = c.rounds;
+    build.round_cost_ratio = args.round_ratio;
+    Stopwatch sw;
+    sw.start();
+    Result<ProgressiveMesh> pm = build_progressive_mesh(grid, *q, build);
+    sw.stop();
+    if (!pm.is_ok()) return 1;
+    Result<std::vector<uint8_t>> bytes = encode_pm_file(*pm);
+    if (!bytes.is_ok()) return 1;
+    std::printf("| %s |", c.name);
+    for (double f : fractions) {
+      const size_t target = size_t(f * grid.vertex_count());
+      const size_t n = target > pm->base_vertices() ? target - pm->base_vertices() : 0;
+      Result<QuantizedMesh> lod = extract_lod(*pm, n);
+      if (!lod.is_ok()) return 1;
+      std::printf(" %.3g |", metro.compare(dequantize(*lod, *q)).rms());
+    }
+    std::printf(" %.2f | %zu | %.2f |\n", sw.seconds(), bytes->size(),
+                bpv(bytes->size(), pm->full_vertices()));
+  }
+  return 0;
+}
+
+std::vector<uint8_t> slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+// Runs the Debian draco_encoder on `input`; returns the file's bytes (empty on failure).
+std::vector<uint8_t> draco_encoder_exe(const std::string& input, int qp, int cl) {
+  const std::string out = (std::filesystem::temp_directory_path() /
+                           ("pm_bench_codec_" + std::to_string(getpid()) + ".drc"))
+                              .string();
+  const std::string cmd = "draco_encoder -i '" + input + "' -o '" + out + "' -qp " +
+                          std::to_string(qp) + " -cl " + std::to_string(cl) + " > /dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0) return {};
+  std::vector<uint8_t> bytes = slurp(out);
+  std::filesystem::remove(out);
+  return bytes;
+}
+
+// Draco library, same settings as draco_encoder -qp qp -cl cl (speed = 10 - cl).
+std::vector<uint8_t> draco_encode(const Mesh& m, int qp, int cl) {
+  draco::TriangleSoupMeshBuilder b;
+  b.Start(int(m.face_count()));
+  const int att = b.AddAttribute(draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32);
+  for (uint32_t f = 0; f < m.face_count(); ++f) {
+    draco::Vector3f p[3];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = m.indices[3 * f + k];
+      p[k] = draco::Vector3f(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
+    }
+    b.SetAttributeValuesForFace(att, draco::FaceIndex(f), p[0].data(), p[1].data(), p[2].data());
+  }
+  std::unique_ptr<draco::Mesh> mesh = b.Finalize();
+  draco::Encoder enc;
+  enc.SetAttributeQuantization(draco::GeometryAttribute::POSITION, qp);
+  enc.SetSpeedOptions(10 - cl, 10 - cl);
+  draco::EncoderBuffer buf;
+  if (!mesh || !enc.EncodeMeshToBuffer(*mesh, &buf).ok()) return {};
+  return {buf.data(), buf.data() + buf.size()};
+}
+
+Timing time_draco_decode(const std::vector<uint8_t>& bytes, int runs) {
+  return time_median(
+      [&](int) {
+        Stopwatch sw;
+        sw.start();
+        draco::DecoderBuffer buf;
+        buf.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+        draco::Decoder dec;
+        auto mesh = dec.DecodeMeshFromBuffer(&buf);
+        sw.stop();
+        if (!mesh.ok()) std::fprintf(stderr, "draco decode failed\n");
+        return sw.elapsed();
+      },
+      runs);
+}
+
+// Decode + reconstruct: the stream decoder tracks the mesh, which is the finest LOD at the end.
+Timing time_pm_decode(const std::vector<uint8_t>& bytes, int runs, uint32_t checksum) {
+  return time_median(
+      [&](int) {
+        Stopwatch sw;
+        sw.start();
+        PmStreamDecoder dec;
+        Status s = dec.feed(bytes.data(), bytes.size());
+        if (s.is_ok()) s = dec.finish();
+        const QuantizedMesh full = dec.current_mesh() ? dec.current_mesh()->to_mesh() : QuantizedMesh{};
+        sw.stop();
+        if (!s.is_ok() || full.vertex_count() == 0) std::fprintf(stderr, "decode failed: %s\n", s.message().c_str());
+        (void)checksum;
+        return sw.elapsed();
+      },
+      runs);
+}
+
+int run_mesh(const std::string& path, const Args& args) {
+  Result<Mesh> input = read_mesh(path);
+  if (!input.is_ok()) {
+    std::fprintf(stderr, "%s\n", input.status().message().c_str());
+    return 1;
+  }
+  Result<Mesh> clean = clean_mesh(*input, nullptr);
+  if (!clean.is_ok()) return 1;
+  Result<Quantizer> q = fit_quantizer(*clean, args.bits);
+  if (!q.is_ok()) return 1;
+  const QuantizedMesh grid = quantize(*clean, *q);
+  BuildOptions build;
+  build.independent_rounds = !args.strict;
+  build.mode = args.mode;
+  build.round_cost_ratio = args.round_ratio;
+  Stopwatch sw;
+  sw.start();
+  Result<ProgressiveMesh> pm = build_progressive_mesh(grid, *q, build);
+  sw.stop();
+  if (!pm.is_ok()) return 1;
+  const double build_s = sw.seconds();
+  ProgressiveMesh prepared;
+  uint32_t checksum = 0;
+  EncodeReport report;
+  Result<std::vector<uint8_t>> bytes = encode_pm_file(*pm, {}, &prepared, &checksum, &report);
+  if (!bytes.is_ok()) {
+    std::fprintf(stderr, "%s\n", bytes.status().message().c_str());
+    return 1;
+  }
+  const uint32_t nv = prepared.full_vertices();
+  const std::string name = std::filesystem::path(path).filename().string();
+  const char* mode = args.mode == CollapseMode::kFull       ? "full"
+                     : args.mode == CollapseMode::kHalfEdge ? "half-edge"
+                                                            : "segment";
+  std::printf("\n## %s: %u vertices, %u faces after clean-up, %d bits, %s %s PM (built in %.2f s)\n",
+              name.c_str(), nv, grid.face_count(), args.bits, mode,
+              args.strict ? "strict-order" : "independent-rounds", build_s);
+  std::printf("pmstream: %llu bytes = %.2f bits/vertex (base %llu B, %u vertices; vsplits %llu B "
+              "= %.2f bits/split, %u of %zu batches coded)\n",
+              (unsigned long long)bytes->size(), bpv(bytes->size(), nv),
+              (unsigned long long)report.base_chunk_bytes, prepared.base_vertices(),
+              (unsigned long long)report.vsplit_chunk_bytes,
+              bpv(report.vsplit_chunk_bytes, uint32_t(prepared.vsplits.size())),
+              report.coded_batches, plan_batches(uint32_t(prepared.vsplits.size()), {}).size());
+  const double ns = double(prepared.vsplits.size());
+  std::printf("coded record bits per split: vs %.2f, vl/vr %.2f, positions %.2f, errors %.2f\n",
+              report.vs_bits / ns, report.wing_bits / ns, report.position_bits / ns,
+              report.error_bits / ns);
+  std::printf("| draco_encoder | bytes | bits/vertex | pmstream / draco |\n|---|---|---|---|\n");
+  std::vector<uint8_t> reference;  // -qp bits -cl 7
+  for (int qp : {11, 14}) {
+    for (int cl : {7, 10}) {
+      const std::vector<uint8_t> d = draco_encoder_exe(path, qp, cl);
+      if (d.empty()) {
+        std::printf("| -qp %d -cl %d | failed | | |\n", qp, cl);
+        continue;
+      }
+      if (qp == args.bits && cl == 7) reference = d;
+      std::printf("| -qp %d -cl %d | %zu | %.2f | %.3f |\n", qp, cl, d.size(), bpv(d.size(), nv),
+                  double(bytes->size()) / double(d.size()));
+    }
+  }
+  if (reference.empty()) reference = draco_encode(*clean, args.bits, 7);
+  const Timing ours = time_pm_decode(*bytes, args.runs, checksum);
+  const Timing theirs = time_draco_decode(reference, args.runs);
+  std::printf("decode+reconstruct: pmstream %.1f ms (CPU %.1f), Draco library %.1f ms (CPU %.1f): "
+              "ratio %.2f (medians of %d runs)\n",
+              1e3 * ours.median_seconds, 1e3 * ours.median_cpu_seconds,
+              1e3 * theirs.median_seconds, 1e3 * theirs.median_cpu_seconds,
+              ours.median_seconds / theirs.median_seconds, ours.runs);
+  if (!args.rd) return 0;
+
+  // Rate-distortion. Our LOD at a budget: the chunks that fit (a prefix ending on a chunk).
+  DecodeInfo info;
+  if (!decode_pm(bytes->data(), bytes->size(), &info).is_ok()) return 1;
+  std::vector<uint64_t> prefix_end;  // bytes needed for the base plus batch i
+  std::vector<uint32_t> splits_after;
+  uint32_t splits = 0;
+  for (const ChunkSpan& c : info.chunks) {
+    if (c.type == kChunkBase) {
+      prefix_end.push_back(c.offset + c.size);
+      splits_after.push_back(0);
+    }
+    if (c.type == kChunkVspl) {
+      prefix_end.push_back(c.offset + c.size);
+      splits_after.push_back(0);
+    }
+  }
+  {
+    const std::vector<uint32_t> plan = plan_batches(uint32_t(prepared.vsplits.size()), {});
+    for (size_t i = 0; i < plan.size() && i + 1 < splits_after.size(); ++i) {
+      splits += plan[i];
+      splits_after[i + 1] = splits;
+    }
+  }
+  MetroReference metro(*clean, args.samples, 1);
+  const std::vector<double> fractions = {0.01, 0.04, 0.16, 0.64, 1.0};
+  std::vector<uint64_t> chain_bytes;
+  std::vector<double> chain_rms;
+  uint64_t cumulative = 0;
+  for (double f : fractions) {
+    Mesh lod = *clean;
+    if (f < 1.0) {
+      std::vector<uint32_t> out(clean->indices.size());
+      const size_t target = std::max<size_t>(3, size_t(f * clean->face_count()) * 3);
+      const size_t n = meshopt_simplify(out.data(), clean->indices.data(), clean->indices.size(),
+                                        clean->positions.data(), clean->vertex_count(),
+                                        3 * sizeof(float), target, 1.0f, 0, nullptr);
+      lod = compact_mesh(clean->positions.data(), clean->vertex_count(), out.data(), n);
+    }
+    cumulative += draco_encode(lod, args.bits, 7).size();
+    chain_bytes.push_back(cumulative);
+    chain_rms.push_back(metro.compare(lod).rms());
+  }
+  std::printf("\nrate-distortion (RMS / bbox diagonal; budget in %% of draco -qp %d -cl 7 = %zu B)\n",
+              args.bits, reference.size());
+  std::printf("| budget | bytes | pmstream vertices | pmstream RMS | Draco chain LOD | chain RMS | "
+              "pmstream better |\n|---|---|---|---|---|---|---|\n");
+  LodMesh lod;
+  if (!lod.reset(prepared.base).is_ok()) return 1;
+  size_t applied = 0;
+  int wins = 0, rows = 0;
+  for (double pct : {2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0}) {
+    const uint64_t budget = uint64_t(pct / 100.0 * double(reference.size()));
+    size_t k = 0;
+    bool any = false;
+    for (size_t i = 0; i < prefix_end.size(); ++i) {
+      if (prefix_end[i] <= budget) {
+        k = i;
+        any = true;
+      }
+    }
+    double ours_rms = INFINITY;
+    uint32_t ours_v = 0;
+    if (any) {
+      while (applied < splits_after[k]) (void)lod.refine(prepared.vsplits[applied++]);
+      const Mesh m = dequantize(lod.to_mesh(), prepared.quantizer);
+      ours_rms = metro.compare(m).rms();
+      ours_v = lod.vertex_count();
+    }
+    int best = -1;
+    for (size_t i = 0; i < chain_bytes.size(); ++i) {
+      if (chain_bytes[i] <= budget) best = int(i);
+    }
+    const double chain = best >= 0 ? chain_rms[size_t(best)] : INFINITY;
+    const bool better = ours_rms <= chain;
+    wins += better;
+    ++rows;
+    std::printf("| %.0f %% | %llu | %u | %.3g | %s | %.3g | %s |\n", pct, (unsigned long long)budget,
+                ours_v, ours_rms,
+                best >= 0 ? (std::to_string(int(fractions[size_t(best)] * 100)) + " %").c_str() : "none",
+                chain, better ? "yes" : "no");
+  }
+  std::printf("pmstream at least as accurate at %d of %d budgets\n", wins, rows);
+  return 0;
+}
+
+}  // namespace
+}  // namespace pm
+
+int main(int argc, char** argv) {
+  pm::Args args;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--bits" && i + 1 < argc) {
+      args.bits = std::atoi(argv[++i]);
+    } else if (a == "--runs" && i + 1 < argc) {
+      args.runs = std::atoi(argv[++i]);
+    } else if (a == "--mode" && i + 1 < argc) {
+      const std::string m = argv[++i];
+      args.mode = m == "full" ? pm::CollapseMode::kFull
+                  : m == "half" ? pm::CollapseMode::kHalfEdge
+                                : pm::CollapseMode::kSegment;
+    } else if (a == "--strict") {
+      args.strict = true;
+    } else if (a == "--samples" && i + 1 < argc) {
+      args.samples = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--round-ratio" && i + 1 < argc) {
+      args.round_ratio = std::atof(argv[++i]);
+    } else if (a == "--fidelity") {
+      args.fidelity = true;
+    } else if (a == "--no-rd") {
+      args.rd = false;
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R]\n");
+      return 2;
+    } else {
+      args.meshes.push_back(a);
+    }
+  }
+  if (args.meshes.empty()) {
+    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R]\n");
+    return 2;
+  }
+  int status = 0;
+  for (const std::string& m : args.meshes) {
+    status |= args.fidelity ? pm::fidelity_table(m, args) : pm::run_mesh(m, args);
+  }
+  return status;
+}

@@ -1,0 +1,161 @@
+// pmstream-client load: many concurrent streaming sessions on one event loop, to measure a
+// server. Each session is a StreamSession on its own strand; the loop runs on --threads
+// threads, so 1,000+ sessions cost sockets and buffers, not threads.
+#include <sys/resource.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+#include "client/cli/cli_common.h"
+#include "client/cli/commands.h"
+#include "client/net/load_args.h"
+#include "client/net/load_report.h"
+#include "client/net/stream_session.h"
+
+namespace pm::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr const char* kCommand = "load";
+
+// One socket per session: lift the soft descriptor limit to the hard one.
+uint64_t raise_fd_limit() {
+  rlimit lim{};
+  if (getrlimit(RLIMIT_NOFILE, &lim) != 0) return 0;
+  if (lim.rlim_cur < lim.rlim_max) {
+    rlimit raised = lim;
+    raised.rlim_cur = lim.rlim_max;
+    if (setrlimit(RLIMIT_NOFILE, &raised) == 0) lim = raised;
+  }
+  return uint64_t(lim.rlim_cur);
+}
+
+double cpu_seconds(const timeval& t) { return double(t.tv_sec) + double(t.tv_usec) * 1e-6; }
+
+class LoadRunner {
+ public:
+  LoadRunner(const net::LoadArgs& args, boost::asio::ssl::context* tls)
+      : args_(args), tls_(tls), ioc_(int(args.threads)) {}
+
+  net::LoadReport run() {
+    rusage before{};
+    getrusage(RUSAGE_SELF, &before);
+    t0_ = Clock::now();
+    last_end_ = t0_;
+    deadline_ = t0_ + std::chrono::duration_cast<Clock::duration>(
+                          std::chrono::duration<double>(args_.duration));
+    // Session starts spread evenly over the ramp.
+    timers_.reserve(args_.clients);
+    for (uint32_t slot = 0; slot < args_.clients; ++slot) {
+      const double at = args_.clients > 1 ? args_.ramp * slot / args_.clients : 0;
+      auto& timer = timers_.emplace_back(std::make_unique<boost::asio::steady_timer>(ioc_));
+      timer->expires_after(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(at)));
+      timer->async_wait([this](boost::system::error_code) { next_stream(); });
+    }
+    std::vector<std::thread> threads;
+    for (uint32_t i = 1; i < args_.threads; ++i) threads.emplace_back([this] { ioc_.run(); });
+    ioc_.run();
+    for (std::thread& t : threads) t.join();
+
+    rusage after{};
+    getrusage(RUSAGE_SELF, &after);
+    net::LoadReport report;
+    report.totals = std::move(totals_);
+    report.clients = args_.clients;
+    report.threads = args_.threads;
+    report.discard = args_.discard;
+    report.seconds = std::chrono::duration<double>(last_end_ - t0_).count();
+    report.cpu_user = cpu_seconds(after.ru_utime) - cpu_seconds(before.ru_utime);
+    report.cpu_system = cpu_seconds(after.ru_stime) - cpu_seconds(before.ru_stime);
+    report.max_rss_mb = double(after.ru_maxrss) / 1024.0;  // kB on Linux
+    return report;
+  }
+
+ private:
+  // Starts the next stream of one client slot, unless the run is over.
+  void next_stream() {
+    uint64_t index = 0;
+    if (args_.duration > 0) {
+      if (Clock::now() >= deadline_) return;
+      index = started_.fetch_add(1);
+    } else {
+      index = started_.fetch_add(1);
+      if (index >= args_.streams) return;
+    }
+    net::SessionOptions options;
+    options.decode = !args_.discard;
+    options.drop_probability = args_.drop;
+    options.seed = args_.seed * 0x9E3779B97F4A7C15ull + index;
+    net::start_stream_session(ioc_, tls_, args_.request, options, nullptr,
+                              [this](const net::StreamResult& r, const net::StreamReceiver*) {
+                                {
+                                  std::lock_guard<std::mutex> lock(mu_);
+                                  totals_.add(r);
+                                  last_end_ = Clock::now();
+                                }
+                                next_stream();
+                              });
+  }
+
+  const net::LoadArgs& args_;
+  boost::asio::ssl::context* tls_;
+  boost::asio::io_context ioc_;
+  std::vector<std::unique_ptr<boost::asio::steady_timer>> timers_;
+  std::atomic<uint64_t> started_{0};
+  Clock::time_point t0_, deadline_;
+  std::mutex mu_;
+  net::LoadTotals totals_;      // guarded by mu_
+  Clock::time_point last_end_;  // guarded by mu_
+};
+
+}  // namespace
+
+int run_load(const std::vector<std::string>& args) {
+  Result<net::LoadArgs> parsed = net::parse_load_args(args);
+  if (!parsed) return usage_error(kCommand, parsed.status().message());
+  const net::LoadArgs& a = *parsed;
+  if (a.help) {
+    std::fputs(net::kLoadUsage, stdout);
+    return kExitOk;
+  }
+  const uint64_t fd_limit = raise_fd_limit();
+  if (fd_limit != 0 && fd_limit < uint64_t(a.clients) + 16) {
+    std::fprintf(stderr,
+                 "%s %s: warning: the descriptor limit (%llu) is below --clients %u; some "
+                 "connections will fail\n",
+                 kProgram, kCommand, static_cast<unsigned long long>(fd_limit), a.clients);
+  }
+  std::shared_ptr<boost::asio::ssl::context> tls;
+  if (a.request.url.tls) {
+    Result<std::shared_ptr<boost::asio::ssl::context>> ctx = net::make_tls_context(a.insecure, a.ca_file);
+    if (!ctx) return fail(kCommand, ctx.status());
+    tls = *ctx;
+  }
+
+  LoadRunner runner(a, tls.get());
+  net::LoadReport report = runner.run();
+  report.fd_limit = fd_limit;
+  const bool all_ok = report.totals.sessions_failed == 0;
+  const std::string text = a.json ? net::load_report_json(report) : net::load_report_text(report);
+  std::fputs(text.c_str(), stdout);
+  if (a.json) std::fputs("\n", stdout);
+  if (!all_ok) {
+    std::fprintf(stderr, "%s %s: %llu of %llu streams failed\n", kProgram, kCommand,
+                 static_cast<unsigned long long>(report.totals.sessions_failed),
+                 static_cast<unsigned long long>(report.totals.sessions_failed +
+                                                 report.totals.sessions_ok));
+    return kExitInputError;
+  }
+  return kExitOk;
+}
+
+}  // namespace pm::cli

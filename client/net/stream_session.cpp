@@ -1,0 +1,507 @@
+#include "client/net/stream_session.h"
+
+#include <openssl/ssl.h>
+
+#include <array>
+#include <cinttypes>
+#include <cstdio>
+#include <random>
+#include <type_traits>
+#include <utility>
+#include <variant>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
+#include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
+
+#include "client/net/chunk_counter.h"
+#include "proto/pm_format.h"
+
+namespace pm::net {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace ssl = asio::ssl;
+using tcp = asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+// Frames may group several chunks; each chunk is capped by the decoder anyway.
+constexpr uint64_t kMaxMessageBytes = uint64_t(2) * kDefaultMaxChunkPayload + 4096;
+constexpr size_t kDiscardReadBytes = 16 * 1024;
+
+// What an HTTP refusal of the upgrade means, for the message (PROTOCOL.md 6.1).
+const char* refusal_meaning(int status) {
+  switch (status) {
+    case 400: return "bad query parameter";
+    case 401: return "missing or wrong token (give --token)";
+    case 404: return "unknown model or bad id";
+    case 409: return "resume refused: the model changed on the server";
+    case 416: return "resume refused: from_batch beyond the model's batches";
+    case 503: return "too many sessions";
+    default: return "not a pmstream stream";
+  }
+}
+
+std::string query_for(const StreamRequest& r, std::optional<uint32_t> from_batch,
+                      uint32_t checksum, uint64_t bytes_so_far) {
+  std::string q;
+  const auto add = [&q](const char* name, const std::string& value) {
+    if (!q.empty()) q += '&';
+    q.append(name).append("=").append(value);
+  };
+  if (r.max_faces) add("max_faces", std::to_string(*r.max_faces));
+  if (r.max_error) {
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.9g", *r.max_error);
+    add("max_error", text);
+  }
+  // The server counts max_bytes per connection: ask a resumed one only for what is left.
+  if (r.max_bytes) add("max_bytes", std::to_string(*r.max_bytes - std::min(*r.max_bytes, bytes_so_far)));
+  if (r.rate > 0) add("rate", std::to_string(r.rate));
+  if (from_batch) {
+    char hex[16];
+    std::snprintf(hex, sizeof(hex), "%08x", unsigned(checksum));
+    add("from_batch", std::to_string(*from_batch));
+    add("checksum", hex);
+  }
+  return q;
+}
+
+template <bool kTls>
+class Session : public std::enable_shared_from_this<Session<kTls>> {
+  using Tcp = beast::tcp_stream;
+  using Next = std::conditional_t<kTls, beast::ssl_stream<Tcp>, Tcp>;
+  using Ws = websocket::stream<Next>;
+
+ public:
+  Session(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
+          const SessionOptions& options, StreamObserver* observer, StreamDone done)
+      : strand_(asio::make_strand(ioc)),
+        tls_(tls),
+        request_(request),
+        options_(options),
+        observer_(observer),
+        done_(std::move(done)),
+        resolver_(strand_),
+        timer_(strand_),
+        rng_(options.seed) {
+    if (options_.decode) receiver_.emplace(options_.keep_vsplits);
+  }
+
+  void start() {
+    t0_ = Clock::now();
+    asio::dispatch(strand_, beast::bind_front_handler(&Session::do_connect, this->shared_from_this()));
+  }
+
+ private:
+  double since_start() const {
+    return std::chrono::duration<double>(Clock::now() - t0_).count();
+  }
+
+  // --- connecting ------------------------------------------------------------------------
+
+  void do_connect() {
+    ++result_.connections;
+    connection_bytes_ = 0;
+    hello_seen_ = false;
+    end_seen_ = false;
+    text_.clear();
+    if constexpr (kTls) {
+      ws_.emplace(strand_, *tls_);
+    } else {
+      ws_.emplace(strand_);
+    }
+    ws_->binary(true);
+    ws_->read_message_max(kMaxMessageBytes);
+    beast::get_lowest_layer(*ws_).expires_after(options_.handshake_timeout);
+    // A numeric address needs no resolver (and a resolver costs a thread per io_context).
+    beast::error_code ec;
+    const asio::ip::address address = asio::ip::make_address(request_.url.host, ec);
+    if (!ec) {
+      beast::get_lowest_layer(*ws_).async_connect(
+          tcp::endpoint(address, request_.url.port),
+          beast::bind_front_handler(&Session::on_connect, this->shared_from_this()));
+      return;
+    }
+    resolver_.async_resolve(request_.url.host, std::to_string(request_.url.port),
+                            beast::bind_front_handler(&Session::on_resolve, this->shared_from_this()));
+  }
+
+  void on_resolve(beast::error_code ec, tcp::resolver::results_type results) {
+    if (ec) return fail("resolve", "cannot resolve host '" + request_.url.host + "': " + ec.message());
+    beast::get_lowest_layer(*ws_).async_connect(
+        results, [self = this->shared_from_this()](beast::error_code e, const tcp::endpoint&) {
+          self->on_connect(e);
+        });
+  }
+
+  void on_connect(beast::error_code ec) {
+    if (ec) return connection_lost("connect", "cannot connect to " + request_.url.host_header + ": " + ec.message());
+    if constexpr (kTls) {
+      SSL* ssl_handle = ws_->next_layer().native_handle();
+      // SNI, and the name the certificate must carry.
+      if (!SSL_set_tlsext_host_name(ssl_handle, request_.url.host.c_str())) {
+        return fail("tls", "cannot set the TLS server name");
+      }
+      ws_->next_layer().set_verify_callback(ssl::host_name_verification(request_.url.host));
+      ws_->next_layer().async_handshake(
+          ssl::stream_base::client,
+          beast::bind_front_handler(&Session::on_tls_handshake, this->shared_from_this()));
+    } else {
+      do_ws_handshake();
+    }
+  }
+
+  void on_tls_handshake(beast::error_code ec) {
+    if (ec) return fail("tls", "TLS handshake with " + request_.url.host_header + " failed: " + ec.message());
+    do_ws_handshake();
+  }
+
+  void do_ws_handshake() {
+    // The WebSocket stream has its own timeouts; the TCP one must be off from here on.
+    beast::get_lowest_layer(*ws_).expires_never();
+    websocket::stream_base::timeout timeout;
+    timeout.handshake_timeout = options_.handshake_timeout;
+    timeout.idle_timeout = options_.idle_timeout;
+    timeout.keep_alive_pings = true;
+    ws_->set_option(timeout);
+    ws_->set_option(websocket::stream_base::decorator(
+        [token = request_.token](websocket::request_type& req) {
+          req.set(http::field::user_agent, "pmstream-client");
+          if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
+        }));
+    std::optional<uint32_t> from_batch;
+    uint32_t checksum = 0;
+    uint64_t so_far = 0;
+    if (resuming_) {
+      from_batch = resume_batch_;
+      checksum = result_.hello.finest_checksum;
+      so_far = stream_bytes();
+    }
+    const std::string target =
+        request_target(request_.url, query_for(request_, from_batch, checksum, so_far));
+    response_ = {};
+    ws_->async_handshake(response_, request_.url.host_header, target,
+                         beast::bind_front_handler(&Session::on_ws_handshake, this->shared_from_this()));
+  }
+
+  void on_ws_handshake(beast::error_code ec) {
+    const int status = int(response_.result_int());
+    if (ec == websocket::error::upgrade_declined || (ec && status != 0 && status != 101)) {
+      // Refusals are plain HTTP answers with a short reason (PROTOCOL.md 6.1).
+      std::string body = response_.body().substr(0, 200);
+      while (!body.empty() && (body.back() == '\n' || body.back() == '\r')) body.pop_back();
+      result_.http_status = status;
+      const std::string reason(response_.reason());
+      return fail("http_" + std::to_string(status),
+                  "server refused the stream of '" + request_.url.model + "': " +
+                      std::to_string(status) + " " + reason + " (" + refusal_meaning(status) + ")" +
+                      (body.empty() ? "" : ": " + body));
+    }
+    if (ec) return connection_lost("handshake", "WebSocket handshake failed: " + ec.message());
+    do_read();
+  }
+
+  // --- reading ---------------------------------------------------------------------------
+
+  void do_read() {
+    if (options_.decode) {
+      ws_->async_read(buffer_, beast::bind_front_handler(&Session::on_read, this->shared_from_this()));
+    } else {
+      ws_->async_read_some(asio::buffer(discard_buffer_),
+                           beast::bind_front_handler(&Session::on_read, this->shared_from_this()));
+    }
+  }
+
+  void on_read(beast::error_code ec, size_t bytes) {
+    if (ec) return on_read_error(ec);
+    bool go_on = true;
+    if (ws_->got_text()) {
+      // Text arrives whole when decoding, possibly in parts otherwise.
+      const uint8_t* data = options_.decode ? static_cast<const uint8_t*>(buffer_.data().data())
+                                            : discard_buffer_.data();
+      if (text_.size() + bytes > 4096) return fail("protocol", "server text message over 4096 bytes");
+      text_.append(reinterpret_cast<const char*>(data), bytes);
+      if (options_.decode || ws_->is_message_done()) {
+        go_on = on_text();
+        text_.clear();
+      }
+    } else {
+      const uint8_t* data = options_.decode ? static_cast<const uint8_t*>(buffer_.data().data())
+                                            : discard_buffer_.data();
+      go_on = on_binary(data, bytes);
+    }
+    if (options_.decode) buffer_.consume(buffer_.size());
+    if (go_on) do_read();
+  }
+
+  // Returns whether to keep reading.
+  bool on_text() {
+    Result<ServerMessage> message = parse_server_message(text_);
+    if (!message) {
+      fail("protocol", message.status().message());
+      return false;
+    }
+    if (const ServerHello* hello = std::get_if<ServerHello>(&*message)) {
+      if (hello_seen_) {
+        fail("protocol", "server sent a second hello");
+        return false;
+      }
+      hello_seen_ = true;
+      if (version_major(hello->version) != kPmVersionMajor) {
+        fail("version", "server streams format version '" + hello->version +
+                            "', this client reads " + std::to_string(kPmVersionMajor) + ".x");
+        return false;
+      }
+      if (resuming_) {
+        if (hello->from_batch != resume_batch_ || hello->finest_checksum != result_.hello.finest_checksum) {
+          fail("protocol", "resumed stream does not continue: hello from_batch " +
+                               std::to_string(hello->from_batch) + " (asked " +
+                               std::to_string(resume_batch_) + ") or another checksum");
+          return false;
+        }
+        return true;
+      }
+      result_.hello = *hello;
+      if (result_.t_hello < 0) result_.t_hello = since_start();
+      // A forced drop happens once per stream, at a byte chosen now that the size is known.
+      if (options_.drop_probability > 0 && hello->bytes > 1 &&
+          std::uniform_real_distribution<double>(0, 1)(rng_) < options_.drop_probability) {
+        drop_at_ = std::uniform_int_distribution<uint64_t>(1, hello->bytes - 1)(rng_);
+      }
+      if (observer_) observer_->on_hello(*hello);
+      return true;
+    }
+    const ServerEnd& end = std::get<ServerEnd>(*message);
+    end_seen_ = true;
+    result_.end_reason = end.reason;
+    return true;  // the close (code 1000) follows
+  }
+
+  uint64_t stream_bytes() const { return receiver_ ? receiver_->bytes() : counter_.bytes(); }
+  bool stream_complete() const { return receiver_ ? receiver_->complete() : counter_.done(); }
+
+  bool on_binary(const uint8_t* data, size_t size) {
+    if (!hello_seen_) {
+      fail("protocol", "server sent binary data before its hello");
+      return false;
+    }
+    if (drop_at_ > 0 && result_.bytes + size >= drop_at_) {
+      // Simulate a lost connection: this payload never arrived.
+      drop_at_ = 0;
+      ++result_.forced_drops;
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws_).socket().close(ignored);
+      connection_lost("dropped", "connection closed on purpose (--drop)", /*at_once=*/true);
+      return false;
+    }
+    if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
+    result_.bytes += size;
+    connection_bytes_ += size;
+    PayloadEffect effect;
+    if (receiver_) {
+      Result<PayloadEffect> fed = receiver_->feed(data, size);
+      if (!fed) {
+        const StatusCode code = fed.status().code();
+        fail(code == StatusCode::kUnsupported ? "version" : "corrupt",
+             "stream of '" + request_.url.model + "': " + fed.status().message());
+        return false;
+      }
+      effect = *fed;
+    } else {
+      const bool had_base = counter_.has_base();
+      const uint32_t had_batches = counter_.batches();
+      if (Status s = counter_.feed(data, size); !s) {
+        fail("corrupt", "stream of '" + request_.url.model + "': " + s.message());
+        return false;
+      }
+      effect.base = !had_base && counter_.has_base();
+      effect.batches = counter_.batches() - had_batches;
+      effect.done = counter_.done();
+    }
+    if (effect.base && result_.t_base < 0) result_.t_base = since_start();
+    if (effect.done && result_.t_end < 0) result_.t_end = since_start();
+    if (observer_) observer_->on_payload(receiver_ ? &*receiver_ : nullptr, effect, result_.bytes);
+    return true;
+  }
+
+  void on_read_error(beast::error_code ec) {
+    if (ec == websocket::error::closed) {
+      const websocket::close_reason& reason = ws_->reason();
+      const int code = int(reason.code);
+      const std::string text(reason.reason.data(), reason.reason.size());
+      if (code == websocket::close_code::normal && (end_seen_ || stream_complete())) return finish();
+      if (code == websocket::close_code::going_away || code == websocket::close_code::internal_error ||
+          code == websocket::close_code::normal) {
+        // 1001 (shutting down) and 1011 (could not read the model) may be retried (6.5).
+        return connection_lost("closed", "server closed the connection with code " +
+                                             std::to_string(code) + " " + text);
+      }
+      return fail("close_" + std::to_string(code),
+                  "server closed the stream with code " + std::to_string(code) +
+                      (text.empty() ? "" : ": " + text));
+    }
+    // The end message was read: a missing close handshake loses nothing.
+    if (end_seen_ || stream_complete()) return finish();
+    if (ec == beast::error::timeout) {
+      return connection_lost("timeout", "no data for " +
+                                            std::to_string(options_.idle_timeout.count()) + " ms");
+    }
+    connection_lost("dropped", "connection lost: " + ec.message());
+  }
+
+  // --- resuming and ending ---------------------------------------------------------------
+
+  // A connection ended before the stream did: resume on a new one, or give up.
+  void connection_lost(const std::string& kind, const std::string& message, bool at_once = false) {
+    if (connection_bytes_ > 0) reconnects_in_row_ = 0;
+    if (stream_complete()) return finish();
+    if (++reconnects_in_row_ > options_.max_reconnects) {
+      return fail(kind, message + " (gave up after " + std::to_string(options_.max_reconnects) +
+                            " reconnections without progress)");
+    }
+    const bool has_base = receiver_ ? receiver_->has_base() : counter_.has_base();
+    const bool boundary = receiver_ ? receiver_->at_chunk_boundary() : counter_.at_chunk_boundary();
+    const uint32_t batches = receiver_ ? receiver_->batches() : counter_.batches();
+    // from_batch=0 would be a valid resume too, but pmstream-server (stream_cursor.cpp) takes
+    // it for a fresh stream and sends the signature again; before the first batch, starting
+    // over costs only the base mesh.
+    if (has_base && boundary && batches > 0) {
+      // The decoder keeps its state; the next connection continues the stream (6.3).
+      resuming_ = true;
+      resume_batch_ = batches;
+      ++result_.resumes;
+    } else {
+      // Nothing resumable yet: start over with a fresh decoder.
+      resuming_ = false;
+      if (receiver_) receiver_.emplace(options_.keep_vsplits);
+      counter_ = ChunkCounter();
+    }
+    if (request_.max_bytes && stream_bytes() >= *request_.max_bytes) return finish();
+    // Deliberate drops reconnect at once; real failures back off a little.
+    const auto delay = std::chrono::milliseconds(at_once ? 0 : 50 * reconnects_in_row_);
+    timer_.expires_after(delay);
+    timer_.async_wait([self = this->shared_from_this()](beast::error_code) {
+      self->ws_.reset();
+      self->do_connect();
+    });
+  }
+
+  void finish() {
+    if (finished_) return;
+    finished_ = true;
+    result_.complete = stream_complete();
+    if (!result_.complete && result_.end_reason == "complete") {
+      result_.status = Status::parse_error("server said the stream was complete before its DONE chunk");
+      result_.error_kind = "protocol";
+    }
+    if (result_.t_end < 0) result_.t_end = since_start();
+    fill_counts();
+    close_quietly();
+    done_(result_, receiver_ ? &*receiver_ : nullptr);
+  }
+
+  void fail(const std::string& kind, const std::string& message) {
+    if (finished_) return;
+    finished_ = true;
+    result_.status = kind == "version" ? Status::unsupported(message)
+                     : kind == "corrupt" ? Status::corrupt(message)
+                                         : Status::io_error(message);
+    result_.error_kind = kind;
+    result_.complete = false;
+    fill_counts();
+    close_quietly();
+    done_(result_, receiver_ ? &*receiver_ : nullptr);
+  }
+
+  void fill_counts() {
+    result_.batches = receiver_ ? receiver_->batches() : counter_.batches();
+    if (receiver_) {
+      result_.vsplits = receiver_->vsplits();
+      if (receiver_->header()) result_.vsplit_count = receiver_->header()->vsplit_count;
+    }
+  }
+
+  void close_quietly() {
+    if (!ws_) return;
+    beast::error_code ignored;
+    beast::get_lowest_layer(*ws_).socket().close(ignored);
+  }
+
+  asio::strand<asio::io_context::executor_type> strand_;
+  ssl::context* tls_;
+  StreamRequest request_;
+  SessionOptions options_;
+  StreamObserver* observer_;
+  StreamDone done_;
+  tcp::resolver resolver_;
+  asio::steady_timer timer_;
+  std::mt19937_64 rng_;
+  std::optional<Ws> ws_;
+  websocket::response_type response_;
+  beast::flat_buffer buffer_;                            // decode mode: one whole message
+  std::array<uint8_t, kDiscardReadBytes> discard_buffer_;  // discard mode: slices of messages
+  std::string text_;
+  std::optional<StreamReceiver> receiver_;  // decode mode
+  ChunkCounter counter_;                    // discard mode
+  StreamResult result_;
+  Clock::time_point t0_;
+  uint64_t connection_bytes_ = 0;
+  uint64_t drop_at_ = 0;  // stream byte at which to drop the connection (0: never)
+  uint32_t reconnects_in_row_ = 0;
+  uint32_t resume_batch_ = 0;
+  bool resuming_ = false;
+  bool hello_seen_ = false;
+  bool end_seen_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+void start_stream_session(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
+                          const StreamRequest& request, const SessionOptions& options,
+                          StreamObserver* observer, StreamDone done) {
+  if (request.url.tls) {
+    if (tls == nullptr) {
+      StreamResult r;
+      r.status = Status::invalid_argument("wss:// needs a TLS context");
+      r.error_kind = "tls";
+      done(r, nullptr);
+      return;
+    }
+    std::make_shared<Session<true>>(ioc, tls, request, options, observer, std::move(done))->start();
+  } else {
+    std::make_shared<Session<false>>(ioc, tls, request, options, observer, std::move(done))->start();
+  }
+}
+
+Result<std::shared_ptr<boost::asio::ssl::context>> make_tls_context(bool insecure,
+                                                                    const std::string& ca_file) {
+  auto ctx = std::make_shared<boost::asio::ssl::context>(boost::asio::ssl::context::tls_client);
+  boost::system::error_code ec;
+  if (insecure) {
+    ctx->set_verify_mode(boost::asio::ssl::verify_none, ec);
+    return ctx;
+  }
+  if (!ca_file.empty()) {
+    ctx->load_verify_file(ca_file, ec);
+    if (ec) return Status::io_error(ca_file + ": cannot load CA certificates: " + ec.message());
+  } else {
+    ctx->set_default_verify_paths(ec);
+    if (ec) return Status::io_error("cannot load the system's CA certificates: " + ec.message());
+  }
+  ctx->set_verify_mode(boost::asio::ssl::verify_peer, ec);
+  return ctx;
+}
+
+}  // namespace pm::net

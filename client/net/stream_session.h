@@ -1,0 +1,92 @@
+// One streaming session of the network client (PROTOCOL.md section 6): connect over TCP or
+// TLS, open the WebSocket with the query parameters and token, read the hello, feed every
+// binary payload to a StreamReceiver (or, with decode off, only follow the chunk framing),
+// and after a dropped connection resume from the last complete batch on a new connection
+// (from_batch + checksum), keeping the decoder state. Many sessions run at once on one
+// io_context, each on its own strand; a session costs a socket, a read buffer and its mesh,
+// never a thread.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ssl/context.hpp>
+
+#include "client/net/server_messages.h"
+#include "client/net/stream_receiver.h"
+#include "client/net/url.h"
+#include "common/status.h"
+
+namespace pm::net {
+
+// What to ask the server for (the query parameters of PROTOCOL.md 6.1).
+struct StreamRequest {
+  StreamUrl url;
+  std::string token;                 // sent as "Authorization: Bearer ..." when not empty
+  std::optional<uint64_t> max_faces;
+  std::optional<double> max_error;   // model units
+  std::optional<uint64_t> max_bytes; // over the whole stream, across resumes
+  uint64_t rate = 0;                 // bytes/s, 0: no cap asked
+};
+
+struct SessionOptions {
+  bool decode = true;         // false: receive and count chunks only (load --discard)
+  bool keep_vsplits = false;  // keep the PM in the receiver (fetch cuts LODs from it)
+  // Probability that this stream closes its TCP connection once, at a random byte, and
+  // resumes on a new connection (load --drop).
+  double drop_probability = 0;
+  uint64_t seed = 0;  // for the drop point
+  // Reconnections in a row that bring no new byte before the session gives up.
+  uint32_t max_reconnects = 5;
+  std::chrono::milliseconds handshake_timeout{10000};  // TCP + TLS + WebSocket handshake
+  std::chrono::milliseconds idle_timeout{30000};       // no byte (pings go out at half of it)
+};
+
+// How a stream ended. Times are seconds since start(), or -1 if never reached.
+struct StreamResult {
+  Status status;           // ok if the stream ended as the server meant it (complete or limit)
+  std::string error_kind;  // "" if ok; else e.g. "http_404", "corrupt", "dropped", "timeout"
+  int http_status = 0;     // the refusal's status code, if the server refused the upgrade
+  bool complete = false;   // DONE received (and, when decoding, the checksum verified)
+  std::string end_reason;  // from the server's "end" message ("" if none arrived)
+  ServerHello hello;       // the first connection's
+  uint64_t bytes = 0;      // binary payload bytes received, all connections
+  uint32_t connections = 0;
+  uint32_t resumes = 0;       // new connections that continued the stream (from_batch)
+  uint32_t forced_drops = 0;  // connections closed on purpose (drop_probability)
+  uint32_t batches = 0;       // VSPL chunks received
+  uint32_t vsplits = 0;       // splits applied (decode mode)
+  uint32_t vsplit_count = 0;  // in the header (decode mode)
+  double t_hello = -1, t_first_byte = -1, t_base = -1, t_end = -1;
+};
+
+// Progress callbacks for one session, called on its strand. `receiver` is null when the
+// session does not decode.
+class StreamObserver {
+ public:
+  virtual ~StreamObserver() = default;
+  virtual void on_hello(const ServerHello& /*hello*/) {}
+  virtual void on_payload(const StreamReceiver* /*receiver*/, const PayloadEffect& /*effect*/,
+                          uint64_t /*bytes*/) {}
+};
+
+using StreamDone = std::function<void(const StreamResult& result, const StreamReceiver* receiver)>;
+
+// Starts one stream on `ioc`. `tls` must be set for a wss:// URL and outlive the session; the
+// observer (may be null) too. `done` is called once, on the session's strand, with the result
+// and the receiver (null when not decoding; valid only during the call).
+void start_stream_session(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
+                          const StreamRequest& request, const SessionOptions& options,
+                          StreamObserver* observer, StreamDone done);
+
+// A TLS client context: the system's trusted roots (or `ca_file` when not empty) and peer
+// verification, or no verification at all when `insecure` (self-signed test servers).
+Result<std::shared_ptr<boost::asio::ssl::context>> make_tls_context(bool insecure,
+                                                                    const std::string& ca_file);
+
+}  // namespace pm::net

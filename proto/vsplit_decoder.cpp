@@ -1,0 +1,197 @@
+// Decoding coded vertex-split batches (PROTOCOL.md section 3.6) against the tracked mesh.
+#include "proto/vsplit_decoder.h"
+
+#include <algorithm>
+#include <bit>
+#include <string>
+
+#include "proto/byte_reader.h"
+
+namespace pm {
+
+VsplitDecoder::VsplitDecoder() : ctx_(1) {}
+
+Status VsplitDecoder::reset(const QuantizedMesh& base) {
+  broken_ = mesh_.reset(base).with_context("base mesh");
+  ctx_[0] = VsplitContexts{};
+  stamp_.assign(base.vertex_count(), 0);
+  round_id_ = 0;
+  return broken_;
+}
+
+Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits) {
+  if (!broken_.is_ok()) return broken_;
+  for (const VertexSplit& s : splits) {
+    broken_ = mesh_.refine(s);
+    if (!broken_.is_ok()) return broken_;
+  }
+  return Status::ok();
+}
+
+Status VsplitDecoder::decode_batch(const uint8_t* data, size_t size, uint64_t offset,
+                                   uint32_t first_index, uint32_t count, const PmHeader& header,
+                                   float prev_error, float prev_error_model,
+                                   std::vector<VertexSplit>* out) {
+  if (!broken_.is_ok()) {
+    return Status::corrupt("a coded batch needs the current mesh, which is not available: " +
+                           broken_.message());
+  }
+  ByteReader r(data, size, offset);
+  // At least a bit a record on average (real ones take tens): bounds what a few bytes can make
+  // the decoder build.
+  if (uint64_t(count) > uint64_t(size) * 8) {
+    return Status::corrupt(std::to_string(count) + " coded vsplits cannot fit in " +
+                           std::to_string(size) + " bytes (at most 8 a byte)");
+  }
+  uint8_t error_shift, model_shift;
+  uint16_t weight_edge_bits;
+  PM_RETURN_IF_ERROR(r.read_u8(&error_shift, "error shift"));
+  PM_RETURN_IF_ERROR(r.read_u8(&model_shift, "model error shift"));
+  PM_RETURN_IF_ERROR(r.read_u16(&weight_edge_bits, "edge prediction weight"));
+  if (error_shift > 31 || model_shift > 31) {
+    return Status::corrupt("error shifts " + std::to_string(error_shift) + " and " +
+                           std::to_string(model_shift) + " must be <= 31");
+  }
+  const int32_t weight_edge = int16_t(weight_edge_bits);
+  const uint64_t coder_offset = r.offset();
+  RangeDecoder rc(r.current(), r.remaining());
+  if (!rc.init_ok()) {
+    return Status::corrupt("range-coded records at byte " + std::to_string(coder_offset) +
+                           " do not start with a 0 byte followed by 4 bytes");
+  }
+  VsplitContexts& ctx = ctx_[0];  // carried over from the previous coded batch
+  out->reserve(out->size() + count);
+  const int32_t max_value = header.quantizer.max_value();
+  uint64_t prev_e = std::bit_cast<uint32_t>(prev_error) >> error_shift;
+  uint64_t prev_m = std::bit_cast<uint32_t>(prev_error_model) >> model_shift;
+
+  for (uint32_t done = 0; done < count;) {
+    const uint64_t k = decode_uint(rc, ctx.round_size) + 1;
+    if (k > count - done) {
+      return Status::corrupt("record " + std::to_string(done) + ": round of " +
+                             std::to_string(k) + " vsplits, only " +
+                             std::to_string(count - done) + " remain in the batch");
+    }
+    const uint32_t n0 = mesh_.vertex_count();
+    if (stamp_.size() < n0 + k) stamp_.resize(n0 + k, 0);
+    if (++round_id_ == 0) {  // wrapped: old stamps could collide
+      std::fill(stamp_.begin(), stamp_.end(), 0);
+      round_id_ = 1;
+    }
+    uint32_t prev_vs = kInvalidIndex;
+    for (uint64_t j = 0; j < k; ++j, ++done) {
+      const uint32_t index = first_index + done;
+      auto bad = [&](const std::string& why) {
+        return Status::corrupt("coded vsplit " + std::to_string(index) + " (record " +
+                               std::to_string(done) + ", near byte " +
+                               std::to_string(coder_offset + rc.position()) + "): " + why);
+      };
+      VertexSplit s;
+      // vs: the first of a round directly, then the number of eligible vertices skipped.
+      if (j == 0) {
+        const uint64_t vs = decode_uint(rc, ctx.vs_first);
+        if (vs >= n0) return bad("vs " + std::to_string(vs) + " >= vertex count " + std::to_string(n0));
+        s.vs = uint32_t(vs);
+      } else {
+        const uint64_t coded_gap = decode_uint(rc, ctx.vs_gap);
+        uint64_t gap = coded_gap;
+        // The scan is bounded so that no stream makes it quadratic (PROTOCOL.md 3.6.5).
+        const uint32_t end = uint32_t(std::min<uint64_t>(n0, uint64_t(prev_vs) + 1 + kMaxGapScan));
+        uint32_t v = prev_vs + 1;
+        for (; v < end; ++v) {
+          if (stamp_[v] == round_id_) continue;
+          if (gap == 0) break;
+          --gap;
+        }
+        if (v >= end) {
+          return bad("vs gap " + std::to_string(coded_gap) + " does not end within " +
+                     std::to_string(kMaxGapScan) + " vertices after " + std::to_string(prev_vs) +
+                     " (vertex count " + std::to_string(n0) + ")");
+        }
+        s.vs = v;
+      }
+      prev_vs = s.vs;
+      const bool closed = canonical_fan(mesh_, s.vs, corners_, nb_);
+      const uint32_t fan = uint32_t(nb_.size());
+      if (fan < 2) return bad("vs " + std::to_string(s.vs) + " has no face");
+      bool has_l = true, has_r = true;
+      if (!closed && rc.decode(ctx.wings_both) == 0) {
+        has_l = rc.decode(ctx.wing_l_present) != 0;
+        has_r = !has_l;
+      }
+      uint32_t il = kInvalidIndex, ir = kInvalidIndex;
+      if (has_l) {
+        il = decode_index(rc, ctx.vl_index, fan);
+        if (il >= fan) return bad("vl fan position " + std::to_string(il) + " >= fan size " + std::to_string(fan));
+        if (has_r) {
+          const uint32_t o = decode_index(rc, ctx.vr_offset, fan - 1) + 1;
+          if (o >= fan) return bad("vr fan offset " + std::to_string(o) + " >= fan size " + std::to_string(fan));
+          ir = (il + o) % fan;
+        }
+      } else {
+        ir = decode_index(rc, ctx.vr_offset, fan);
+        if (ir >= fan) return bad("vr fan position " + std::to_string(ir) + " >= fan size " + std::to_string(fan));
+      }
+      s.vl = has_l ? nb_[il] : kInvalidIndex;
+      s.vr = has_r ? nb_[ir] : kInvalidIndex;
+
+      // Positions: D = vt - vs(after) as a residual of its prediction, then the placement.
+      const SplitPrediction p = predict_split(mesh_, s.vs, nb_, il, ir);
+      const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
+      std::array<int64_t, 3> d;
+      for (int a = 0; a < 3; ++a) {
+        d[a] = decode_sint(rc, ctx.edge[p.scale][a]) + apply_weight(weight_edge, p.edge[a]);
+      }
+      const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);
+      if (placement >= kPlacementSymbols) {
+        return bad("placement " + std::to_string(placement) + " > " + std::to_string(kSegmentSteps));
+      }
+      for (int a = 0; a < 3; ++a) {
+        // vs(before) = segment_point(vs(after), vt, j) + offset: invert the segment point.
+        const int64_t on_edge = int64_t(before[a]) - decode_sint(rc, ctx.offset[p.scale][a]);
+        const int64_t vs_after = segment_start(on_edge, d[a], int(placement));
+        const int64_t vt = vs_after + d[a];
+        if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
+          return bad("decoded position coordinate " + std::to_string(a) + " (vs " +
+                     std::to_string(vs_after) + ", vt " + std::to_string(vt) +
+                     ") is outside the grid [0, " + std::to_string(max_value) + "]");
+        }
+        s.vs_position[a] = int32_t(vs_after);
+        s.vt_position[a] = int32_t(vt);
+      }
+      // Errors: float bit patterns shifted right, coded as the drop from the previous record.
+      const int64_t e = int64_t(prev_e) - decode_sint(rc, ctx.error_delta);
+      const int64_t em = int64_t(prev_m) - decode_sint(rc, ctx.error_model_delta);
+      if (e < 0 || e >= (int64_t(1) << (32 - error_shift)) || em < 0 ||
+          em >= (int64_t(1) << (32 - model_shift))) {
+        return bad("decoded error bits are out of range");
+      }
+      prev_e = uint64_t(e);
+      prev_m = uint64_t(em);
+      s.error = std::bit_cast<float>(uint32_t(uint64_t(e) << error_shift));
+      s.error_model = std::bit_cast<float>(uint32_t(uint64_t(em) << model_shift));
+      if (rc.overrun()) {
+        return Status::truncated("coded vsplit " + std::to_string(index) + " (record " +
+                                 std::to_string(done) + "): the range-coded bytes end before it");
+      }
+      PM_RETURN_IF_ERROR(check_vsplit(s, index, header).with_context("record " + std::to_string(done)));
+      // The neighbours of vs cannot split in this round: they are skipped by later gaps.
+      stamp_[s.vs] = round_id_;
+      for (uint32_t v : nb_) stamp_[v] = round_id_;
+      const Status applied = mesh_.refine(s);
+      if (!applied.is_ok()) {
+        broken_ = applied;
+        return applied.with_context("record " + std::to_string(done));
+      }
+      out->push_back(s);
+    }
+  }
+  if (!rc.consumed_exactly()) {
+    return Status::corrupt("range-coded records at byte " + std::to_string(coder_offset) + " use " +
+                           std::to_string(rc.position()) + " of their " +
+                           std::to_string(r.remaining()) + " bytes");
+  }
+  return Status::ok();
+}
+
+}  // namespace pm

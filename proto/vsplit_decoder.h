@@ -1,0 +1,53 @@
+// The decoder side of the vertex-split encodings: it tracks the current mesh (a LodMesh), so
+// that coded batches (VSPL encoding 1, PROTOCOL.md section 3.6), whose records are relative to
+// that mesh, can be turned back into absolute VertexSplit records. PmStreamDecoder owns one.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "common/lod_mesh.h"
+#include "common/pm.h"
+#include "common/status.h"
+#include "proto/pm_format.h"
+#include "proto/vsplit_coding.h"
+
+namespace pm {
+
+class VsplitDecoder {
+ public:
+  VsplitDecoder();
+
+  // Starts from the base mesh. Fails (and stays unusable for coded batches) if the base is not
+  // an oriented manifold; raw batches do not need the mesh.
+  Status reset(const QuantizedMesh& base);
+
+  // Applies raw records to the tracked mesh. A record that does not apply leaves the mesh
+  // unusable for later coded batches (the error is returned and kept).
+  Status apply_raw(const std::vector<VertexSplit>& splits);
+
+  // Decodes `count` coded records of the batch starting at split `first_index` from `data`
+  // (the payload after the 28-byte VSPL prefix; `offset` is the stream offset of data[0], for
+  // messages), appends them to *out and applies them. `prev_error` and `prev_error_model` are
+  // the errors before the batch (the previous batch's, or the header's base errors). Every
+  // decoded index is checked against the current mesh and every record with check_vsplit;
+  // the payload must be consumed exactly. Errors name the record and the byte.
+  Status decode_batch(const uint8_t* data, size_t size, uint64_t offset, uint32_t first_index,
+                      uint32_t count, const PmHeader& header, float prev_error,
+                      float prev_error_model, std::vector<VertexSplit>* out);
+
+  // The mesh after every split decoded or applied so far (valid while usable() is true).
+  const LodMesh& mesh() const { return mesh_; }
+  bool usable() const { return broken_.is_ok(); }
+
+ private:
+  LodMesh mesh_;
+  Status broken_ = Status::corrupt("no base mesh");
+  std::vector<VsplitContexts> ctx_;  // one, on the heap; a vector keeps the decoder copyable
+  std::vector<uint32_t> stamp_;  // round id per vertex: vs of this round or next to one
+  uint32_t round_id_ = 0;
+  std::vector<uint32_t> corners_, nb_;  // scratch
+};
+
+}  // namespace pm

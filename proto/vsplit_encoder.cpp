@@ -1,0 +1,212 @@
+// Coding vertex-split batches (PROTOCOL.md section 3.6). Two passes per batch: the first walks
+// the splits over the tracked mesh and records every symbol and prediction, the second picks
+// the batch's prediction weights (least squares) and range-codes the symbols.
+#include "proto/vsplit_encoder.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <string>
+
+#include "proto/byte_writer.h"
+#include "proto/pm_format.h"
+
+namespace pm {
+
+struct VsplitEncoder::Record {
+  uint32_t round_size = 0;  // > 0 on the first record of a round
+  uint64_t vs_symbol = 0;   // vs (first of a round) or the gap
+  bool closed = false, has_l = false, has_r = false;
+  uint32_t fan = 0, l_symbol = 0, r_symbol = 0;
+  SplitPrediction prediction;
+  std::array<int64_t, 3> edge{}, offset{};
+  uint32_t placement = 0;
+  int64_t error_drop = 0, model_drop = 0;
+};
+
+VsplitEncoder::VsplitEncoder() : ctx_(std::make_unique<VsplitContexts>()) {}
+VsplitEncoder::~VsplitEncoder() = default;
+
+Status VsplitEncoder::reset(const QuantizedMesh& base) {
+  broken_ = mesh_.reset(base);
+  *ctx_ = VsplitContexts{};
+  stamp_.assign(base.vertex_count(), 0);
+  round_id_ = 0;
+  return broken_;
+}
+
+Status VsplitEncoder::apply_raw(const std::vector<VertexSplit>& splits, uint32_t first,
+                                uint32_t count) {
+  for (uint32_t i = first; i < first + count && broken_.is_ok(); ++i) broken_ = mesh_.refine(splits[i]);
+  return broken_;
+}
+
+namespace {
+
+// Trailing zero bits common to the float patterns, at most 31.
+int common_shift(const std::vector<VertexSplit>& splits, uint32_t first, uint32_t count,
+                 bool model) {
+  uint32_t all = 0;
+  for (uint32_t i = first; i < first + count; ++i) {
+    all |= std::bit_cast<uint32_t>(model ? splits[i].error_model : splits[i].error);
+  }
+  return all == 0 ? 31 : std::min(31, std::countr_zero(all));
+}
+
+// 256 * (sum x y / sum y y), the least-squares weight of prediction y for value x, as an i16.
+int32_t fit_weight(double xy, double yy, int32_t fallback) {
+  if (!(yy > 0)) return fallback;
+  return int32_t(std::clamp(std::lround(256.0 * xy / yy), -32768L, 32767L));
+}
+
+}  // namespace
+
+Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint32_t first,
+                                   uint32_t count, float prev_error, float prev_error_model,
+                                   std::vector<uint8_t>* out) {
+  PM_RETURN_IF_ERROR(broken_);
+  const int error_shift = common_shift(splits, first, count, false);
+  const int model_shift = common_shift(splits, first, count, true);
+  uint64_t prev_e = std::bit_cast<uint32_t>(prev_error) >> error_shift;
+  uint64_t prev_m = std::bit_cast<uint32_t>(prev_error_model) >> model_shift;
+
+  // Pass 1: rounds, symbols and predictions, applying each split.
+  records_.assign(count, Record{});
+  double edge_xy = 0, edge_yy = 0;
+  uint32_t round_start = 0, n0 = 0, prev_vs = 0;
+  for (uint32_t k = 0; k < count; ++k) {
+    const VertexSplit& s = splits[first + k];
+    Record& rec = records_[k];
+    // A split joins the open round if the decoder's gap scan can reach it: above the previous
+    // vs, within the scan bound, an existing vertex at the round's start and not next to an
+    // earlier vs of the round.
+    const bool joins = k > 0 && s.vs > prev_vs && s.vs < n0 &&
+                       s.vs - prev_vs <= kMaxGapScan && stamp_[s.vs] != round_id_;
+    if (joins) {
+      uint64_t gap = 0;
+      for (uint32_t v = prev_vs + 1; v < s.vs; ++v) gap += stamp_[v] != round_id_;
+      rec.vs_symbol = gap;
+    } else {
+      if (k > 0) records_[round_start].round_size = k - round_start;
+      round_start = k;
+      n0 = mesh_.vertex_count();
+      if (stamp_.size() < size_t(n0) + count) stamp_.resize(size_t(n0) + count, 0);
+      if (++round_id_ == 0) {
+        std::fill(stamp_.begin(), stamp_.end(), 0);
+        round_id_ = 1;
+      }
+      if (s.vs >= n0) {
+        broken_ = Status::invalid_argument("vsplit " + std::to_string(first + k) + ": vs " +
+                                           std::to_string(s.vs) + " does not exist yet");
+        return broken_;
+      }
+      rec.vs_symbol = s.vs;
+    }
+    prev_vs = s.vs;
+    rec.closed = canonical_fan(mesh_, s.vs, corners_, nb_);
+    rec.fan = uint32_t(nb_.size());
+    rec.has_l = s.vl != kInvalidIndex;
+    rec.has_r = s.vr != kInvalidIndex;
+    const auto position_of = [&](uint32_t v) -> uint32_t {
+      const auto it = std::find(nb_.begin(), nb_.end(), v);
+      return it == nb_.end() ? kInvalidIndex : uint32_t(it - nb_.begin());
+    };
+    const uint32_t il = rec.has_l ? position_of(s.vl) : kInvalidIndex;
+    const uint32_t ir = rec.has_r ? position_of(s.vr) : kInvalidIndex;
+    if ((rec.has_l && il == kInvalidIndex) || (rec.has_r && ir == kInvalidIndex) ||
+        (rec.closed && !(rec.has_l && rec.has_r)) || rec.fan < 2) {
+      broken_ = Status::invalid_argument("vsplit " + std::to_string(first + k) +
+                                         ": a wing is not in the fan of vs");
+      return broken_;
+    }
+    rec.l_symbol = rec.has_l ? il : ir;
+    rec.r_symbol = rec.has_l && rec.has_r ? (ir + rec.fan - il) % rec.fan - 1 : 0;
+
+    rec.prediction = predict_split(mesh_, s.vs, nb_, il, ir);
+    const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
+    // The segment point nearest to vs's position before the split (L1; the first on ties).
+    int64_t best = INT64_MAX;
+    for (int j = 0; j <= kSegmentSteps; ++j) {
+      int64_t dist = 0;
+      for (int a = 0; a < 3; ++a) {
+        dist += std::abs(int64_t(before[a]) - segment_point(s.vs_position[a], s.vt_position[a], j));
+      }
+      if (dist < best) {
+        best = dist;
+        rec.placement = uint32_t(j);
+      }
+    }
+    for (int a = 0; a < 3; ++a) {
+      const int64_t d = int64_t(s.vt_position[a]) - s.vs_position[a];
+      rec.edge[a] = d;
+      rec.offset[a] = int64_t(before[a]) -
+                      segment_point(s.vs_position[a], s.vt_position[a], int(rec.placement));
+      const double pe = double(rec.prediction.edge[a]);
+      edge_xy += double(d) * pe;
+      edge_yy += pe * pe;
+    }
+    const uint64_t e = std::bit_cast<uint32_t>(s.error) >> error_shift;
+    const uint64_t m = std::bit_cast<uint32_t>(s.error_model) >> model_shift;
+    rec.error_drop = int64_t(prev_e) - int64_t(e);
+    rec.model_drop = int64_t(prev_m) - int64_t(m);
+    prev_e = e;
+    prev_m = m;
+
+    stamp_[s.vs] = round_id_;
+    for (uint32_t v : nb_) stamp_[v] = round_id_;
+    broken_ = mesh_.refine(s);
+    PM_RETURN_IF_ERROR(broken_);
+  }
+  records_[round_start].round_size = count - round_start;
+
+  // Pass 2: the header, then the range-coded symbols in the order the decoder reads them.
+  const int32_t weight_edge = fit_weight(edge_xy, edge_yy, 256);
+  ByteWriter w(out);
+  w.write_u8(uint8_t(error_shift));
+  w.write_u8(uint8_t(model_shift));
+  w.write_u16(uint16_t(int16_t(weight_edge)));
+  // The contexts carry over from batch to batch; kept to undo this batch if it goes out raw.
+  VsplitContexts& ctx = *ctx_;
+  if (!saved_) saved_ = std::make_unique<VsplitContexts>();
+  *saved_ = ctx;
+  const size_t start = out->size();
+  RangeEncoder rc(out);
+  for (uint32_t k = 0; k < count; ++k) {
+    const Record& rec = records_[k];
+    const bool starts_round = rec.round_size > 0;
+    rc.set_cost_sink(measure_ ? &field_bits_.vs : nullptr);
+    if (starts_round) encode_uint(rc, ctx.round_size, rec.round_size - 1);
+    encode_uint(rc, starts_round ? ctx.vs_first : ctx.vs_gap, rec.vs_symbol);
+    rc.set_cost_sink(measure_ ? &field_bits_.wings : nullptr);
+    if (!rec.closed) {
+      rc.encode(ctx.wings_both, rec.has_l && rec.has_r);
+      if (!(rec.has_l && rec.has_r)) rc.encode(ctx.wing_l_present, rec.has_l);
+    }
+    if (rec.has_l) {
+      encode_index(rc, ctx.vl_index, rec.fan, rec.l_symbol);
+      if (rec.has_r) encode_index(rc, ctx.vr_offset, rec.fan - 1, rec.r_symbol);
+    } else {
+      encode_index(rc, ctx.vr_offset, rec.fan, rec.l_symbol);
+    }
+    rc.set_cost_sink(measure_ ? &field_bits_.positions : nullptr);
+    const SplitPrediction& p = rec.prediction;
+    for (int a = 0; a < 3; ++a) {
+      encode_sint(rc, ctx.edge[p.scale][a], rec.edge[a] - apply_weight(weight_edge, p.edge[a]));
+    }
+    encode_index(rc, ctx.placement, kPlacementSymbols, rec.placement);
+    for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.offset[p.scale][a], rec.offset[a]);
+    rc.set_cost_sink(measure_ ? &field_bits_.errors : nullptr);
+    encode_sint(rc, ctx.error_delta, rec.error_drop);
+    encode_sint(rc, ctx.error_model_delta, rec.model_drop);
+  }
+  rc.set_cost_sink(nullptr);
+  rc.flush();
+  if (out->size() - start >= size_t(count) * kRawVsplitSize) {
+    // Not smaller than raw: the caller writes raw records, which the decoder does not model.
+    ctx = *saved_;
+    out->resize(start);
+  }
+  return Status::ok();
+}
+
+}  // namespace pm

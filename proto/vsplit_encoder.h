@@ -1,0 +1,60 @@
+// The encoder side of the coded vertex-split encoding (VSPL encoding 1, PROTOCOL.md section 3.6).
+// Like the decoder it tracks the current mesh, because records are coded relative to it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "common/lod_mesh.h"
+#include "common/pm.h"
+#include "common/status.h"
+#include "proto/vsplit_coding.h"
+
+namespace pm {
+
+class VsplitEncoder {
+ public:
+  VsplitEncoder();
+  ~VsplitEncoder();
+
+  // Starts from pm's base mesh (fails if it is not an oriented manifold).
+  Status reset(const QuantizedMesh& base);
+
+  // Appends the coded form of splits [first, first + count) of `splits` (the payload after the
+  // 28-byte VSPL prefix) to *out and applies them to the tracked mesh. `prev_error` and
+  // `prev_error_model` are the errors before the batch, as the decoder will know them. The
+  // contexts carry over from one coded batch to the next. If the coded form would not be
+  // smaller than raw records, nothing is appended (and the contexts are left as they were):
+  // the caller writes the batch raw. Fails if a split does not apply to the mesh (the encoder
+  // is then unusable; the caller writes raw from there on).
+  Status encode_batch(const std::vector<VertexSplit>& splits, uint32_t first, uint32_t count,
+                      float prev_error, float prev_error_model, std::vector<uint8_t>* out);
+
+  // Applies splits [first, first + count) without coding them (a batch written raw).
+  Status apply_raw(const std::vector<VertexSplit>& splits, uint32_t first, uint32_t count);
+
+  bool usable() const { return broken_.is_ok(); }
+
+  // Ideal coded size so far of each part of the records, in bits (for benchmarks).
+  struct FieldBits {
+    double vs = 0, wings = 0, positions = 0, errors = 0;
+  };
+  const FieldBits& field_bits() const { return field_bits_; }
+  void measure_field_bits(bool on) { measure_ = on; }
+
+ private:
+  struct Record;
+
+  LodMesh mesh_;
+  Status broken_ = Status::invalid_argument("no base mesh");
+  std::unique_ptr<VsplitContexts> ctx_, saved_;
+  std::vector<Record> records_;
+  std::vector<uint32_t> stamp_;
+  uint32_t round_id_ = 0;
+  FieldBits field_bits_;
+  bool measure_ = false;
+  std::vector<uint32_t> corners_, nb_;
+};
+
+}  // namespace pm

@@ -1,0 +1,81 @@
+// The plain HTTP side of the server (proto/PROTOCOL.md 6.6), as functions from a request to a
+// reply, with no socket in sight: http_session.cpp reads and writes, this decides.
+//   GET /healthz               "ok"
+//   GET /metrics               Prometheus text
+//   GET /v1/models             JSON list
+//   GET /v1/models/{id}        JSON detail with the rate-distortion table
+//   GET /v1/models/{id}.pm     the file (Range, ETag / If-None-Match); HEAD too
+//   GET /v1/stream/{id}        WebSocket upgrade (ws_session.h)
+#pragma once
+
+#include <boost/beast/http.hpp>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "server/net/metrics.h"
+#include "server/net/model.h"
+#include "server/net/model_store.h"
+
+namespace pm {
+
+namespace http = boost::beast::http;
+using HttpRequest = http::request<http::string_body>;
+
+// Caps on what a client may send before the server gives up on the request.
+inline constexpr uint32_t kMaxRequestHeaderBytes = 8192;
+inline constexpr uint32_t kMaxRequestBodyBytes = 4096;
+
+struct HttpReply {
+  http::status status = http::status::ok;
+  std::string content_type = "text/plain; charset=utf-8";
+  std::string body;
+  // A body that is a slice of a shared model buffer (the .pm route), sent without a copy.
+  std::shared_ptr<const Model> model;
+  const uint8_t* slice = nullptr;
+  uint64_t slice_size = 0;
+  std::vector<std::pair<http::field, std::string>> headers;
+  ErrorKind error = ErrorKind::kCount;  // kCount: not an error
+};
+
+enum class RouteKind {
+  kHealth,
+  kMetrics,
+  kModelList,
+  kModelDetail,
+  kModelFile,
+  kStream,
+  kNotFound,          // includes ids that fail the pattern
+  kMethodNotAllowed,  // a known path with a method other than GET/HEAD
+};
+
+struct Route {
+  RouteKind kind = RouteKind::kNotFound;
+  std::string id;  // kModelDetail, kModelFile, kStream: the decoded, validated model id
+};
+
+// Matches the path (without query) of a request. A model id that fails is_valid_model_id()
+// after percent-decoding ("..", "%2e%2e", "%2F", "\", NUL, "/etc/passwd") gives kNotFound.
+Route match_route(http::verb method, std::string_view path);
+
+// Constant-time comparison (the time does not depend on where the strings differ).
+bool constant_time_equal(std::string_view a, std::string_view b);
+
+// True if `token` is empty, or the request carries it as "Authorization: Bearer <token>" or as
+// the query parameter token=<token>.
+bool is_authorized(const HttpRequest& req, std::string_view query, const std::string& token);
+
+HttpReply text_reply(http::status status, std::string text, ErrorKind error = ErrorKind::kCount);
+HttpReply metrics_reply(const Metrics& metrics);
+HttpReply model_list_reply(const ModelStore& store);
+HttpReply model_detail_reply(const Model& model);
+// The file, or the single range the request asks for (206; 416 outside the file), or 304 when
+// If-None-Match names its ETag.
+HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req);
+
+// The JSON of /v1/models/{id} (also used by tests to check the table).
+std::string model_detail_json(const Model& model);
+
+}  // namespace pm

@@ -1,0 +1,399 @@
+#include "server/net/http_session.h"
+
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
+#include <boost/beast/websocket.hpp>
+#include <cstdio>
+#include <optional>
+
+#include "server/net/http_routes.h"
+#include "server/net/log.h"
+#include "server/net/model_id.h"
+#include "server/net/stream_query.h"
+#include "server/net/ws_session.h"
+
+namespace pm {
+namespace {
+
+namespace beast = boost::beast;
+namespace net = boost::asio;
+namespace ssl = boost::asio::ssl;
+using tcp = net::ip::tcp;
+using Clock = std::chrono::steady_clock;
+using SslStream = beast::ssl_stream<beast::tcp_stream>;
+
+template <class Stream>
+constexpr bool kIsTls = std::is_same_v<Stream, SslStream>;
+
+template <class Stream>
+class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSession<Stream>> {
+ public:
+  // Plain: takes the stream and whatever detection already read.
+  HttpSession(beast::tcp_stream&& stream, beast::flat_buffer&& buffer,
+              std::shared_ptr<ServerContext> ctx, std::string peer, std::string address,
+              Clock::time_point accepted)
+    requires(!kIsTls<Stream>)
+      : stream_(std::move(stream)), buffer_(std::move(buffer)), ctx_(std::move(ctx)),
+        peer_(std::move(peer)), address_(std::move(address)), accepted_(accepted) {
+    executor_ = stream_.get_executor();
+  }
+  // TLS: wraps the stream; the handshake starts with the bytes detection read.
+  HttpSession(beast::tcp_stream&& stream, beast::flat_buffer&& buffer,
+              std::shared_ptr<ServerContext> ctx, std::string peer, std::string address,
+              Clock::time_point accepted)
+    requires(kIsTls<Stream>)
+      : stream_(std::move(stream), *ctx->tls), buffer_(std::move(buffer)), ctx_(std::move(ctx)),
+        peer_(std::move(peer)), address_(std::move(address)), accepted_(accepted) {
+    executor_ = stream_.get_executor();
+  }
+
+  ~HttpSession() override {
+    if (registry_id_) ctx_->registry.remove(registry_id_);
+  }
+
+  void run() {
+    registry_id_ = ctx_->registry.add(this->weak_from_this());
+    if constexpr (kIsTls<Stream>) {
+      beast::get_lowest_layer(stream_).expires_after(ctx_->options.handshake_timeout);
+      stream_.async_handshake(
+          ssl::stream_base::server, buffer_.data(),
+          beast::bind_front_handler(&HttpSession::on_handshake, this->shared_from_this()));
+    } else {
+      do_read();
+    }
+  }
+
+  void shutdown() override {
+    net::post(executor_, [self = this->shared_from_this()] {
+      if (self->upgraded_) return;  // the stream belongs to a WebSocket session now
+      self->stopping_ = true;
+      beast::error_code ec;
+      beast::get_lowest_layer(self->stream_).socket().shutdown(tcp::socket::shutdown_both, ec);
+      beast::get_lowest_layer(self->stream_).close();
+    });
+  }
+
+ private:
+  void on_handshake(beast::error_code ec, size_t used) {
+    if (ec) {
+      ctx_->metrics.count_error(ec == beast::error::timeout ? ErrorKind::kHandshakeTimeout
+                                                            : ErrorKind::kTls);
+      log_event(LogLevel::kDebug, "tls_handshake_failed",
+                "peer=" + peer_ + " error=" + log_value(ec.message()));
+      return;
+    }
+    buffer_.consume(used);
+    do_read();
+  }
+
+  void do_read() {
+    if (stopping_) return;
+    parser_.emplace();
+    parser_->header_limit(kMaxRequestHeaderBytes);
+    parser_->body_limit(kMaxRequestBodyBytes);
+    // The whole request must arrive within the handshake timeout (slowloris).
+    beast::get_lowest_layer(stream_).expires_after(ctx_->options.handshake_timeout);
+    http::async_read(stream_, buffer_, *parser_,
+                     beast::bind_front_handler(&HttpSession::on_read, this->shared_from_this()));
+  }
+
+  void on_read(beast::error_code ec, size_t) {
+    if (ec == http::error::end_of_stream) return do_eof();
+    if (ec == beast::error::timeout) {
+      ctx_->metrics.count_error(ErrorKind::kHandshakeTimeout);
+      log_event(LogLevel::kDebug, "request_timeout", "peer=" + peer_);
+      return;  // tcp_stream closed the socket
+    }
+    if (ec == http::error::header_limit) {
+      return send_reply(text_reply(http::status::request_header_fields_too_large,
+                                   "request header over " + std::to_string(kMaxRequestHeaderBytes) +
+                                       " bytes", ErrorKind::kMessageTooBig),
+                        false, false);
+    }
+    if (ec == http::error::body_limit) {
+      return send_reply(text_reply(http::status::payload_too_large,
+                                   "request body over " + std::to_string(kMaxRequestBodyBytes) +
+                                       " bytes", ErrorKind::kMessageTooBig),
+                        false, false);
+    }
+    if (ec) {
+      if (ec == net::error::operation_aborted || ec == net::error::eof ||
+          ec == net::error::connection_reset || ec == net::ssl::error::stream_truncated) {
+        return;
+      }
+      if (ec.category() == http::make_error_code(http::error::end_of_stream).category()) {
+        // A malformed request: say so, then hang up.
+        return send_reply(text_reply(http::status::bad_request, "malformed HTTP request: " +
+                                     ec.message(), ErrorKind::kBadRequest), false, false);
+      }
+      ctx_->metrics.count_error(ErrorKind::kIo);
+      return;
+    }
+    ctx_->metrics.http_requests_total.fetch_add(1, std::memory_order_relaxed);
+    req_ = parser_->release();
+    parser_.reset();
+    if (beast::websocket::is_upgrade(req_)) return handle_upgrade();
+    handle_request();
+  }
+
+  void handle_request() {
+    const RequestTarget target = split_target(std::string_view(req_.target().data(), req_.target().size()));
+    const Route route = match_route(req_.method(), target.path);
+    const bool keep_alive = req_.keep_alive();
+    const bool head = req_.method() == http::verb::head;
+    switch (route.kind) {
+      case RouteKind::kHealth:
+        return send_reply(text_reply(http::status::ok, "ok"), keep_alive, head);
+      case RouteKind::kMetrics:
+        return send_reply(metrics_reply(ctx_->metrics), keep_alive, head);
+      case RouteKind::kMethodNotAllowed: {
+        HttpReply r = text_reply(http::status::method_not_allowed, "only GET and HEAD");
+        r.headers.emplace_back(http::field::allow, "GET, HEAD");
+        return send_reply(std::move(r), keep_alive, head);
+      }
+      case RouteKind::kNotFound:
+        return send_reply(text_reply(http::status::not_found, "not found", ErrorKind::kNotFound),
+                          keep_alive, head);
+      case RouteKind::kStream:
+        return send_reply(text_reply(http::status::upgrade_required,
+                                     "this is a WebSocket endpoint"), keep_alive, head);
+      default:
+        break;
+    }
+    if (!is_authorized(req_, target.query, ctx_->options.token)) {
+      return send_reply(unauthorized(), keep_alive, head);
+    }
+    if (route.kind == RouteKind::kModelList) {
+      return send_reply(model_list_reply(*ctx_->store), keep_alive, head);
+    }
+    // Detail and file: the model may have to be built first.
+    ctx_->store->acquire(route.id, [self = this->shared_from_this(), kind = route.kind,
+                                    keep_alive, head](Result<std::shared_ptr<const Model>> m) {
+      net::post(self->executor_, [self, kind, keep_alive, head, m = std::move(m)]() mutable {
+        if (self->stopping_) return;
+        if (!m) return self->send_reply(model_error(m.status()), keep_alive, head);
+        if (kind == RouteKind::kModelDetail) {
+          return self->send_reply(model_detail_reply(**m), keep_alive, head);
+        }
+        self->send_reply(model_file_reply(std::move(*m), self->req_), keep_alive, head);
+      });
+    });
+  }
+
+  static HttpReply unauthorized() {
+    HttpReply r = text_reply(http::status::unauthorized, "missing or wrong token",
+                             ErrorKind::kUnauthorized);
+    r.headers.emplace_back(http::field::www_authenticate, "Bearer");
+    return r;
+  }
+
+  static HttpReply model_error(const Status& st) {
+    // Unknown ids and models that failed to build are both "not found" to a client.
+    return text_reply(http::status::not_found, st.message(),
+                      st.code() == StatusCode::kInvalidArgument ? ErrorKind::kNotFound
+                                                                : ErrorKind::kModelUnavailable);
+  }
+
+  void handle_upgrade() {
+    const RequestTarget target = split_target(std::string_view(req_.target().data(), req_.target().size()));
+    const Route route = match_route(req_.method(), target.path);
+    if (route.kind != RouteKind::kStream) {
+      return send_reply(text_reply(http::status::not_found, "not a stream", ErrorKind::kNotFound),
+                        false, false);
+    }
+    if (!is_authorized(req_, target.query, ctx_->options.token)) {
+      return send_reply(unauthorized(), false, false);
+    }
+    Result<StreamQuery> query = parse_stream_query(target.query);
+    if (!query) {
+      return send_reply(text_reply(http::status::bad_request, query.status().message(),
+                                   ErrorKind::kBadRequest), false, false);
+    }
+    ctx_->store->acquire(route.id, [self = this->shared_from_this(), q = std::move(*query)](
+                                       Result<std::shared_ptr<const Model>> m) mutable {
+      net::post(self->executor_, [self, q = std::move(q), m = std::move(m)]() mutable {
+        if (!self->stopping_) self->on_stream_model(std::move(q), std::move(m));
+      });
+    });
+  }
+
+  void on_stream_model(StreamQuery query, Result<std::shared_ptr<const Model>> m) {
+    if (!m) return send_reply(model_error(m.status()), false, false);
+    const std::shared_ptr<const Model>& model = *m;
+    if (query.from_batch) {
+      if (*query.checksum != model->header.finest_checksum) {
+        return send_reply(text_reply(http::status::conflict,
+                                     "checksum does not match the model (it changed): start over",
+                                     ErrorKind::kResumeConflict), false, false);
+      }
+      if (*query.from_batch > model->header.batch_count) {
+        return send_reply(text_reply(http::status::range_not_satisfiable,
+                                     "from_batch beyond the model's " +
+                                         std::to_string(model->header.batch_count) + " batches",
+                                     ErrorKind::kRangeNotSatisfiable), false, false);
+      }
+    }
+    SessionRegistry::Refusal refusal = SessionRegistry::Refusal::kNone;
+    StreamSlot slot = ctx_->registry.reserve_stream(address_, ctx_->options.max_sessions,
+                                                    ctx_->options.max_sessions_per_ip, &refusal);
+    if (!slot.held() || ctx_->stopping.load()) {
+      HttpReply r = text_reply(http::status::service_unavailable,
+                               ctx_->stopping.load() ? "server shutting down"
+                               : refusal == SessionRegistry::Refusal::kPerAddress
+                                   ? "too many sessions from your address"
+                                   : "too many sessions",
+                               ErrorKind::kTooManySessions);
+      r.headers.emplace_back(http::field::retry_after, "1");
+      return send_reply(std::move(r), false, false);
+    }
+    upgraded_ = true;
+    UpgradedStream request{model, std::move(query), std::move(slot), peer_, accepted_};
+    start_ws_session(std::move(stream_), std::move(req_), std::move(request), ctx_);
+  }
+
+  template <class Body>
+  void finish_response(http::response<Body>& res, HttpReply& r, bool keep_alive, bool head,
+                       uint64_t length) {
+    res.set(http::field::server, "pmstream-server");
+    if (!r.content_type.empty()) res.set(http::field::content_type, r.content_type);
+    for (auto& [field, value] : r.headers) res.set(field, value);
+    if (r.status != http::status::not_modified) res.content_length(length);
+    res.keep_alive(keep_alive);
+    (void)head;
+  }
+
+  void send_reply(HttpReply r, bool keep_alive, bool head) {
+    if (r.error != ErrorKind::kCount) ctx_->metrics.count_error(r.error);
+    const unsigned version = req_.version() ? req_.version() : 11;
+    // Big bodies to slow readers: allow the time of a 16 KiB/s link on top of the timeout.
+    const uint64_t length = r.model ? r.slice_size : r.body.size();
+    beast::get_lowest_layer(stream_).expires_after(ctx_->options.idle_timeout +
+                                                   std::chrono::seconds(length >> 14));
+    if (r.model) {
+      using Response = http::response<http::span_body<const char>>;
+      auto res = std::make_shared<Response>(r.status, version);
+      res->body() = boost::beast::span<const char>(
+          reinterpret_cast<const char*>(r.slice), head ? 0 : size_t(r.slice_size));
+      finish_response(*res, r, keep_alive, head, r.slice_size);
+      reply_model_ = std::move(r.model);  // the body points into it
+      write(std::move(res));
+    } else {
+      using Response = http::response<http::string_body>;
+      auto res = std::make_shared<Response>(r.status, version);
+      const uint64_t size = r.body.size();
+      if (!head) res->body() = std::move(r.body);
+      finish_response(*res, r, keep_alive, head, size);
+      write(std::move(res));
+    }
+  }
+
+  template <class Response>
+  void write(std::shared_ptr<Response> res) {
+    const bool close = res->need_eof();
+    Response& ref = *res;
+    reply_ = std::move(res);
+    http::async_write(stream_, ref,
+                      beast::bind_front_handler(&HttpSession::on_write, this->shared_from_this(),
+                                                close));
+  }
+
+  void on_write(bool close, beast::error_code ec, size_t) {
+    reply_.reset();
+    reply_model_.reset();
+    if (ec) return;
+    if (close) return do_eof();
+    do_read();
+  }
+
+  void do_eof() {
+    if constexpr (kIsTls<Stream>) {
+      beast::get_lowest_layer(stream_).expires_after(ctx_->options.handshake_timeout);
+      stream_.async_shutdown(
+          beast::bind_front_handler(&HttpSession::on_shutdown, this->shared_from_this()));
+    } else {
+      beast::error_code ec;
+      stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    }
+  }
+
+  void on_shutdown(beast::error_code) {}
+
+  Stream stream_;
+  net::any_io_executor executor_;
+  beast::flat_buffer buffer_;
+  std::shared_ptr<ServerContext> ctx_;
+  std::string peer_;     // address:port
+  std::string address_;  // address only, for the per-address cap
+  Clock::time_point accepted_;
+  uint64_t registry_id_ = 0;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  HttpRequest req_;
+  std::shared_ptr<void> reply_;                // the response being written
+  std::shared_ptr<const Model> reply_model_;  // what its body points into
+  bool upgraded_ = false;
+  bool stopping_ = false;
+};
+
+// Reads the first bytes to tell TLS from plain HTTP (only when the server has TLS).
+class DetectSession : public std::enable_shared_from_this<DetectSession> {
+ public:
+  DetectSession(tcp::socket&& socket, std::shared_ptr<ServerContext> ctx, Clock::time_point accepted)
+      : stream_(std::move(socket)), ctx_(std::move(ctx)), accepted_(accepted) {
+    beast::error_code ec;
+    const tcp::endpoint ep = stream_.socket().remote_endpoint(ec);
+    if (!ec) {
+      address_ = ep.address().to_string();
+      peer_ = ep.address().is_v6() ? "[" + address_ + "]:" + std::to_string(ep.port())
+                                   : address_ + ":" + std::to_string(ep.port());
+    } else {
+      address_ = peer_ = "unknown";
+    }
+    stream_.socket().set_option(tcp::no_delay(true), ec);
+    if (ctx_->options.send_buffer != 0) {
+      // Bounds what the kernel holds for a slow reader, on top of our one frame in flight.
+      stream_.socket().set_option(net::socket_base::send_buffer_size(int(ctx_->options.send_buffer)), ec);
+    }
+  }
+
+  void run() {
+    if (!ctx_->tls) return start_plain();
+    stream_.expires_after(ctx_->options.handshake_timeout);
+    beast::async_detect_ssl(stream_, buffer_,
+                            beast::bind_front_handler(&DetectSession::on_detect, shared_from_this()));
+  }
+
+ private:
+  void on_detect(beast::error_code ec, bool tls) {
+    if (ec) {
+      if (ec == beast::error::timeout) ctx_->metrics.count_error(ErrorKind::kHandshakeTimeout);
+      return;
+    }
+    if (!tls) return start_plain();
+    std::make_shared<HttpSession<SslStream>>(std::move(stream_), std::move(buffer_), ctx_, peer_,
+                                             address_, accepted_)
+        ->run();
+  }
+
+  void start_plain() {
+    std::make_shared<HttpSession<beast::tcp_stream>>(std::move(stream_), std::move(buffer_), ctx_,
+                                                     peer_, address_, accepted_)
+        ->run();
+  }
+
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+  std::shared_ptr<ServerContext> ctx_;
+  Clock::time_point accepted_;
+  std::string peer_;
+  std::string address_;
+};
+
+}  // namespace
+
+void start_connection(tcp::socket socket, std::shared_ptr<ServerContext> ctx,
+                      Clock::time_point accepted) {
+  std::make_shared<DetectSession>(std::move(socket), std::move(ctx), accepted)->run();
+}
+
+}  // namespace pm

@@ -1,0 +1,254 @@
+#include "server/net/model_store.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+#include <thread>
+
+#include "server/net/log.h"
+#include "server/net/model_id.h"
+#include "server/precompute/precompute.h"
+
+namespace pm {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr std::array<const char*, 5> kMeshExtensions = {".ply", ".obj", ".stl", ".gltf", ".glb"};
+
+bool is_mesh_extension(std::string ext) {
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return std::find(kMeshExtensions.begin(), kMeshExtensions.end(), ext) != kMeshExtensions.end();
+}
+
+// True when `cached` exists and is at least as new as `source`.
+bool is_fresh(const fs::path& cached, const fs::path& source) {
+  std::error_code ec1, ec2;
+  const auto c = fs::last_write_time(cached, ec1);
+  const auto s = fs::last_write_time(source, ec2);
+  return !ec1 && !ec2 && c >= s;
+}
+
+std::string model_fields(const Model& m) {
+  char buf[192];
+  std::snprintf(buf, sizeof buf, " bytes=%zu batches=%u faces=%u vertices=%u", m.bytes.size(),
+                m.header.batch_count, m.header.full_faces, m.header.full_vertices);
+  return buf;
+}
+
+}  // namespace
+
+const char* model_state_name(ModelStore::State state) {
+  switch (state) {
+    case ModelStore::State::kReady: return "ready";
+    case ModelStore::State::kNotBuilt: return "not_built";
+    case ModelStore::State::kBuilding: return "building";
+    case ModelStore::State::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
+  std::error_code ec;
+  if (!fs::is_directory(options.models_dir, ec)) {
+    return Status::io_error(options.models_dir + ": not a folder");
+  }
+  auto store = std::shared_ptr<ModelStore>(new ModelStore());
+  store->models_dir_ = options.models_dir;
+  store->cache_dir_ = options.cache_dir.empty()
+                          ? (fs::path(options.models_dir) / ".pmcache").string()
+                          : options.cache_dir;
+  store->verify_checksum_ = options.verify_checksum;
+
+  // Sorted, so that logs and the choice between equal ids are deterministic.
+  std::vector<fs::path> files;
+  for (fs::directory_iterator it(options.models_dir, ec), end; !ec && it != end; it.increment(ec)) {
+    std::error_code fec;
+    if (it->is_regular_file(fec)) files.push_back(it->path());
+  }
+  if (ec) return Status::io_error(options.models_dir + ": " + ec.message());
+  std::sort(files.begin(), files.end());
+
+  for (const fs::path& p : files) {
+    const std::string id = p.stem().string();
+    const std::string ext = p.extension().string();
+    const bool is_pm = ext == ".pm";
+    if (!is_pm && !is_mesh_extension(ext)) continue;
+    if (!is_valid_model_id(id)) {
+      log_event(LogLevel::kWarn, "model_skipped",
+                "file=" + log_value(p.string()) + " reason=\"name is not a valid model id\"");
+      continue;
+    }
+    Slot slot;
+    slot.entry.id = id;
+    slot.entry.source = p.string();
+    if (is_pm) {
+      const auto t0 = std::chrono::steady_clock::now();
+      Result<std::shared_ptr<const Model>> m = load_model(id, p.string(), options.verify_checksum);
+      if (!m) {
+        log_event(LogLevel::kError, "model_refused",
+                  "model=" + id + " error=" + log_value(m.status().message()));
+        continue;
+      }
+      const double ms = std::chrono::duration<double, std::milli>(
+          std::chrono::steady_clock::now() - t0).count();
+      char t[32];
+      std::snprintf(t, sizeof t, " load_ms=%.1f", ms);
+      log_event(LogLevel::kInfo, "model_loaded", "model=" + id + model_fields(**m) + t);
+      slot.entry.state = State::kReady;
+      slot.entry.model = std::move(*m);
+      store->slots_[id] = std::move(slot);  // a .pm replaces a mesh of the same id
+      continue;
+    }
+    if (store->slots_.count(id)) continue;  // the .pm (or an earlier mesh) wins
+    const fs::path cached = fs::path(store->cache_dir_) / (id + ".pm");
+    if (is_fresh(cached, p)) {
+      Result<std::shared_ptr<const Model>> m = load_model(id, cached.string(), options.verify_checksum);
+      if (m) {
+        log_event(LogLevel::kInfo, "model_loaded",
+                  "model=" + id + " cached=" + log_value(cached.string()) + model_fields(**m));
+        slot.entry.state = State::kReady;
+        slot.entry.model = std::move(*m);
+      } else {
+        log_event(LogLevel::kWarn, "cache_refused",
+                  "model=" + id + " error=" + log_value(m.status().message()) + " action=rebuild");
+      }
+    }
+    store->slots_[id] = std::move(slot);
+  }
+  log_event(LogLevel::kInfo, "models_scanned",
+            "dir=" + log_value(options.models_dir) + " models=" + std::to_string(store->slots_.size()));
+  return store;
+}
+
+std::shared_ptr<const Model> ModelStore::find(const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  const auto it = slots_.find(id);
+  return it == slots_.end() ? nullptr : it->second.entry.model;
+}
+
+void ModelStore::acquire(const std::string& id, Done done) {
+  std::unique_lock lock(mutex_);
+  const auto it = slots_.find(id);
+  if (it == slots_.end()) {
+    lock.unlock();
+    done(Status::invalid_argument("unknown model '" + id + "'"));
+    return;
+  }
+  Entry& e = it->second.entry;
+  switch (e.state) {
+    case State::kReady: {
+      std::shared_ptr<const Model> m = e.model;
+      lock.unlock();
+      done(std::move(m));
+      return;
+    }
+    case State::kFailed: {
+      const std::string error = e.error;
+      lock.unlock();
+      done(Status::unsupported("model '" + id + "' could not be built: " + error));
+      return;
+    }
+    case State::kBuilding:
+      it->second.waiters.push_back(std::move(done));
+      return;
+    case State::kNotBuilt:
+      e.state = State::kBuilding;
+      it->second.waiters.push_back(std::move(done));
+      // Detached: the thread owns a reference to the store, so it may outlive the server.
+      std::thread([self = shared_from_this(), id] { self->build(id); }).detach();
+      return;
+  }
+}
+
+void ModelStore::build(const std::string& id) {
+  std::lock_guard build_lock(build_mutex_);
+  std::string source;
+  {
+    std::lock_guard lock(mutex_);
+    source = slots_.at(id).entry.source;
+  }
+  const fs::path out = fs::path(cache_dir_) / (id + ".pm");
+  log_event(LogLevel::kInfo, "build_start",
+            "model=" + id + " source=" + log_value(source) + " output=" + log_value(out.string()));
+
+  Result<std::shared_ptr<const Model>> result = Status::internal("not built");
+  std::error_code ec;
+  fs::create_directories(cache_dir_, ec);
+  if (ec) {
+    result = Status::io_error(cache_dir_ + ": cannot create the cache folder: " + ec.message());
+  } else {
+    PrecomputeOptions options;
+    options.input = source;
+    options.output = out.string();
+    PrecomputeReport report;
+    // Log each stage's start and every quarter of it, not every callback.
+    std::string stage_seen;
+    int quarter_seen = -1;
+    const Status st = run_precompute(options, &report, [&](const char* stage, double f) {
+      const int quarter = int(f * 4);
+      if (stage != stage_seen) {
+        stage_seen = stage;
+        quarter_seen = -1;
+      }
+      if (quarter == quarter_seen) return;
+      quarter_seen = quarter;
+      char fields[128];
+      std::snprintf(fields, sizeof fields, " stage=%s done=%d%%", stage, quarter * 25);
+      log_event(LogLevel::kInfo, "build_progress", "model=" + id + fields);
+    });
+    if (st) {
+      result = load_model(id, out.string(), verify_checksum_);
+    } else {
+      result = st;
+    }
+    if (result) {
+      char fields[64];
+      std::snprintf(fields, sizeof fields, " seconds=%.2f", report.seconds.total());
+      log_event(LogLevel::kInfo, "build_done", "model=" + id + model_fields(**result) + fields);
+    }
+  }
+  if (!result) {
+    log_event(LogLevel::kError, "build_failed",
+              "model=" + id + " error=" + log_value(result.status().message()));
+  }
+
+  // Waiters are called under the lock so that cancel_waiters() can promise none runs later.
+  std::lock_guard lock(mutex_);
+  Slot& slot = slots_.at(id);
+  if (result) {
+    slot.entry.state = State::kReady;
+    slot.entry.model = *result;
+  } else {
+    slot.entry.state = State::kFailed;
+    slot.entry.error = result.status().message();
+  }
+  std::vector<Done> waiters = std::move(slot.waiters);
+  slot.waiters.clear();
+  if (!accepting_) return;
+  for (Done& w : waiters) {
+    if (result) {
+      w(*result);
+    } else {
+      w(Status::unsupported("model '" + id + "' could not be built: " + slot.entry.error));
+    }
+  }
+}
+
+std::vector<ModelStore::Entry> ModelStore::list() const {
+  std::lock_guard lock(mutex_);
+  std::vector<Entry> out;
+  out.reserve(slots_.size());
+  for (const auto& [id, slot] : slots_) out.push_back(slot.entry);
+  return out;
+}
+
+void ModelStore::cancel_waiters() {
+  std::lock_guard lock(mutex_);
+  accepting_ = false;
+  for (auto& [id, slot] : slots_) slot.waiters.clear();
+}
+
+}  // namespace pm

@@ -1,0 +1,147 @@
+#include "server/net/server.h"
+
+#include <boost/asio/ip/address.hpp>
+#include <boost/asio/post.hpp>
+#include <exception>
+#include <filesystem>
+
+#include "server/net/log.h"
+
+namespace pm {
+
+namespace net = boost::asio;
+namespace ssl = boost::asio::ssl;
+
+namespace {
+
+Result<std::unique_ptr<ssl::context>> make_tls_context(const ServerOptions& o) {
+  auto tls = std::make_unique<ssl::context>(ssl::context::tls_server);
+  tls->set_options(ssl::context::default_workarounds | ssl::context::no_sslv2 |
+                   ssl::context::no_sslv3 | ssl::context::no_tlsv1 | ssl::context::no_tlsv1_1 |
+                   ssl::context::single_dh_use);
+  boost::system::error_code ec;
+  tls->use_certificate_chain_file(o.tls_cert, ec);
+  if (ec) {
+    return Status::io_error(o.tls_cert + ": cannot load the TLS certificate: " + ec.message());
+  }
+  tls->use_private_key_file(o.tls_key, ssl::context::pem, ec);
+  if (ec) {
+    return Status::io_error(o.tls_key + ": cannot load the TLS key: " + ec.message());
+  }
+  return tls;
+}
+
+}  // namespace
+
+Server::Server(std::shared_ptr<ServerContext> ctx)
+    : ctx_(std::move(ctx)), ioc_(int(ctx_->options.threads)) {}
+
+Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
+  auto ctx = std::make_shared<ServerContext>();
+  ctx->options = options;
+  if (ctx->options.threads == 0) {
+    ctx->options.threads = std::max(1u, std::thread::hardware_concurrency());
+  }
+  set_log_level(options.log_level);
+  if (!options.tls_cert.empty()) {
+    PM_ASSIGN_OR_RETURN(ctx->tls, make_tls_context(options));
+  }
+  ModelStore::Options store_options;
+  store_options.models_dir = options.models_dir;
+  store_options.cache_dir = options.cache_dir;
+  PM_ASSIGN_OR_RETURN(ctx->store, ModelStore::open(store_options));
+
+  boost::system::error_code ec;
+  const net::ip::address address = net::ip::make_address(options.host, ec);
+  if (ec) return Status::invalid_argument("--listen: '" + options.host + "' is not an IP address");
+
+  std::unique_ptr<Server> server(new Server(ctx));
+  PM_ASSIGN_OR_RETURN(server->listener_,
+                      Listener::create(server->ioc_, {address, options.port}, ctx));
+  return server;
+}
+
+Server::~Server() { stop(); }
+
+void Server::handle_signals() {
+  signals_.emplace(ioc_, SIGINT, SIGTERM);
+  signals_->async_wait([this](boost::system::error_code ec, int signal) {
+    if (ec) return;
+    log_event(LogLevel::kInfo, "signal", "signal=" + std::to_string(signal));
+    request_stop();
+  });
+}
+
+void Server::start() {
+  work_.emplace(ioc_.get_executor());
+  listener_->run();
+  log_event(LogLevel::kInfo, "listening",
+            "address=" + ctx_->options.host + " port=" + std::to_string(port()) +
+                " threads=" + std::to_string(ctx_->options.threads) +
+                " tls=" + (ctx_->tls ? "on" : "off"));
+  for (unsigned i = 0; i < ctx_->options.threads; ++i) {
+    threads_.emplace_back([this] {
+      // A handler that throws is a bug in one session: log it and keep serving the others.
+      for (;;) {
+        try {
+          ioc_.run();
+          return;
+        } catch (const std::exception& e) {
+          log_event(LogLevel::kError, "handler_exception", "error=" + log_value(e.what()));
+        }
+      }
+    });
+  }
+}
+
+void Server::request_stop() {
+  {
+    std::lock_guard lock(mutex_);
+    if (stop_requested_) return;
+    stop_requested_ = true;
+  }
+  ctx_->stopping.store(true);
+  listener_->stop();
+  if (signals_) {
+    net::post(ioc_, [this] {
+      boost::system::error_code ec;
+      signals_->cancel(ec);
+    });
+  }
+  ctx_->store->cancel_waiters();
+  ctx_->registry.shutdown_all();
+  stop_requested_cv_.notify_all();
+}
+
+void Server::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    if (stopped_) return;
+    stopped_ = true;
+  }
+  request_stop();
+  if (!threads_.empty()) {
+    const bool clean = ctx_->registry.wait_empty(ctx_->options.shutdown_grace);
+    if (!clean) {
+      log_event(LogLevel::kWarn, "shutdown_forced",
+                "connections=" + std::to_string(ctx_->registry.connections()));
+    }
+  }
+  work_.reset();
+  ioc_.stop();
+  for (std::thread& t : threads_) t.join();
+  threads_.clear();
+  log_event(LogLevel::kInfo, "stopped",
+            "sessions_total=" + std::to_string(ctx_->metrics.sessions_total.load()) +
+                " bytes_sent=" + std::to_string(ctx_->metrics.bytes_sent_total.load()));
+}
+
+void Server::wait() {
+  {
+    std::unique_lock lock(mutex_);
+    stop_requested_cv_.wait(lock, [this] { return stop_requested_; });
+  }
+  stop();
+}
+
+}  // namespace pm

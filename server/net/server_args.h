@@ -1,0 +1,42 @@
+// The command line of pmstream-server.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/status.h"
+#include "server/net/log.h"
+
+namespace pm {
+
+struct ServerOptions {
+  std::string models_dir;  // the .pm files (and mesh files to build) that are served
+  std::string cache_dir;   // where built .pm files go; empty: <models_dir>/.pmcache
+  std::string host = "0.0.0.0";
+  uint16_t port = 8080;   // 0: any free port (Server::port() says which)
+  unsigned threads = 0;   // io_context threads; 0: hardware threads
+  std::string tls_cert;   // PEM certificate chain; with tls_key, serves https and wss
+  std::string tls_key;    // PEM private key
+  std::string token;      // when set, /v1/ requests need "Authorization: Bearer <token>"
+  uint32_t max_sessions = 10000;      // WebSocket streams at once (503 beyond)
+  uint32_t max_sessions_per_ip = 0;   // per client address; 0: no cap of its own
+  uint64_t rate_limit = 0;            // bytes/s cap per stream; 0: none
+  uint32_t send_buffer = 0;           // SO_SNDBUF of each connection; 0: the system's
+  std::chrono::milliseconds handshake_timeout{10000};  // HTTP request, TLS and WS handshakes
+  std::chrono::milliseconds idle_timeout{60000};       // WebSocket session with no traffic
+  std::chrono::milliseconds shutdown_grace{3000};      // stop(): wait this long for closes
+  LogLevel log_level = LogLevel::kInfo;
+  bool help = false;  // --help: print server_usage() and exit 0
+};
+
+// Parses the arguments after the program name. A usage error (unknown option, missing or bad
+// value, no --models, only one of --tls-cert/--tls-key) is kInvalidArgument with a one-line
+// message such as "--threads must be an integer in 1..1024 (got 'x')".
+Result<ServerOptions> parse_server_args(const std::vector<std::string>& args);
+
+// The --help text.
+std::string server_usage();
+
+}  // namespace pm

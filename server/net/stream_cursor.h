@@ -1,0 +1,65 @@
+// What a stream sends next: the frame plan of proto/PROTOCOL.md section 6 over a model's
+// units (model.h), with the stop limits. Pure logic, no socket: ws_session.cpp asks it for a
+// frame, writes it, and reports it sent.
+//
+// Frames: signature + HEAD, then BASE, then one VSPL per frame, DONE in the same frame as the
+// last batch (in a frame of its own on a resume from the last batch, or when max_bytes leaves
+// room for the batch only).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "server/net/model.h"
+#include "server/net/stream_query.h"
+
+namespace pm {
+
+struct StreamFrame {
+  uint32_t first_unit = 0;
+  uint32_t end_unit = 0;  // exclusive
+  const uint8_t* data = nullptr;
+  uint64_t size = 0;
+};
+
+class StreamCursor {
+ public:
+  enum class Next { kFrame, kComplete, kLimit };
+
+  // from_batch: none for a whole stream, K for a resume (only VSPL K.. and DONE are sent; K may
+  // be 0: a client that has the base but no batch). Precondition: K <= batch_count.
+  StreamCursor(std::shared_ptr<const Model> model, std::optional<uint32_t> from_batch,
+               StreamLimits limits);
+
+  // kFrame and *frame: what to send now. kComplete: DONE was sent. kLimit: a limit stops the
+  // stream before the next unit.
+  Next next(StreamFrame* frame) const;
+  // The frame from next() was written.
+  void sent(const StreamFrame& frame);
+
+  // Replaces the limits that are set in `limits` (the others stay); a new max_faces or
+  // max_error that the last batch sent already meets stops the stream before the next one.
+  void update_limits(const StreamLimits& limits);
+
+  uint64_t bytes_sent() const { return bytes_sent_; }
+  uint32_t batches_sent() const { return batches_sent_; }
+  // The first batch not sent: what a later from_batch would ask for.
+  uint32_t next_batch() const;
+  bool resumed() const { return resumed_; }
+  const Model& model() const { return *model_; }
+
+ private:
+  bool batch_meets_limits(uint32_t batch) const;
+  bool fits(uint64_t size) const;
+
+  std::shared_ptr<const Model> model_;
+  StreamLimits limits_;
+  uint32_t next_unit_ = 0;
+  bool resumed_ = false;
+  bool limit_hit_ = false;
+  uint64_t bytes_sent_ = 0;
+  uint32_t batches_sent_ = 0;
+};
+
+}  // namespace pm

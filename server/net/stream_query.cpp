@@ -1,0 +1,101 @@
+#include "server/net/stream_query.h"
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+#include "server/net/model_id.h"
+
+namespace pm {
+namespace {
+
+Status bad_parameter(std::string_view name, std::string_view value, const char* why) {
+  return Status::invalid_argument("bad query parameter " + std::string(name) + ": '" +
+                                  std::string(value.substr(0, 64)) + "' " + why);
+}
+
+std::optional<double> parse_decimal_double(std::string_view s) {
+  // Plain decimals only ("0.5", "12"): no sign, exponent, inf or nan.
+  if (s.empty() || s.size() > 32) return std::nullopt;
+  bool dot = false;
+  for (char c : s) {
+    if (c == '.') {
+      if (dot) return std::nullopt;
+      dot = true;
+    } else if (c < '0' || c > '9') {
+      return std::nullopt;
+    }
+  }
+  if (s == ".") return std::nullopt;
+  double v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+std::optional<uint32_t> parse_hex32(std::string_view s) {
+  if (s.size() != 8) return std::nullopt;
+  uint32_t v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v, 16);
+  if (ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
+}  // namespace
+
+std::optional<uint64_t> parse_decimal_u64(std::string_view s) {
+  if (s.empty() || s.size() > 20) return std::nullopt;
+  for (char c : s) {
+    if (c < '0' || c > '9') return std::nullopt;
+  }
+  uint64_t v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
+Result<StreamQuery> parse_stream_query(std::string_view query) {
+  StreamQuery q;
+  while (!query.empty()) {
+    const size_t amp = query.find('&');
+    const std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    if (pair.empty()) continue;
+    const size_t eq = pair.find('=');
+    const std::string_view name = pair.substr(0, eq);
+    const std::string_view raw = eq == std::string_view::npos ? std::string_view() : pair.substr(eq + 1);
+    const std::optional<std::string> decoded = percent_decode(raw);
+    if (!decoded) return bad_parameter(name, raw, "has a malformed percent escape");
+    const std::string_view value = *decoded;
+
+    if (name == "max_faces" || name == "max_bytes" || name == "rate") {
+      const std::optional<uint64_t> v = parse_decimal_u64(value);
+      if (!v) return bad_parameter(name, value, "is not a decimal number");
+      if (name == "max_faces") q.limits.max_faces = *v;
+      if (name == "max_bytes") q.limits.max_bytes = *v;
+      if (name == "rate") q.rate = *v;
+    } else if (name == "max_error") {
+      const std::optional<double> v = parse_decimal_double(value);
+      if (!v) return bad_parameter(name, value, "is not a decimal number");
+      q.limits.max_error = *v;
+    } else if (name == "from_batch") {
+      const std::optional<uint64_t> v = parse_decimal_u64(value);
+      if (!v || *v > std::numeric_limits<uint32_t>::max()) {
+        return bad_parameter(name, value, "is not a batch number");
+      }
+      q.from_batch = uint32_t(*v);
+    } else if (name == "checksum") {
+      const std::optional<uint32_t> v = parse_hex32(value);
+      if (!v) return bad_parameter(name, value, "is not 8 hex digits");
+      q.checksum = *v;
+    } else if (name == "token") {
+      q.token = std::string(value);
+    }
+  }
+  if (q.from_batch && !q.checksum) {
+    return Status::invalid_argument("bad query parameter from_batch: a resume needs checksum");
+  }
+  return q;
+}
+
+}  // namespace pm

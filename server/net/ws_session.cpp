@@ -1,0 +1,368 @@
+#include "server/net/ws_session.h"
+
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "server/net/log.h"
+#include "server/net/rate_limiter.h"
+#include "server/net/stream_cursor.h"
+
+namespace pm {
+namespace {
+
+namespace beast = boost::beast;
+namespace net = boost::asio;
+namespace websocket = beast::websocket;
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+inline constexpr size_t kMaxClientMessageBytes = 4096;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+template <class NextLayer>
+class WsSession : public Stoppable, public std::enable_shared_from_this<WsSession<NextLayer>> {
+ public:
+  WsSession(NextLayer&& stream, HttpRequest req, UpgradedStream request,
+            std::shared_ptr<ServerContext> ctx)
+      : ws_(std::move(stream)),
+        executor_(ws_.get_executor()),
+        req_(std::move(req)),
+        ctx_(std::move(ctx)),
+        model_(request.model),
+        cursor_(request.model, request.query.from_batch, request.query.limits),
+        from_batch_(request.query.from_batch.value_or(0)),
+        client_rate_(request.query.rate),
+        slot_(std::move(request.slot)),
+        peer_(std::move(request.peer)),
+        accepted_(request.accepted),
+        timer_(executor_) {
+    ctx_->metrics.sessions_active.fetch_add(1, std::memory_order_relaxed);
+  }
+
+  ~WsSession() override {
+    ctx_->metrics.sessions_active.fetch_sub(1, std::memory_order_relaxed);
+    if (registry_id_) ctx_->registry.remove(registry_id_);
+    if (upgraded_) ctx_->metrics.stream_seconds.observe(seconds_since(upgraded_at_));
+    if (log_enabled(LogLevel::kInfo)) {
+      char fields[320];
+      std::snprintf(fields, sizeof fields,
+                    "model=%s peer=%s bytes=%llu batches=%u from_batch=%u next_batch=%u "
+                    "rate=%llu duration_ms=%.1f outcome=%s",
+                    model_->id.c_str(), peer_.c_str(),
+                    static_cast<unsigned long long>(cursor_.bytes_sent()), cursor_.batches_sent(),
+                    from_batch_, cursor_.next_batch(),
+                    static_cast<unsigned long long>(bucket_.rate()),
+                    seconds_since(accepted_) * 1e3, outcome_.empty() ? "dropped" : outcome_.c_str());
+      log_event(LogLevel::kInfo, "session_end", fields);
+    }
+  }
+
+  void run() {
+    registry_id_ = ctx_->registry.add(this->weak_from_this());
+    // The WebSocket timeouts take over from the HTTP ones: handshake for the upgrade and the
+    // close, idle with keep-alive pings (a peer that answers nothing is dropped).
+    beast::get_lowest_layer(ws_).expires_never();
+    websocket::stream_base::timeout timeout;
+    timeout.handshake_timeout = ctx_->options.handshake_timeout;
+    timeout.idle_timeout = ctx_->options.idle_timeout;
+    timeout.keep_alive_pings = true;
+    ws_.set_option(timeout);
+    ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(http::field::server, "pmstream-server"); }));
+    ws_.read_message_max(kMaxClientMessageBytes);
+    ws_.auto_fragment(false);  // one frame per chunk, written from the model buffer as is
+    bucket_.set_rate(effective_rate(client_rate_, ctx_->options.rate_limit), Clock::now());
+    ws_.async_accept(req_, beast::bind_front_handler(&WsSession::on_accept, this->shared_from_this()));
+  }
+
+  void shutdown() override {
+    net::post(executor_, [self = this->shared_from_this()] {
+      self->close_with(websocket::close_code::going_away, "server shutting down", "shutdown");
+    });
+  }
+
+ private:
+  void on_accept(beast::error_code ec) {
+    req_ = {};  // the upgrade request is not needed any more
+    if (ec) return fail(ec, "accept");
+    upgraded_ = true;
+    upgraded_at_ = Clock::now();
+    ctx_->metrics.sessions_total.fetch_add(1, std::memory_order_relaxed);
+    ctx_->metrics.handshake_seconds.observe(seconds_since(accepted_));
+    const PmHeader& h = model_->header;
+    char checksum[12];
+    std::snprintf(checksum, sizeof checksum, "%08x", h.finest_checksum);
+    text_ = json{{"type", "hello"},
+                 {"model", model_->id},
+                 {"version", std::to_string(h.version_major) + "." + std::to_string(h.version_minor)},
+                 {"bytes", model_->bytes.size()},
+                 {"batches", h.batch_count},
+                 {"from_batch", from_batch_},
+                 {"finest_checksum", checksum},
+                 {"rate", bucket_.rate()}}
+                .dump();
+    write_text();
+  }
+
+  void write_text() {
+    write_in_flight_ = true;
+    ws_.text(true);
+    ws_.async_write(net::buffer(text_),
+                    beast::bind_front_handler(&WsSession::on_write_text, this->shared_from_this()));
+  }
+
+  void on_write_text(beast::error_code ec, size_t) {
+    write_in_flight_ = false;
+    if (ec) return fail(ec, "write");
+    if (!reading_) {
+      reading_ = true;
+      do_read();
+    }
+    if (ending_ && !close_code_) close_code_ = websocket::close_code::normal;
+    send_next();
+  }
+
+  // Starts the next write if nothing stops it: one write in flight, pause, rate, limits.
+  void send_next() {
+    if (write_in_flight_ || closing_) return;
+    if (close_code_) return do_close();
+    if (ending_ || paused_ || timer_pending_) return;
+    if (stop_requested_) return send_end("stopped");
+    StreamFrame frame;
+    switch (cursor_.next(&frame)) {
+      case StreamCursor::Next::kComplete: return send_end("complete");
+      case StreamCursor::Next::kLimit: return send_end("limit");
+      case StreamCursor::Next::kFrame: break;
+    }
+    const Clock::time_point now = Clock::now();
+    const Clock::duration wait = bucket_.delay(now);
+    if (wait > Clock::duration::zero()) {
+      timer_pending_ = true;
+      timer_.expires_after(wait);
+      timer_.async_wait(beast::bind_front_handler(&WsSession::on_timer, this->shared_from_this()));
+      return;
+    }
+    bucket_.consume(frame.size, now);
+    frame_ = frame;
+    write_in_flight_ = true;
+    ctx_->metrics.bytes_in_flight.fetch_add(int64_t(frame.size), std::memory_order_relaxed);
+    ws_.binary(true);
+    // A slice of the shared model buffer: no copy, and nothing queued behind it.
+    ws_.async_write(net::buffer(frame.data, frame.size),
+                    beast::bind_front_handler(&WsSession::on_write_frame, this->shared_from_this()));
+  }
+
+  void on_timer(beast::error_code) {
+    timer_pending_ = false;
+    send_next();  // also after a cancel: the rate, a pause or a close changed what comes next
+  }
+
+  void on_write_frame(beast::error_code ec, size_t) {
+    write_in_flight_ = false;
+    ctx_->metrics.bytes_in_flight.fetch_sub(int64_t(frame_.size), std::memory_order_relaxed);
+    if (ec) return fail(ec, "write");
+    const uint32_t batches_before = cursor_.batches_sent();
+    cursor_.sent(frame_);
+    ctx_->metrics.bytes_sent_total.fetch_add(frame_.size, std::memory_order_relaxed);
+    ctx_->metrics.batches_sent_total.fetch_add(cursor_.batches_sent() - batches_before,
+                                               std::memory_order_relaxed);
+    if (frame_.first_unit <= 1 && frame_.end_unit > 1) {
+      ctx_->metrics.base_latency_seconds.observe(seconds_since(upgraded_at_));
+    }
+    send_next();
+  }
+
+  void send_end(const char* reason) {
+    ending_ = true;
+    outcome_ = reason;
+    if (outcome_ == "complete") {
+      ctx_->metrics.streams_completed_total.fetch_add(1, std::memory_order_relaxed);
+    }
+    text_ = json{{"type", "end"},
+                 {"reason", reason},
+                 {"bytes_sent", cursor_.bytes_sent()},
+                 {"batches_sent", cursor_.batches_sent()},
+                 {"next_batch", cursor_.next_batch()}}
+                .dump();
+    write_text();
+  }
+
+  // Ends the session with `code` once the write in flight (if any) is done.
+  void close_with(websocket::close_code code, const char* reason, const char* outcome) {
+    if (closing_ || close_code_) return;
+    close_code_ = code;
+    close_reason_ = reason;
+    if (!ending_ || outcome_.empty()) outcome_ = outcome;
+    timer_.cancel();
+    send_next();
+  }
+
+  void do_close() {
+    closing_ = true;
+    ws_.async_close(websocket::close_reason(*close_code_, close_reason_),
+                    beast::bind_front_handler(&WsSession::on_close, this->shared_from_this()));
+  }
+
+  void on_close(beast::error_code ec) {
+    if (ec && ec != net::error::operation_aborted) fail(ec, "close");
+  }
+
+  void do_read() {
+    ws_.async_read(buffer_, beast::bind_front_handler(&WsSession::on_read, this->shared_from_this()));
+  }
+
+  void on_read(beast::error_code ec, size_t) {
+    if (ec) {
+      // The peer is gone, or Beast closed it (1009, timeout): no more writes either.
+      if (ec == websocket::error::message_too_big) {
+        ctx_->metrics.count_error(ErrorKind::kMessageTooBig);
+        set_outcome("message_too_big");
+      } else if (ec == beast::error::timeout) {
+        ctx_->metrics.count_error(ErrorKind::kIdleTimeout);
+        set_outcome("idle_timeout");
+      } else if (ec == websocket::error::closed) {
+        set_outcome("client_closed");
+      } else if (!closing_) {
+        fail(ec, "read");
+      }
+      closing_ = true;
+      timer_.cancel();
+      return;
+    }
+    if (closing_) return;
+    if (ws_.got_binary()) {
+      ctx_->metrics.count_error(ErrorKind::kBinaryFrame);
+      return close_with(websocket::close_code::unknown_data, "binary frames are not accepted",
+                        "binary_frame");
+    }
+    const auto* data = static_cast<const char*>(buffer_.data().data());
+    json msg = json::parse(data, data + buffer_.size(), nullptr, false);
+    buffer_.consume(buffer_.size());
+    if (msg.is_discarded() || !msg.is_object() || !msg.contains("type") ||
+        !msg["type"].is_string()) {
+      ctx_->metrics.count_error(ErrorKind::kBadJson);
+      return close_with(websocket::close_code::bad_payload,
+                        "expected a JSON object with a string \"type\"", "bad_json");
+    }
+    if (const char* error = handle_message(msg)) {
+      ctx_->metrics.count_error(ErrorKind::kBadMessage);
+      return close_with(websocket::close_code::policy_error, error, "bad_message");
+    }
+    do_read();
+  }
+
+  // Applies a control message; returns the reason text of a 1008 close, or null.
+  const char* handle_message(const json& msg) {
+    const std::string& type = msg["type"].get_ref<const std::string&>();
+    if (type == "pause") {
+      paused_ = true;
+    } else if (type == "resume") {
+      paused_ = false;
+      send_next();
+    } else if (type == "stop") {
+      stop_requested_ = true;
+      send_next();
+    } else if (type == "rate") {
+      const auto it = msg.find("bytes_per_s");
+      if (it == msg.end() || !it->is_number_unsigned()) {
+        return "rate needs bytes_per_s, a whole number >= 0";
+      }
+      client_rate_ = it->get<uint64_t>();
+      bucket_.set_rate(effective_rate(client_rate_, ctx_->options.rate_limit), Clock::now());
+      timer_.cancel();  // a wait computed at the old rate
+    } else if (type == "limit") {
+      StreamLimits limits;
+      for (const char* name : {"max_faces", "max_bytes"}) {
+        const auto it = msg.find(name);
+        if (it == msg.end()) continue;
+        if (!it->is_number_unsigned()) return "max_faces and max_bytes must be whole numbers >= 0";
+        (std::string_view(name) == "max_faces" ? limits.max_faces : limits.max_bytes) =
+            it->get<uint64_t>();
+      }
+      const auto e = msg.find("max_error");
+      if (e != msg.end()) {
+        if (!e->is_number() || !std::isfinite(e->get<double>()) || e->get<double>() < 0) {
+          return "max_error must be a number >= 0";
+        }
+        limits.max_error = e->get<double>();
+      }
+      cursor_.update_limits(limits);
+      send_next();
+    } else {
+      return "unknown message type";
+    }
+    return nullptr;
+  }
+
+  void set_outcome(const char* outcome) {
+    if (outcome_.empty() || (!ending_ && !close_code_)) outcome_ = outcome;
+  }
+
+  void fail(beast::error_code ec, const char* what) {
+    if (ec == net::error::operation_aborted) return;
+    ctx_->metrics.count_error(ErrorKind::kIo);
+    if (outcome_.empty() || !ending_) outcome_ = std::string(what) + "_error";
+    closing_ = true;
+    timer_.cancel();
+    log_event(LogLevel::kDebug, "session_io_error",
+              "model=" + model_->id + " peer=" + peer_ + " op=" + what +
+                  " error=" + log_value(ec.message()));
+  }
+
+  websocket::stream<NextLayer> ws_;
+  net::any_io_executor executor_;
+  HttpRequest req_;
+  std::shared_ptr<ServerContext> ctx_;
+  std::shared_ptr<const Model> model_;
+  StreamCursor cursor_;
+  uint32_t from_batch_ = 0;
+  uint64_t client_rate_ = 0;
+  StreamSlot slot_;
+  std::string peer_;
+  Clock::time_point accepted_;
+  Clock::time_point upgraded_at_{};
+  uint64_t registry_id_ = 0;
+
+  beast::flat_buffer buffer_{kMaxClientMessageBytes + 64};  // control messages only
+  std::string text_;  // the hello or end message being written
+  StreamFrame frame_;  // the binary frame being written
+  TokenBucket bucket_;
+  net::steady_timer timer_;
+  std::optional<websocket::close_code> close_code_;
+  const char* close_reason_ = "";
+  std::string outcome_;
+  bool upgraded_ = false;
+  bool reading_ = false;
+  bool write_in_flight_ = false;
+  bool timer_pending_ = false;
+  bool paused_ = false;
+  bool stop_requested_ = false;
+  bool ending_ = false;   // the end message is out or on its way
+  bool closing_ = false;  // the close is under way or the connection is gone
+};
+
+}  // namespace
+
+void start_ws_session(beast::tcp_stream stream, HttpRequest req, UpgradedStream request,
+                      std::shared_ptr<ServerContext> ctx) {
+  std::make_shared<WsSession<beast::tcp_stream>>(std::move(stream), std::move(req),
+                                                 std::move(request), std::move(ctx))
+      ->run();
+}
+
+void start_ws_session(beast::ssl_stream<beast::tcp_stream> stream, HttpRequest req,
+                      UpgradedStream request, std::shared_ptr<ServerContext> ctx) {
+  std::make_shared<WsSession<beast::ssl_stream<beast::tcp_stream>>>(
+      std::move(stream), std::move(req), std::move(request), std::move(ctx))
+      ->run();
+}
+
+}  // namespace pm

@@ -1,0 +1,235 @@
+#include "client/lib/render_mesh.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "client_test_util.h"
+
+namespace pm {
+namespace {
+
+using test::Buffers;
+using test::RendererCopy;
+using test::same_floats;
+
+void expect_buffers_equal(const RenderMesh& m, const Buffers& ref, const std::string& where) {
+  EXPECT_TRUE(same_floats(m.positions(), ref.positions)) << where << ": positions";
+  EXPECT_TRUE(same_floats(m.normals(), ref.normals)) << where << ": normals";
+  EXPECT_EQ(m.faces(), ref.faces) << where << ": faces";
+}
+
+Buffers reference(const ProgressiveMesh& pm, size_t lod) {
+  Result<QuantizedMesh> m = extract_lod(pm, lod);
+  EXPECT_TRUE(m.is_ok()) << m.status().message();
+  return m ? test::rebuild(*m, pm.quantizer) : Buffers{};
+}
+
+// Moves m to LOD n with single refines / coarsens.
+void go_to(RenderMesh& m, const ProgressiveMesh& pm, size_t n) {
+  while (m.splits_applied() > n) ASSERT_TRUE(m.coarsen(pm.vsplits[m.splits_applied() - 1]).is_ok());
+  while (m.splits_applied() < n) ASSERT_TRUE(m.refine(pm.vsplits[m.splits_applied()]).is_ok());
+}
+
+// A random walk over the LODs; after each step the renderer's copy, updated only by the
+// ChangeSet, must equal a rebuild from scratch, and nothing listed may be unchanged.
+TEST(RenderMeshTest, ChangesAreExactlyWhatDiffersFromAFullRebuild) {
+  for (const test::NamedPm& p : test::test_pms()) {
+    SCOPED_TRACE(p.name);
+    const ProgressiveMesh& pm = p.pm;
+    const size_t n = pm.vsplits.size();
+    ASSERT_GT(n, 0u);
+    RenderMesh m;
+    ASSERT_TRUE(m.reset(pm.base, pm.quantizer).is_ok());
+    RendererCopy gpu;
+    std::mt19937 rng(7);
+    uint32_t steps = 0;
+    for (int step = 0; step < 14; ++step) {
+      // Steps of every size: one split, small hops, and long jumps both ways.
+      const size_t lod = m.splits_applied();
+      size_t target;
+      switch (step % 4) {
+        case 0: target = std::min(n, lod + 1); break;
+        case 1: target = lod > 0 ? lod - 1 : 1; break;
+        case 2: target = rng() % (n + 1); break;
+        default: target = std::min(n, lod + rng() % 40); break;
+      }
+      go_to(m, pm, target);
+      const ChangeSet ch = m.take_changes();
+      EXPECT_EQ(ch.vertex_count, pm.base_vertices() + target);
+      EXPECT_EQ(ch.face_count, lod_face_counts(pm)[target]);
+      EXPECT_EQ(gpu.apply(ch, m), 0u) << "step " << step << ": listed elements that did not change";
+      const Buffers ref = reference(pm, target);
+      EXPECT_TRUE(same_floats(gpu.positions, ref.positions)) << "step " << step;
+      EXPECT_TRUE(same_floats(gpu.normals, ref.normals)) << "step " << step;
+      EXPECT_EQ(gpu.faces, ref.faces) << "step " << step;
+      expect_buffers_equal(m, ref, "step " + std::to_string(step));
+      ++steps;
+    }
+    EXPECT_TRUE(m.take_changes().empty()) << "no change without a step";
+    EXPECT_TRUE(m.lod().validate().is_ok());
+  }
+}
+
+// Integer normals are the area-weighted normals: compare with double precision in model space.
+TEST(RenderMeshTest, NormalsMatchAreaWeightedNormalsInModelSpace) {
+  for (const test::NamedPm& p : test::test_pms()) {
+    SCOPED_TRACE(p.name);
+    RenderMesh m;
+    ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+    const size_t lod = p.pm.vsplits.size() * 2 / 3;
+    go_to(m, p.pm, lod);
+    m.take_changes();
+    Result<QuantizedMesh> q = extract_lod(p.pm, lod);
+    ASSERT_TRUE(q.is_ok());
+    const std::vector<double> ref = test::model_space_normals(*q, p.pm.quantizer);
+    uint32_t compared = 0;
+    for (size_t i = 0; i < ref.size(); i += 3) {
+      if (ref[i] == 0 && ref[i + 1] == 0 && ref[i + 2] == 0) continue;
+      const double dot = ref[i] * m.normals()[i] + ref[i + 1] * m.normals()[i + 1] +
+                         ref[i + 2] * m.normals()[i + 2];
+      EXPECT_GT(dot, 1 - 1e-5) << "vertex " << i / 3;
+      ++compared;
+    }
+    EXPECT_GT(compared, m.vertex_count() * 9 / 10);
+  }
+}
+
+// Going away from an LOD and back gives bitwise the same buffers, and so no change at all.
+TEST(RenderMeshTest, RoundTripsToRandomLodsGiveIdenticalBuffers) {
+  for (const test::NamedPm& p : test::test_pms()) {
+    SCOPED_TRACE(p.name);
+    const size_t n = p.pm.vsplits.size();
+    RenderMesh m;
+    ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+    std::mt19937 rng(11);
+    for (int trip = 0; trip < 6; ++trip) {
+      const size_t a = rng() % (n + 1), b = rng() % (n + 1);
+      go_to(m, p.pm, a);
+      m.take_changes();
+      const std::vector<float> pos = m.positions(), nrm = m.normals();
+      const std::vector<uint32_t> faces = m.faces();
+      go_to(m, p.pm, b);
+      go_to(m, p.pm, a);
+      const ChangeSet ch = m.take_changes();
+      EXPECT_TRUE(ch.empty()) << "trip " << a << " -> " << b << " -> " << a;
+      EXPECT_EQ(ch.corners_changed, 0u);
+      EXPECT_TRUE(same_floats(m.positions(), pos));
+      EXPECT_TRUE(same_floats(m.normals(), nrm));
+      EXPECT_EQ(m.faces(), faces);
+    }
+  }
+}
+
+TEST(RenderMeshTest, FirstTakeListsEverything) {
+  const test::NamedPm& p = test::test_pms().front();
+  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  const ChangeSet ch = m.take_changes();
+  const std::vector<IndexRange> all_v = {{0, p.pm.base_vertices()}};
+  EXPECT_EQ(ch.positions, all_v);
+  EXPECT_EQ(ch.normals, all_v);
+  EXPECT_EQ(ch.faces, (std::vector<IndexRange>{{0, p.pm.base_faces()}}));
+  EXPECT_EQ(range_total(ch.faces), p.pm.base_faces());
+}
+
+// One split: its positions are vs and vt, its new faces are listed, moved corners counted.
+TEST(RenderMeshTest, OneSplitListsItsVerticesAndFaces) {
+  const test::NamedPm& p = test::test_pms().front();
+  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  m.take_changes();
+  const VertexSplit& s = p.pm.vsplits[0];
+  ASSERT_TRUE(m.refine(s).is_ok());
+  const ChangeSet ch = m.take_changes();
+  const uint32_t vt = p.pm.base_vertices();
+  const Int3 vs_before{p.pm.base.positions[3 * s.vs], p.pm.base.positions[3 * s.vs + 1],
+                       p.pm.base.positions[3 * s.vs + 2]};
+  std::vector<IndexRange> expected;
+  if (s.vs_position != vs_before) expected.push_back({s.vs, s.vs + 1});
+  if (!expected.empty() && expected.back().end == vt) {
+    expected.back().end = vt + 1;
+  } else {
+    expected.push_back({vt, vt + 1});
+  }
+  EXPECT_EQ(ch.positions, expected);
+  EXPECT_EQ(ch.faces.back(), (IndexRange{p.pm.base_faces(), p.pm.base_faces() + s.face_count()}));
+  EXPECT_GE(ch.normals.size(), 1u);
+}
+
+TEST(RenderMeshTest, RefusedSplitsChangeNothing) {
+  const test::NamedPm& p = test::test_pms().front();
+  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  m.take_changes();
+  VertexSplit off_grid = p.pm.vsplits[0];
+  off_grid.vt_position[1] = 1 << 14;  // one past the 14-bit grid
+  const Status st = m.refine(off_grid);
+  EXPECT_EQ(st.code(), StatusCode::kCorrupt);
+  EXPECT_NE(st.message().find("grid"), std::string::npos) << st.message();
+  VertexSplit not_adjacent = p.pm.vsplits[0];
+  not_adjacent.vs = m.vertex_count() + 5;
+  EXPECT_FALSE(m.refine(not_adjacent).is_ok());
+  EXPECT_FALSE(m.coarsen(p.pm.vsplits[0]).is_ok()) << "nothing to coarsen";
+  EXPECT_EQ(m.splits_applied(), 0u);
+  EXPECT_TRUE(m.take_changes().empty());
+  EXPECT_TRUE(m.lod().validate().is_ok());
+}
+
+TEST(RenderMeshTest, RejectsOffGridBase) {
+  QuantizedMesh base = test::make_named_pm("tetrahedron", test::tetrahedron()).pm.base;
+  Quantizer q;
+  q.bits = 8;  // the base is on a 14-bit grid
+  RenderMesh m;
+  const Status st = m.reset(base, q);
+  EXPECT_EQ(st.code(), StatusCode::kCorrupt);
+  EXPECT_NE(st.message().find("off the 8-bit grid"), std::string::npos) << st.message();
+}
+
+// On a mesh of ~10k vertices a frame of one split lists a few ids out of thousands (the sorted
+// path of the change lists, where the walk above mostly takes the bitmap path).
+TEST(RenderMeshTest, SingleSplitFramesOnALargerMeshAreExact) {
+  struct {
+    ProgressiveMesh pm;
+  } p{test::make_built_pm(test::uv_sphere(100, 100))};
+  const size_t n = p.pm.vsplits.size();
+  ASSERT_GT(p.pm.full_vertices(), 9000u);
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  go_to(m, p.pm, n - 20);
+  RendererCopy gpu;
+  EXPECT_EQ(gpu.apply(m.take_changes(), m), 0u);
+  for (int step = 0; step < 40; ++step) {
+    go_to(m, p.pm, step % 3 == 2 ? m.splits_applied() - 1 : m.splits_applied() + 1);
+    const ChangeSet ch = m.take_changes();
+    EXPECT_LT(range_total(ch.positions), 4u);
+    EXPECT_EQ(gpu.apply(ch, m), 0u) << "step " << step;
+    EXPECT_TRUE(same_floats(gpu.positions, m.positions()));
+    EXPECT_TRUE(same_floats(gpu.normals, m.normals()));
+    EXPECT_EQ(gpu.faces, m.faces());
+  }
+  const Buffers ref = reference(p.pm, m.splits_applied());
+  EXPECT_TRUE(same_floats(gpu.positions, ref.positions));
+  EXPECT_TRUE(same_floats(gpu.normals, ref.normals));
+  EXPECT_EQ(gpu.faces, ref.faces);
+}
+
+TEST(RenderMeshTest, RejectsNonManifoldBaseAndStaysEmpty) {
+  const test::NamedPm& p = test::test_pms().front();
+  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  QuantizedMesh bad = p.pm.base;
+  bad.indices.insert(bad.indices.end(), bad.indices.begin(), bad.indices.begin() + 3);  // face twice
+  EXPECT_EQ(m.reset(bad, p.pm.quantizer).code(), StatusCode::kCorrupt);
+  EXPECT_EQ(m.vertex_count(), 0u);
+  EXPECT_EQ(m.face_count(), 0u);
+  EXPECT_FALSE(m.refine(p.pm.vsplits[0]).is_ok());
+  EXPECT_TRUE(m.take_changes().empty());
+}
+
+}  // namespace
+}  // namespace pm

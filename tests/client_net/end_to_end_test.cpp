@@ -1,0 +1,382 @@
+// The network client against the real server (server/net, pm_server), in process on an
+// ephemeral loopback port, with .pm files built in the test; and the real pmstream-client
+// executable for fetch and load.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include <boost/asio/io_context.hpp>
+
+#include "client/net/stream_session.h"
+#include "common/checksum.h"
+#include "common/lod_mesh.h"
+#include "net_test_models.h"
+#include "self_signed_cert.h"
+#include "server/net/server.h"
+#include "tools/tool_runner.h"
+
+namespace pm::net {
+namespace {
+
+constexpr const char* kToken = "sesame";
+
+class EndToEndTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::ScratchDir("client-net");
+    // Small batches so the streams have many chunks to drop and resume between.
+    EncodeOptions small;
+    small.first_batch = 16;
+    small.max_batch = 128;
+    bunny_ = new test::EncodedModel(test::bunny_model(small));
+    sphere_ = new test::EncodedModel(test::sphere_model(10, 12, small));
+    const std::filesystem::path models = dir_->path() / "models";
+    std::filesystem::create_directories(models);
+    test::write_bytes(models / "bunny.pm", bunny_->bytes.data(), bunny_->bytes.size());
+    test::write_bytes(models / "sphere.pm", sphere_->bytes.data(), sphere_->bytes.size());
+    std::vector<uint8_t> bad = sphere_->bytes;
+    bad[bad.size() / 2] ^= 0x20;
+    test::write_bytes(models / "damaged.pm", bad.data(), bad.size());
+
+    ServerOptions options;
+    options.models_dir = models.string();
+    options.host = "127.0.0.1";
+    options.port = 0;
+    options.threads = 1;
+    options.log_level = LogLevel::kOff;
+    server_ = start(options);
+    options.token = kToken;
+    token_server_ = start(options);
+    options.token.clear();
+    if (test::write_self_signed_cert(cert_path(), dir_->file("key.pem"))) {
+      options.tls_cert = cert_path();
+      options.tls_key = dir_->file("key.pem");
+      tls_server_ = start(options);
+    }
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    delete token_server_;
+    delete tls_server_;
+    delete bunny_;
+    delete sphere_;
+    delete dir_;
+  }
+
+  static Server* start(const ServerOptions& options) {
+    Result<std::unique_ptr<Server>> s = Server::create(options);
+    if (!s) {
+      ADD_FAILURE() << "server: " << s.status().message();
+      return nullptr;
+    }
+    (*s)->start();
+    return s->release();
+  }
+
+  static std::string url(const std::string& model, Server* server = server_,
+                         const char* scheme = "ws") {
+    return std::string(scheme) + "://127.0.0.1:" + std::to_string(server->port()) +
+           "/v1/stream/" + model;
+  }
+  static std::string cert_path() { return dir_->file("cert.pem"); }
+
+  struct Fetched {
+    StreamResult result;
+    QuantizedMesh mesh;  // the receiver's LOD at the end
+    std::vector<VertexSplit> vsplits;
+  };
+
+  // Runs one session to its end on an io_context of its own.
+  static Fetched fetch(const std::string& text, const SessionOptions& options = {},
+                       StreamRequest request = {}, boost::asio::ssl::context* tls = nullptr) {
+    Result<StreamUrl> u = parse_stream_url(text);
+    EXPECT_TRUE(u) << u.status().message();
+    request.url = *u;
+    Fetched out;
+    boost::asio::io_context ioc;
+    start_stream_session(ioc, tls, request, options, nullptr,
+                         [&out](const StreamResult& r, const StreamReceiver* rx) {
+                           out.result = r;
+                           if (rx != nullptr && rx->has_base()) out.mesh = rx->lod().to_mesh();
+                         });
+    ioc.run();
+    return out;
+  }
+
+  static test::RunResult client(const std::vector<std::string>& args) {
+    return test::run_tool(PM_CLIENT_EXE, args, *dir_);
+  }
+
+  static test::ScratchDir* dir_;
+  static test::EncodedModel* bunny_;
+  static test::EncodedModel* sphere_;
+  static Server* server_;
+  static Server* token_server_;
+  static Server* tls_server_;
+};
+test::ScratchDir* EndToEndTest::dir_ = nullptr;
+test::EncodedModel* EndToEndTest::bunny_ = nullptr;
+test::EncodedModel* EndToEndTest::sphere_ = nullptr;
+Server* EndToEndTest::server_ = nullptr;
+Server* EndToEndTest::token_server_ = nullptr;
+Server* EndToEndTest::tls_server_ = nullptr;
+
+TEST_F(EndToEndTest, FullStreamRebuildsTheEncodedMeshWithItsChecksum) {
+  ASSERT_NE(server_, nullptr);
+  const Fetched f = fetch(url("bunny"));
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  EXPECT_TRUE(f.result.complete);
+  EXPECT_EQ(f.result.end_reason, "complete");
+  EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
+  EXPECT_EQ(f.result.hello.bytes, bunny_->bytes.size());
+  EXPECT_EQ(f.result.hello.finest_checksum, bunny_->checksum);
+  EXPECT_EQ(f.result.vsplits, bunny_->pm.vsplits.size());
+  EXPECT_EQ(f.result.connections, 1u);
+  EXPECT_LE(0, f.result.t_hello);
+  EXPECT_LE(f.result.t_hello, f.result.t_base);
+  EXPECT_LE(f.result.t_base, f.result.t_end);
+  // The same mesh as decoding the file itself, vertex for vertex.
+  Result<ProgressiveMesh> local = decode_pm(bunny_->bytes.data(), bunny_->bytes.size());
+  ASSERT_TRUE(local);
+  Result<QuantizedMesh> expected = extract_lod(*local, local->vsplits.size());
+  ASSERT_TRUE(expected);
+  EXPECT_EQ(f.mesh.positions, expected->positions);
+  EXPECT_EQ(f.mesh.indices, expected->indices);
+  EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+}
+
+TEST_F(EndToEndTest, ForcedDropsResumeToTheExactMesh) {
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    SessionOptions options;
+    options.drop_probability = 1;
+    options.seed = seed;
+    const Fetched f = fetch(url("bunny"), options);
+    ASSERT_TRUE(f.result.status) << "seed " << seed << ": " << f.result.status.message();
+    EXPECT_TRUE(f.result.complete) << "seed " << seed;
+    EXPECT_EQ(f.result.forced_drops, 1u) << "seed " << seed;
+    EXPECT_EQ(f.result.connections, 2u) << "seed " << seed;
+    EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum) << "seed " << seed;
+    // A resumed connection sends exactly the bytes that were missing (a drop before the base
+    // mesh starts over instead).
+    if (f.result.resumes == 1) {
+      EXPECT_EQ(f.result.bytes, bunny_->bytes.size()) << "seed " << seed;
+    }
+  }
+}
+
+TEST_F(EndToEndTest, DiscardModeCountsTheWholeStream) {
+  SessionOptions options;
+  options.decode = false;
+  options.drop_probability = 1;
+  options.seed = 3;
+  const Fetched f = fetch(url("bunny"), options);
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  EXPECT_TRUE(f.result.complete);
+  EXPECT_EQ(f.result.forced_drops, 1u);
+  if (f.result.resumes == 1) {
+    EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
+  }
+  EXPECT_EQ(f.result.batches, f.result.hello.batches);
+}
+
+TEST_F(EndToEndTest, MaxFacesStopsAtTheFirstBatchThatReachesIt) {
+  StreamRequest request;
+  request.max_faces = 800;
+  const Fetched f = fetch(url("bunny"), {}, request);
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  EXPECT_FALSE(f.result.complete);
+  EXPECT_EQ(f.result.end_reason, "limit");
+  EXPECT_GE(f.mesh.face_count(), 800u);
+  EXPECT_LT(f.result.bytes, bunny_->bytes.size());
+}
+
+TEST_F(EndToEndTest, RateCapIsHonouredWithinTenPercent) {
+  // At this rate the bunny takes about 1.5 s.
+  const uint64_t rate = bunny_->bytes.size() * 2 / 3;
+  StreamRequest request;
+  request.rate = rate;
+  const Fetched f = fetch(url("bunny"), {}, request);
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  ASSERT_TRUE(f.result.complete);
+  EXPECT_EQ(f.result.hello.rate, rate);
+  const double seconds = f.result.t_end - f.result.t_hello;
+  const double achieved = double(f.result.bytes) / seconds;
+  EXPECT_GT(achieved, 0.9 * double(rate)) << seconds << " s";
+  EXPECT_LT(achieved, 1.1 * double(rate)) << seconds << " s";
+}
+
+TEST_F(EndToEndTest, UnknownModelIsAClear404) {
+  const Fetched f = fetch(url("no-such-model"));
+  ASSERT_FALSE(f.result.status);
+  EXPECT_EQ(f.result.error_kind, "http_404");
+  EXPECT_EQ(f.result.http_status, 404);
+  EXPECT_NE(f.result.status.message().find("404"), std::string::npos) << f.result.status.message();
+  EXPECT_NE(f.result.status.message().find("no-such-model"), std::string::npos);
+  EXPECT_EQ(f.result.connections, 1u) << "a refusal is not retried";
+}
+
+TEST_F(EndToEndTest, TokenIsRequiredAndAccepted) {
+  ASSERT_NE(token_server_, nullptr);
+  const Fetched none = fetch(url("sphere", token_server_));
+  ASSERT_FALSE(none.result.status);
+  EXPECT_EQ(none.result.error_kind, "http_401");
+  EXPECT_NE(none.result.status.message().find("token"), std::string::npos)
+      << none.result.status.message();
+  StreamRequest wrong;
+  wrong.token = "open";
+  EXPECT_EQ(fetch(url("sphere", token_server_), {}, wrong).result.error_kind, "http_401");
+  StreamRequest right;
+  right.token = kToken;
+  const Fetched ok = fetch(url("sphere", token_server_), {}, right);
+  ASSERT_TRUE(ok.result.status) << ok.result.status.message();
+  EXPECT_TRUE(ok.result.complete);
+}
+
+TEST_F(EndToEndTest, DamagedModelFileIsNeverStreamedAsAMesh) {
+  // The server validates its files at start: a flipped byte keeps the model off the server.
+  const Fetched f = fetch(url("damaged"));
+  ASSERT_FALSE(f.result.status);
+  EXPECT_TRUE(f.result.error_kind == "http_404" || f.result.error_kind == "corrupt")
+      << f.result.error_kind << ": " << f.result.status.message();
+}
+
+TEST_F(EndToEndTest, NothingListeningIsAConnectError) {
+  // Bind and close a port so that nothing listens on it.
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::acceptor a(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
+  const uint16_t port = a.local_endpoint().port();
+  a.close();
+  SessionOptions options;
+  options.max_reconnects = 1;
+  const Fetched f = fetch("ws://127.0.0.1:" + std::to_string(port) + "/v1/stream/x", options);
+  ASSERT_FALSE(f.result.status);
+  EXPECT_EQ(f.result.error_kind, "connect");
+  EXPECT_NE(f.result.status.message().find("cannot connect"), std::string::npos);
+}
+
+TEST_F(EndToEndTest, WssWithTheServersCertificateStreamsTheExactMesh) {
+  ASSERT_NE(tls_server_, nullptr);
+  Result<std::shared_ptr<boost::asio::ssl::context>> ctx = make_tls_context(false, cert_path());
+  ASSERT_TRUE(ctx) << ctx.status().message();
+  SessionOptions options;
+  options.drop_probability = 1;  // a resume over TLS too
+  options.seed = 5;
+  const Fetched f = fetch(url("bunny", tls_server_, "wss"), options, {}, ctx->get());
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  EXPECT_TRUE(f.result.complete);
+  EXPECT_EQ(f.result.forced_drops, 1u);
+  EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+}
+
+TEST_F(EndToEndTest, WssRefusesAnUntrustedCertificate) {
+  ASSERT_NE(tls_server_, nullptr);
+  Result<std::shared_ptr<boost::asio::ssl::context>> ctx = make_tls_context(false, "");
+  ASSERT_TRUE(ctx) << ctx.status().message();
+  const Fetched f = fetch(url("sphere", tls_server_, "wss"), {}, {}, ctx->get());
+  ASSERT_FALSE(f.result.status);
+  EXPECT_EQ(f.result.error_kind, "tls");
+  EXPECT_NE(f.result.status.message().find("TLS handshake"), std::string::npos)
+      << f.result.status.message();
+  // --insecure skips the check.
+  Result<std::shared_ptr<boost::asio::ssl::context>> insecure = make_tls_context(true, "");
+  ASSERT_TRUE(insecure);
+  EXPECT_TRUE(fetch(url("sphere", tls_server_, "wss"), {}, {}, insecure->get()).result.complete);
+}
+
+// --- the pmstream-client executable --------------------------------------------------------
+
+TEST_F(EndToEndTest, FetchFacesIsByteIdenticalToDecodeFaces) {
+  const std::string pm = dir_->file("models/bunny.pm");
+  for (const char* faces : {"500", "2000"}) {
+    const std::string a = dir_->file(std::string("decode-") + faces + ".ply");
+    const std::string b = dir_->file(std::string("fetch-") + faces + ".ply");
+    const test::RunResult d = client({"decode", pm, "--faces", faces, "-o", a});
+    ASSERT_EQ(d.exit_code, 0) << d.err;
+    const test::RunResult f = client({"fetch", url("bunny"), "--faces", faces, "-o", b});
+    ASSERT_EQ(f.exit_code, 0) << f.err;
+    EXPECT_NE(f.out.find("partial"), std::string::npos) << f.out;
+    const std::vector<uint8_t> da = test::read_bytes(a), fb = test::read_bytes(b);
+    ASSERT_FALSE(da.empty());
+    EXPECT_EQ(da, fb) << "--faces " << faces;
+  }
+}
+
+TEST_F(EndToEndTest, FetchWritesSnapshotsAndAJsonSummary) {
+  const std::string out = dir_->file("snap.ply");
+  const test::RunResult r =
+      client({"fetch", url("bunny"), "-o", out, "--snapshots", "5,25,100", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["complete"], true);
+  EXPECT_EQ(j["checksum_ok"], true);
+  EXPECT_EQ(j["bytes"], bunny_->bytes.size());
+  ASSERT_EQ(j["snapshots"].size(), 3u);
+  double last_ms = 0;
+  for (const auto& s : j["snapshots"]) {
+    EXPECT_TRUE(std::filesystem::exists(s["file"].get<std::string>())) << s.dump();
+    EXPECT_GE(s["ms"].get<double>(), last_ms);
+    last_ms = s["ms"].get<double>();
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir_->file("snap-5pct.ply")));
+  // The 100 % snapshot and the output are both the full mesh, as decode writes it.
+  const std::string full = dir_->file("decode-full.ply");
+  ASSERT_EQ(client({"decode", dir_->file("models/bunny.pm"), "-o", full}).exit_code, 0);
+  EXPECT_EQ(test::read_bytes(full), test::read_bytes(out));
+  EXPECT_EQ(test::read_bytes(full), test::read_bytes(dir_->file("snap-100pct.ply")));
+}
+
+TEST_F(EndToEndTest, FetchErrorsExitOneWithAMessage) {
+  const test::RunResult missing = client({"fetch", url("nope"), "--quiet"});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("404"), std::string::npos) << missing.err;
+  const test::RunResult token = client({"fetch", url("sphere", token_server_)});
+  EXPECT_EQ(token.exit_code, 1);
+  EXPECT_NE(token.err.find("401"), std::string::npos) << token.err;
+  const test::RunResult usage = client({"fetch", url("sphere"), "--faces", "x"});
+  EXPECT_EQ(usage.exit_code, 2);
+  EXPECT_NE(usage.err.find("--faces"), std::string::npos) << usage.err;
+}
+
+TEST_F(EndToEndTest, FetchOverWssTrustsTheGivenCa) {
+  ASSERT_NE(tls_server_, nullptr);
+  const test::RunResult r =
+      client({"fetch", url("sphere", tls_server_, "wss"), "--ca", cert_path(), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["checksum_ok"], true);
+  const test::RunResult untrusted = client({"fetch", url("sphere", tls_server_, "wss")});
+  EXPECT_EQ(untrusted.exit_code, 1);
+  EXPECT_NE(untrusted.err.find("TLS handshake"), std::string::npos) << untrusted.err;
+}
+
+TEST_F(EndToEndTest, LoadWith200SessionsAndDropsAllOk) {
+  const test::RunResult r = client({"load", url("sphere"), "--clients", "200", "--drop", "0.3",
+                                    "--json", "--seed", "11"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 200);
+  EXPECT_EQ(j["sessions_failed"], 0);
+  EXPECT_EQ(j["sessions_complete"], 200);
+  const uint64_t drops = j["forced_drops"];
+  EXPECT_GT(drops, 20u);   // about 60 of 200
+  EXPECT_LT(drops, 120u);
+  EXPECT_GE(j["resumes"].get<uint64_t>(), drops / 2);
+  EXPECT_GE(j["bytes"].get<uint64_t>(), 200 * sphere_->bytes.size());
+  EXPECT_EQ(j["latency_ms"]["full"]["count"], 200);
+  EXPECT_GT(j["cpu_seconds"].get<double>(), 0);
+  EXPECT_GE(j["latency_ms"]["full"]["p99"].get<double>(), j["latency_ms"]["full"]["p50"].get<double>());
+}
+
+TEST_F(EndToEndTest, LoadReportsFailuresByKind) {
+  const test::RunResult r =
+      client({"load", url("nope"), "--clients", "3", "--streams", "5", "--discard", "--json"});
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 0);
+  EXPECT_EQ(j["sessions_failed"], 5);
+  EXPECT_EQ(j["errors"]["http_404"], 5);
+}
+
+}  // namespace
+}  // namespace pm::net

@@ -1,0 +1,359 @@
+#include "proto/vsplit_encoder.h"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "common/checksum.h"
+#include "common/mesh_clean.h"
+#include "common/mesh_io.h"
+#include "common/pm_builder.h"
+#include "pm_test_helpers.h"
+#include "proto/pm_file.h"
+#include "pm_test_util.h"
+#include "proto/range_coder.h"
+#include "proto/split_rounds.h"
+#include "proto/vsplit_decoder.h"
+#include "test_meshes.h"
+
+namespace pm {
+namespace {
+
+struct Case {
+  std::string name;
+  ProgressiveMesh pm;  // as built, before prepare_for_encoding
+};
+
+Result<ProgressiveMesh> build(const Mesh& input, int bits = 14) {
+  PM_ASSIGN_OR_RETURN(Mesh clean, clean_mesh(input, nullptr));
+  PM_ASSIGN_OR_RETURN(Quantizer q, fit_quantizer(clean, bits));
+  return build_progressive_mesh(quantize(clean, q), q, BuildOptions{});
+}
+
+bool same_split(const VertexSplit& a, const VertexSplit& b) {
+  return a.vs == b.vs && a.vl == b.vl && a.vr == b.vr && a.vs_position == b.vs_position &&
+         a.vt_position == b.vt_position &&
+         std::bit_cast<uint32_t>(a.error) == std::bit_cast<uint32_t>(b.error) &&
+         std::bit_cast<uint32_t>(a.error_model) == std::bit_cast<uint32_t>(b.error_model);
+}
+
+void expect_same_pm(const ProgressiveMesh& a, const ProgressiveMesh& b) {
+  EXPECT_EQ(a.base.positions, b.base.positions);
+  EXPECT_EQ(a.base.indices, b.base.indices);
+  ASSERT_EQ(a.vsplits.size(), b.vsplits.size());
+  for (size_t i = 0; i < a.vsplits.size(); ++i) {
+    ASSERT_TRUE(same_split(a.vsplits[i], b.vsplits[i])) << "vsplit " << i;
+  }
+}
+
+class VsplCodecTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    cases_ = new std::vector<Case>;
+    auto add = [](const std::string& name, Result<Mesh> mesh) {
+      ASSERT_TRUE(mesh.is_ok()) << name << ": " << mesh.status().message();
+      auto pm = build(*mesh);
+      ASSERT_TRUE(pm.is_ok()) << name << ": " << pm.status().message();
+      cases_->push_back({name, std::move(pm).value()});
+    };
+    add("tetrahedron", test::tetrahedron());
+    add("sphere", test::uv_sphere(24, 32));
+    add("cube", test::subdivided_cube(8));
+    add("plane", test::grid_plane(12));        // a border all round
+    add("cylinder", test::open_cylinder(10, 24));  // two border loops
+    add("bunny-lowres", read_mesh(test::sample_path()));
+    for (const std::string& path : test::corpus_files()) add(path, read_mesh(path));
+  }
+  static void TearDownTestSuite() {
+    delete cases_;
+    cases_ = nullptr;
+  }
+  static const Case& find(const std::string& name) {
+    for (const Case& c : *cases_) {
+      if (c.name == name) return c;
+    }
+    ADD_FAILURE() << "no case " << name;
+    return cases_->front();
+  }
+  static std::vector<Case>* cases_;
+};
+std::vector<Case>* VsplCodecTest::cases_ = nullptr;
+
+TEST_F(VsplCodecTest, CodedStreamsRoundTripExactly) {
+  for (const Case& c : *cases_) {
+    SCOPED_TRACE(c.name);
+    ProgressiveMesh prepared;
+    uint32_t checksum = 0;
+    EncodeReport report;
+    auto bytes = encode_pm_file(c.pm, {}, &prepared, &checksum, &report);
+    ASSERT_TRUE(bytes.is_ok()) << bytes.status().message();
+    DecodeInfo info;
+    auto decoded = decode_pm(bytes->data(), bytes->size(), &info);
+    ASSERT_TRUE(decoded.is_ok()) << decoded.status().message();
+    expect_same_pm(*decoded, prepared);
+    EXPECT_TRUE(info.complete);
+    // Every batch came out smaller coded than raw (else the test would not test the coder).
+    if (!c.pm.vsplits.empty()) {
+      EXPECT_EQ(report.coded_batches, info.header.batch_count);
+    }
+    auto rebuilt = finest_lod_checksum(*decoded);
+    ASSERT_TRUE(rebuilt.is_ok());
+    EXPECT_EQ(*rebuilt, checksum);
+  }
+}
+
+TEST_F(VsplCodecTest, CodedAndRawDecodeToTheSamePm) {
+  for (const Case& c : *cases_) {
+    SCOPED_TRACE(c.name);
+    ProgressiveMesh prepared;
+    auto coded = encode_pm_file(c.pm, {}, &prepared);
+    ASSERT_TRUE(coded.is_ok());
+    // Raw records of the very PM the coded stream carries.
+    EncodeOptions raw_options;
+    raw_options.vsplit_encoding = VsplitEncoding::kRaw;
+    auto checksum = finest_lod_checksum(prepared);
+    ASSERT_TRUE(checksum.is_ok());
+    EncodeReport raw_report;
+    const std::vector<uint8_t> raw = encode_pm(prepared, *checksum, raw_options, &raw_report);
+    EXPECT_EQ(raw_report.coded_batches, 0u);
+    auto a = decode_pm(coded->data(), coded->size());
+    auto b = decode_pm(raw.data(), raw.size());
+    ASSERT_TRUE(a.is_ok() && b.is_ok());
+    expect_same_pm(*a, *b);
+    EncodeReport coded_report;
+    ASSERT_TRUE(encode_pm_file(c.pm, {}, nullptr, nullptr, &coded_report).is_ok());
+    if (c.pm.vsplits.size() > 100) {
+      EXPECT_LT(coded_report.vsplit_chunk_bytes * 4, raw_report.vsplit_chunk_bytes);
+    }
+  }
+}
+
+TEST_F(VsplCodecTest, StreamDecoderTracksTheFinestMesh) {
+  const Case& c = find("bunny-lowres");
+  ProgressiveMesh prepared;
+  auto bytes = encode_pm_file(c.pm, {}, &prepared);
+  ASSERT_TRUE(bytes.is_ok());
+  PmStreamDecoder decoder;
+  ASSERT_TRUE(decoder.feed(bytes->data(), bytes->size()).is_ok());
+  ASSERT_TRUE(decoder.finish().is_ok());
+  ASSERT_NE(decoder.current_mesh(), nullptr);
+  const QuantizedMesh tracked = decoder.current_mesh()->to_mesh();
+  EXPECT_EQ(mesh_checksum(tracked), decoder.header()->finest_checksum);
+}
+
+TEST_F(VsplCodecTest, ErrorsAreRoundedMonotonically) {
+  const Case& c = find("bunny-lowres");
+  ProgressiveMesh pm = c.pm;
+  round_errors_for_coding(pm);
+  for (size_t i = 0; i < pm.vsplits.size(); ++i) {
+    const float original = c.pm.vsplits[i].error;
+    EXPECT_LE(pm.vsplits[i].error, original);
+    EXPECT_GE(pm.vsplits[i].error, original * (1 - 1.0f / 128));
+    if (i > 0) {
+      EXPECT_LE(pm.vsplits[i].error, pm.vsplits[i - 1].error);
+    }
+  }
+}
+
+// The builder's rounds come out as long runs sorted by vs, and the reordered PM rebuilds the
+// same mesh; the strict order (rounds off) still codes exactly, only larger.
+TEST_F(VsplCodecTest, RoundsAreSortedAndRebuildTheSameMesh) {
+  const Case& c = find("bunny-lowres");
+  ProgressiveMesh sorted = c.pm;
+  auto rounds = order_rounds_by_vs(sorted);
+  ASSERT_TRUE(rounds.is_ok()) << rounds.status().message();
+  EXPECT_LT(rounds->size() * 8, c.pm.vsplits.size());
+  size_t at = 0;
+  for (uint32_t n : *rounds) {
+    for (size_t k = at + 1; k < at + n; ++k) EXPECT_LT(sorted.vsplits[k - 1].vs, sorted.vsplits[k].vs);
+    at += n;
+  }
+  EXPECT_EQ(at, sorted.vsplits.size());
+  auto a = extract_lod(c.pm, c.pm.vsplits.size());
+  auto b = extract_lod(sorted, sorted.vsplits.size());
+  ASSERT_TRUE(a.is_ok() && b.is_ok());
+  EXPECT_EQ(test::triangle_keys(*a), test::triangle_keys(*b));
+
+  auto mesh = read_mesh(test::sample_path());
+  ASSERT_TRUE(mesh.is_ok());
+  auto clean = clean_mesh(*mesh, nullptr);
+  ASSERT_TRUE(clean.is_ok());
+  auto q = fit_quantizer(*clean, 14);
+  ASSERT_TRUE(q.is_ok());
+  BuildOptions strict;
+  strict.independent_rounds = false;
+  auto strict_pm = build_progressive_mesh(quantize(*clean, *q), *q, strict);
+  ASSERT_TRUE(strict_pm.is_ok());
+  ProgressiveMesh prepared;
+  EncodeReport strict_report, rounds_report;
+  auto bytes = encode_pm_file(*strict_pm, {}, &prepared, nullptr, &strict_report);
+  ASSERT_TRUE(bytes.is_ok());
+  auto decoded = decode_pm(bytes->data(), bytes->size());
+  ASSERT_TRUE(decoded.is_ok());
+  expect_same_pm(*decoded, prepared);
+  ASSERT_TRUE(encode_pm_file(c.pm, {}, nullptr, nullptr, &rounds_report).is_ok());
+  // Independent rounds make the coded splits smaller (on bunny-lowres by 5 %, on bunny by 10 %).
+  EXPECT_LT(rounds_report.vsplit_chunk_bytes, strict_report.vsplit_chunk_bytes);
+}
+
+// A PM whose splits do not apply to its base cannot be coded: encode_pm writes it raw.
+TEST(VsplCodecFallbackTest, SplitsThatDoNotApplyAreWrittenRaw) {
+  const ProgressiveMesh pm = test::format_valid_pm(40);
+  EncodeReport report;
+  const std::vector<uint8_t> bytes = encode_pm(pm, 0, EncodeOptions{}, &report);
+  EXPECT_EQ(report.coded_batches, 0u);
+  auto decoded = decode_pm(bytes.data(), bytes.size());
+  ASSERT_TRUE(decoded.is_ok()) << decoded.status().message();
+  expect_same_pm(*decoded, pm);
+}
+
+// Every prefix fails except those ending on a chunk boundary after BASE (partial streams).
+TEST_F(VsplCodecTest, EveryPrefixIsRejectedOrAPartialStream) {
+  const Case& c = find("cylinder");
+  EncodeOptions options;
+  options.first_batch = 16;
+  auto bytes = encode_pm_file(c.pm, options);
+  ASSERT_TRUE(bytes.is_ok());
+  DecodeInfo info;
+  ASSERT_TRUE(decode_pm(bytes->data(), bytes->size(), &info).is_ok());
+  std::vector<uint64_t> boundaries;
+  for (const ChunkSpan& s : info.chunks) {
+    if (s.type != kChunkHead) boundaries.push_back(s.offset + s.size);
+  }
+  for (size_t n = 0; n < bytes->size(); ++n) {
+    const std::vector<uint8_t> prefix(bytes->begin(), bytes->begin() + ptrdiff_t(n));
+    const bool boundary = std::find(boundaries.begin(), boundaries.end(), n) != boundaries.end();
+    EXPECT_EQ(decode_pm(prefix.data(), prefix.size()).is_ok(), boundary) << "prefix " << n;
+  }
+}
+
+// Byte offsets of the coded VSPL payloads of a stream (after the 28-byte prefix).
+std::vector<test::RawChunk> coded_batches(const std::vector<uint8_t>& bytes) {
+  std::vector<test::RawChunk> out;
+  for (const test::RawChunk& c : test::walk_chunks(bytes)) {
+    if (c.type == kChunkVspl && bytes[c.payload() + 24] == kVsplitEncodingCoded) out.push_back(c);
+  }
+  return out;
+}
+
+// Damage inside a coded payload under a correct CRC (a crafted stream): never a crash, and
+// whatever decodes is still a valid PM.
+TEST_F(VsplCodecTest, BitFlipsUnderAValidCrcNeverCrash) {
+  const Case& c = find("sphere");
+  auto bytes = encode_pm_file(c.pm, EncodeOptions{.first_batch = 32});
+  ASSERT_TRUE(bytes.is_ok());
+  const std::vector<test::RawChunk> batches = coded_batches(*bytes);
+  ASSERT_FALSE(batches.empty());
+  std::mt19937 rng(7);
+  int rejected = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::vector<uint8_t> damaged = *bytes;
+    const test::RawChunk& b = batches[rng() % batches.size()];
+    const size_t at = b.payload() + kVsplPrefixSize + rng() % (b.length - kVsplPrefixSize);
+    damaged[at] ^= uint8_t(1u << (rng() % 8));
+    test::fix_crc(damaged, b.offset);
+    auto r = decode_pm(damaged.data(), damaged.size());
+    if (!r.is_ok()) {
+      ++rejected;
+      EXPECT_NE(r.status().message().find("VSPL chunk at byte"), std::string::npos)
+          << r.status().message();
+    } else {
+      EXPECT_TRUE(validate_pm(*r).is_ok());
+    }
+  }
+  EXPECT_GT(rejected, 300);
+}
+
+// A coded payload cut short, or with a byte appended, under a valid CRC and length.
+TEST_F(VsplCodecTest, CodedPayloadMustBeConsumedExactly) {
+  const Case& c = find("sphere");
+  auto bytes = encode_pm_file(c.pm);
+  ASSERT_TRUE(bytes.is_ok());
+  const test::RawChunk b = coded_batches(*bytes).front();
+  for (int delta : {-1, -3, +1, +2}) {
+    SCOPED_TRACE(delta);
+    std::vector<uint8_t> payload(bytes->begin() + ptrdiff_t(b.payload()),
+                                 bytes->begin() + ptrdiff_t(b.payload() + b.length));
+    if (delta < 0) {
+      payload.resize(payload.size() - size_t(-delta));
+    } else {
+      payload.insert(payload.end(), size_t(delta), 0);
+    }
+    std::vector<uint8_t> damaged(bytes->begin(), bytes->begin() + ptrdiff_t(b.offset));
+    test::insert_at(damaged, damaged.size(), test::make_chunk(kChunkVspl, payload));
+    damaged.insert(damaged.end(), bytes->begin() + ptrdiff_t(b.end()), bytes->end());
+    auto r = decode_pm(damaged.data(), damaged.size());
+    ASSERT_FALSE(r.is_ok());
+    EXPECT_NE(r.status().message().find("VSPL chunk at byte " + std::to_string(b.offset)),
+              std::string::npos)
+        << r.status().message();
+  }
+}
+
+// A coded batch applied to the wrong mesh (the base instead of the mesh after batch 0): the
+// decoder's index and topology checks catch it, naming the split and record.
+TEST_F(VsplCodecTest, CodedBatchAgainstTheWrongMeshIsAnError) {
+  const Case& c = find("bunny-lowres");
+  ProgressiveMesh prepared;
+  auto bytes = encode_pm_file(c.pm, {}, &prepared);
+  ASSERT_TRUE(bytes.is_ok());
+  const std::vector<test::RawChunk> batches = coded_batches(*bytes);
+  ASSERT_GE(batches.size(), 3u);
+  DecodeInfo info;
+  ASSERT_TRUE(decode_pm(bytes->data(), bytes->size(), &info).is_ok());
+  const test::RawChunk& b = batches[2];
+  const uint8_t* payload = bytes->data() + b.payload();
+  const uint32_t first = load_u32_le(payload), count = load_u32_le(payload + 4);
+  VsplitDecoder decoder;
+  ASSERT_TRUE(decoder.reset(prepared.base).is_ok());
+  std::vector<VertexSplit> out;
+  const Status s = decoder.decode_batch(payload + kVsplPrefixSize, b.length - kVsplPrefixSize,
+                                        b.payload() + kVsplPrefixSize, first, count, info.header,
+                                        0, 0, &out);
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_NE(s.message().find("record"), std::string::npos) << s.message();
+  EXPECT_FALSE(decoder.usable() && out.size() == count);
+}
+
+TEST(RangeCoderTest, RoundTripsBitsAndIntegersAndConsumesExactly) {
+  std::mt19937 rng(3);
+  std::vector<uint8_t> out;
+  std::vector<int64_t> values;
+  {
+    RangeEncoder rc(&out);
+    SIntModel m;
+    BitModel bit;
+    for (int i = 0; i < 5000; ++i) {
+      const int64_t v = int64_t(rng() % 2001) - 1000 + (i % 97 == 0 ? (int64_t(1) << 38) : 0);
+      values.push_back(v);
+      encode_sint(rc, m, v);
+      rc.encode(bit, uint32_t(i % 3 == 0));
+    }
+    rc.flush();
+  }
+  RangeDecoder rc(out.data(), out.size());
+  ASSERT_TRUE(rc.init_ok());
+  SIntModel m;
+  BitModel bit;
+  for (int i = 0; i < 5000; ++i) {
+    ASSERT_EQ(decode_sint(rc, m), values[size_t(i)]) << i;
+    ASSERT_EQ(rc.decode(bit), uint32_t(i % 3 == 0));
+  }
+  EXPECT_TRUE(rc.consumed_exactly());
+  // A byte short: the decoder reads zeros past the end and says so.
+  RangeDecoder short_rc(out.data(), out.size() - 1);
+  SIntModel m2;
+  BitModel bit2;
+  for (int i = 0; i < 5000; ++i) {
+    (void)decode_sint(short_rc, m2);
+    (void)short_rc.decode(bit2);
+  }
+  EXPECT_FALSE(short_rc.consumed_exactly());
+}
+
+}  // namespace
+}  // namespace pm

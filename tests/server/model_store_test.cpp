@@ -1,0 +1,191 @@
+#include "server/net/model_store.h"
+
+#include <gtest/gtest.h>
+
+#include <condition_variable>
+#include <filesystem>
+#include <future>
+
+#include "server/net/model.h"
+#include "server/net/stream_cursor.h"
+#include "server_test_util.h"
+#include "test_meshes.h"
+
+namespace pm {
+namespace {
+
+using test::make_pm_bytes;
+using test::TempDir;
+
+class ModelTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    EncodeOptions small_batches;
+    small_batches.first_batch = 16;
+    small_batches.growth = 2;
+    small_batches.max_batch = 64;
+    bytes_ = new std::vector<uint8_t>(make_pm_bytes(test::subdivided_cube(6), small_batches));
+  }
+  static void TearDownTestSuite() { delete bytes_; }
+  static std::vector<uint8_t>* bytes_;
+};
+std::vector<uint8_t>* ModelTest::bytes_ = nullptr;
+
+TEST_F(ModelTest, IndexesUnitsAndBatches) {
+  ASSERT_FALSE(bytes_->empty());
+  Result<std::shared_ptr<const Model>> m = index_model("cube", "cube.pm", *bytes_);
+  ASSERT_TRUE(m) << m.status().message();
+  const Model& model = **m;
+  const PmHeader& h = model.header;
+  ASSERT_GE(h.batch_count, 3u);
+  EXPECT_EQ(model.units(), h.batch_count + 3);
+  EXPECT_EQ(model.unit_begin.front(), 0u);
+  EXPECT_EQ(model.unit_begin.back(), bytes_->size());
+  // Unit 0 is signature + HEAD (8 + 92), DONE is the last 12 bytes.
+  EXPECT_EQ(model.unit_size(0), 100u);
+  EXPECT_EQ(model.unit_size(model.done_unit()), 12u);
+  uint64_t total = 0;
+  for (uint32_t u = 0; u < model.units(); ++u) total += model.unit_size(u);
+  EXPECT_EQ(total, bytes_->size());
+  ASSERT_EQ(model.batches.size(), h.batch_count);
+  EXPECT_EQ(model.batches.back().faces_after, h.full_faces);
+  EXPECT_EQ(model.batches.back().vertices_after, h.full_vertices);
+  EXPECT_EQ(model.batches.back().bytes_after, bytes_->size() - 12);
+  for (size_t k = 1; k < model.batches.size(); ++k) {
+    EXPECT_GT(model.batches[k].faces_after, model.batches[k - 1].faces_after);
+    EXPECT_GT(model.batches[k].bytes_after, model.batches[k - 1].bytes_after);
+    EXPECT_LE(model.batches[k].error_model_after, model.batches[k - 1].error_model_after);
+  }
+  EXPECT_EQ(model.etag.front(), '"');
+}
+
+TEST_F(ModelTest, RefusesDamagedAndTruncatedFiles) {
+  std::vector<uint8_t> flipped = *bytes_;
+  flipped[flipped.size() / 2] ^= 0x10;
+  Result<std::shared_ptr<const Model>> m = index_model("x", "x.pm", flipped);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.status().message().find("x.pm"), std::string::npos) << m.status().message();
+
+  // A partial stream (cut after BASE) is valid for a client but not servable.
+  Result<std::shared_ptr<const Model>> whole = index_model("x", "x.pm", *bytes_);
+  ASSERT_TRUE(whole);
+  std::vector<uint8_t> partial(bytes_->begin(), bytes_->begin() + (*whole)->unit_begin[2]);
+  m = index_model("x", "x.pm", partial);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.status().message().find("DONE"), std::string::npos) << m.status().message();
+
+  std::vector<uint8_t> cut(bytes_->begin(), bytes_->end() - 5);
+  EXPECT_FALSE(index_model("x", "x.pm", cut));
+  EXPECT_FALSE(index_model("x", "x.pm", {}));
+}
+
+TEST_F(ModelTest, CursorPlansFramesAndLimits) {
+  std::shared_ptr<const Model> m = *index_model("cube", "cube.pm", *bytes_);
+  const uint32_t batches = m->header.batch_count;
+  // Whole stream: 0, 1, then one frame per batch, DONE with the last one.
+  StreamCursor c(m, std::nullopt, {});
+  std::vector<uint8_t> out;
+  StreamFrame f;
+  size_t frames = 0;
+  while (c.next(&f) == StreamCursor::Next::kFrame) {
+    out.insert(out.end(), f.data, f.data + f.size);
+    c.sent(f);
+    ++frames;
+  }
+  EXPECT_EQ(c.next(&f), StreamCursor::Next::kComplete);
+  EXPECT_EQ(out, *bytes_);
+  EXPECT_EQ(frames, 2 + batches);
+  EXPECT_EQ(c.batches_sent(), batches);
+  EXPECT_EQ(c.next_batch(), batches);
+
+  // max_faces: stops after the first batch that reaches it.
+  StreamLimits limits;
+  limits.max_faces = m->batches[1].faces_after - 1;
+  StreamCursor lim(m, std::nullopt, limits);
+  while (lim.next(&f) == StreamCursor::Next::kFrame) lim.sent(f);
+  EXPECT_EQ(lim.next(&f), StreamCursor::Next::kLimit);
+  EXPECT_EQ(lim.batches_sent(), 2u);
+  EXPECT_EQ(lim.next_batch(), 2u);
+
+  // max_bytes: never past B, but HEAD and BASE always.
+  limits = {};
+  limits.max_bytes = 10;
+  StreamCursor tiny(m, std::nullopt, limits);
+  while (tiny.next(&f) == StreamCursor::Next::kFrame) tiny.sent(f);
+  EXPECT_EQ(tiny.bytes_sent(), m->unit_begin[2]);
+  EXPECT_EQ(tiny.batches_sent(), 0u);
+  limits.max_bytes = m->batches[2].bytes_after;  // exactly three batches
+  StreamCursor three(m, std::nullopt, limits);
+  while (three.next(&f) == StreamCursor::Next::kFrame) three.sent(f);
+  EXPECT_EQ(three.bytes_sent(), m->batches[2].bytes_after);
+  EXPECT_EQ(three.batches_sent(), 3u);
+
+  // Resume from batch k: the file's suffix from that batch's chunk on.
+  const uint32_t k = 2;
+  StreamCursor resume(m, k, {});
+  out.clear();
+  while (resume.next(&f) == StreamCursor::Next::kFrame) {
+    out.insert(out.end(), f.data, f.data + f.size);
+    resume.sent(f);
+  }
+  EXPECT_EQ(out, std::vector<uint8_t>(bytes_->begin() + m->unit_begin[m->batch_unit(k)], bytes_->end()));
+  // From the last batch: DONE alone.
+  StreamCursor done_only(m, batches, {});
+  ASSERT_EQ(done_only.next(&f), StreamCursor::Next::kFrame);
+  EXPECT_EQ(f.size, 12u);
+  // From batch 0 (a client with the base and no batch): VSPL 0 on, no signature, HEAD or BASE.
+  StreamCursor from_zero(m, 0u, {});
+  ASSERT_EQ(from_zero.next(&f), StreamCursor::Next::kFrame);
+  EXPECT_EQ(f.first_unit, m->batch_unit(0));
+}
+
+TEST_F(ModelTest, StoreLoadsPmRefusesBadFilesAndBuildsMeshes) {
+  TempDir dir("store");
+  test::write_file(dir.path() / "cube.pm", *bytes_);
+  std::vector<uint8_t> bad = *bytes_;
+  bad[40] ^= 1;
+  test::write_file(dir.path() / "broken.pm", bad);
+  test::write_file(dir.path() / "bad..name.pm", *bytes_);
+  std::filesystem::copy_file(test::sample_path(), dir.path() / "lowres.ply");
+
+  Result<std::shared_ptr<ModelStore>> store = ModelStore::open({dir.str(), "", true});
+  ASSERT_TRUE(store) << store.status().message();
+  const std::vector<ModelStore::Entry> list = (*store)->list();
+  ASSERT_EQ(list.size(), 2u);  // broken.pm and bad..name.pm are left out
+  EXPECT_EQ(list[0].id, "cube");
+  EXPECT_EQ(list[0].state, ModelStore::State::kReady);
+  EXPECT_EQ(list[1].id, "lowres");
+  EXPECT_EQ(list[1].state, ModelStore::State::kNotBuilt);
+  EXPECT_TRUE((*store)->find("cube"));
+  EXPECT_FALSE((*store)->find("broken"));
+
+  std::promise<Result<std::shared_ptr<const Model>>> unknown;
+  (*store)->acquire("nope", [&](Result<std::shared_ptr<const Model>> r) { unknown.set_value(r); });
+  EXPECT_FALSE(unknown.get_future().get());
+
+  // Two callers of a model being built both get it once built.
+  std::promise<Result<std::shared_ptr<const Model>>> a, b;
+  (*store)->acquire("lowres", [&](Result<std::shared_ptr<const Model>> r) { a.set_value(r); });
+  (*store)->acquire("lowres", [&](Result<std::shared_ptr<const Model>> r) { b.set_value(r); });
+  Result<std::shared_ptr<const Model>> ra = a.get_future().get();
+  Result<std::shared_ptr<const Model>> rb = b.get_future().get();
+  ASSERT_TRUE(ra) << ra.status().message();
+  ASSERT_TRUE(rb);
+  EXPECT_EQ(ra->get(), rb->get());  // one shared model, not a copy each
+  EXPECT_EQ((*ra)->header.full_faces, 3674u);
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / ".pmcache" / "lowres.pm"));
+
+  // A second store finds the fresh cache and loads it at once.
+  Result<std::shared_ptr<ModelStore>> again = ModelStore::open({dir.str(), "", true});
+  ASSERT_TRUE(again);
+  EXPECT_TRUE((*again)->find("lowres"));
+}
+
+TEST(ModelStoreTest, MissingFolderIsAnError) {
+  Result<std::shared_ptr<ModelStore>> s = ModelStore::open({"/nonexistent/pmstream-models", "", true});
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.status().message().find("/nonexistent/pmstream-models"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace pm

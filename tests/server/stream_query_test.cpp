@@ -1,0 +1,77 @@
+#include "server/net/stream_query.h"
+
+#include <gtest/gtest.h>
+
+#include "server/net/byte_range.h"
+
+namespace pm {
+namespace {
+
+TEST(StreamQueryTest, ParsesEveryParameter) {
+  Result<StreamQuery> q = parse_stream_query(
+      "max_faces=100&max_error=0.25&max_bytes=5000&rate=2000&from_batch=3&checksum=1A2b3c4D&x=y&"
+      "token=a%20b");
+  ASSERT_TRUE(q) << q.status().message();
+  EXPECT_EQ(q->limits.max_faces, 100u);
+  EXPECT_DOUBLE_EQ(*q->limits.max_error, 0.25);
+  EXPECT_EQ(q->limits.max_bytes, 5000u);
+  EXPECT_EQ(q->rate, 2000u);
+  EXPECT_EQ(q->from_batch, 3u);
+  EXPECT_EQ(q->checksum, 0x1a2b3c4du);
+  EXPECT_EQ(q->token, "a b");
+}
+
+TEST(StreamQueryTest, EmptyMeansNoLimits) {
+  Result<StreamQuery> q = parse_stream_query("");
+  ASSERT_TRUE(q);
+  EXPECT_FALSE(q->limits.max_faces);
+  EXPECT_FALSE(q->from_batch);
+  EXPECT_EQ(q->rate, 0u);
+  EXPECT_TRUE(parse_stream_query("&&unknown&also=1"));
+}
+
+TEST(StreamQueryTest, RefusesBadValuesNamingTheParameter) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"max_faces=ten", "max_faces"}, {"max_faces=-1", "max_faces"}, {"max_faces=", "max_faces"},
+      {"max_faces=1e3", "max_faces"}, {"max_faces=99999999999999999999999", "max_faces"},
+      {"rate=1.5", "rate"}, {"max_error=abc", "max_error"}, {"max_error=-0.5", "max_error"},
+      {"max_error=inf", "max_error"}, {"max_error=nan", "max_error"}, {"max_bytes=%zz", "max_bytes"},
+      {"from_batch=4294967296&checksum=00000000", "from_batch"},
+      {"from_batch=1&checksum=123", "checksum"}, {"from_batch=1&checksum=xyzxyzxy", "checksum"},
+      {"from_batch=2", "from_batch"}};
+  for (const auto& [bad, name] : cases) {
+    Result<StreamQuery> q = parse_stream_query(bad);
+    ASSERT_FALSE(q) << bad;
+    EXPECT_EQ(q.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(q.status().message().find(name), std::string::npos) << q.status().message();
+  }
+}
+
+TEST(ByteRangeTest, SingleRanges) {
+  ByteRange r = parse_byte_range("bytes=0-99", 1000);
+  EXPECT_EQ(r.kind, ByteRange::Kind::kPartial);
+  EXPECT_EQ(r.first, 0u);
+  EXPECT_EQ(r.last, 99u);
+  r = parse_byte_range("bytes=900-", 1000);
+  EXPECT_EQ(r.first, 900u);
+  EXPECT_EQ(r.last, 999u);
+  r = parse_byte_range("bytes=-10", 1000);
+  EXPECT_EQ(r.first, 990u);
+  EXPECT_EQ(r.last, 999u);
+  r = parse_byte_range("bytes=-5000", 1000);  // a suffix longer than the body: all of it
+  EXPECT_EQ(r.first, 0u);
+  r = parse_byte_range("bytes=500-5000", 1000);  // clamped
+  EXPECT_EQ(r.last, 999u);
+}
+
+TEST(ByteRangeTest, UnsatisfiableAndIgnored) {
+  EXPECT_EQ(parse_byte_range("bytes=1000-", 1000).kind, ByteRange::Kind::kUnsatisfiable);
+  EXPECT_EQ(parse_byte_range("bytes=-0", 1000).kind, ByteRange::Kind::kUnsatisfiable);
+  for (const char* h : {"", "bytes=", "bytes=a-b", "bytes=5-3", "items=0-1", "bytes=0-1,5-6",
+                        "bytes=--1", "bytes=1"}) {
+    EXPECT_EQ(parse_byte_range(h, 1000).kind, ByteRange::Kind::kWhole) << h;
+  }
+}
+
+}  // namespace
+}  // namespace pm
