@@ -202,6 +202,7 @@ def main():
     nginx_exe = shutil.which("nginx") or "/usr/sbin/nginx"
 
     tmp = tempfile.mkdtemp(prefix="pm-server-bench-")
+    os.chmod(tmp, 0o755)  # nginx workers run as an unprivileged user when started as root
     models = os.path.join(tmp, "models")
     os.makedirs(models)
     for d in ("body", "proxy", "fastcgi", "uwsgi", "scgi"):
@@ -226,6 +227,25 @@ def main():
         wait_http(f"http://127.0.0.1:{sport}/healthz")
         wait_http(f"http://127.0.0.1:{nport}/{model_id}.pm")
         ws = f"ws://127.0.0.1:{sport}/v1/stream/{model_id}"
+        # Memory per idle session, first, on the fresh server (after the runs below its RSS sits
+        # at their high-water mark and new sessions reuse freed memory): sessions held open at
+        # 1 byte/s after their first chunk.
+        idle = args.idle_sessions
+        rss0 = proc_rss_kib(server.pid)
+        p = subprocess.Popen([client_exe, "load", ws, "--clients", str(idle), "--duration", "12",
+                              "--rate", "1", "--discard", "--json"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(8)
+        rss1 = proc_rss_kib(server.pid)
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            p.kill()
+        extra["idle_sessions"] = idle
+        extra["idle_rss_kib_before"] = rss0
+        extra["idle_rss_kib_with_sessions"] = rss1
+        extra["idle_kib_per_session"] = (rss1 - rss0) / idle
         for k in [int(x) for x in args.clients.split(",")]:
             runs = [
                 ("nginx static + wrk", nginx.pid,
@@ -247,23 +267,6 @@ def main():
                 rows.append(r)
                 print(f"  done: K={k} {name}", file=sys.stderr)
 
-        # Memory per idle session: sessions held open at 1 byte/s after their first chunk.
-        idle = args.idle_sessions
-        rss0 = proc_rss_kib(server.pid)
-        p = subprocess.Popen([client_exe, "load", ws, "--clients", str(idle), "--duration", "12",
-                              "--rate", "1", "--discard", "--json"],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(8)
-        rss1 = proc_rss_kib(server.pid)
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            p.kill()
-        extra["idle_sessions"] = idle
-        extra["idle_rss_kib_before"] = rss0
-        extra["idle_rss_kib_with_sessions"] = rss1
-        extra["idle_kib_per_session"] = (rss1 - rss0) / idle
         try:
             with urllib.request.urlopen(f"http://127.0.0.1:{sport}/metrics", timeout=2) as r:
                 extra["metrics_tail"] = [l for l in r.read().decode().splitlines()

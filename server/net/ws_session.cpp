@@ -132,6 +132,9 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
 
   // Starts the next write if nothing stops it: one write in flight, pause, rate, limits.
   void send_next() {
+    // Before on_accept (a shutdown can arrive while the 101 is still being written) nothing
+    // may be written, not even the close: on_accept calls this again.
+    if (!upgraded_) return;
     if (write_in_flight_ || closing_) return;
     if (close_code_) return do_close();
     if (ending_ || paused_ || timer_pending_) return;

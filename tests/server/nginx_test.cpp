@@ -2,7 +2,11 @@
 // config's upstream addresses and listen port replaced. Skipped when nginx is not installed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <vector>
+
+#include <sys/wait.h>
 #include <filesystem>
 
 #include "process_util.h"
@@ -21,11 +25,24 @@ std::string find_nginx() {
   return "";
 }
 
+// A port nothing listens on. Without SO_REUSEADDR: with it, bind(0) may hand out the port of
+// a listening replica, and the test would then talk to the replica instead of nginx.
 uint16_t free_port() {
   test::net::io_context ioc;
-  test::tcp::acceptor a(ioc, {test::net::ip::make_address("127.0.0.1"), 0});
+  test::tcp::acceptor a(ioc);
+  a.open(test::tcp::v4());
+  a.bind({test::net::ip::make_address("127.0.0.1"), 0});
   return a.local_endpoint().port();
 }
+
+// Kills and reaps the spawned processes however the test ends (an ASSERT returns early).
+struct Children {
+  std::vector<pid_t> pids;
+  ~Children() {
+    for (pid_t p : pids) kill(p, SIGKILL);
+    for (pid_t p : pids) waitpid(p, nullptr, 0);
+  }
+};
 
 void replace_all(std::string& s, const std::string& from, const std::string& to) {
   for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) {
@@ -39,9 +56,7 @@ int metric(uint16_t port, const std::string& name) {
   return at == std::string::npos ? -1 : std::stoi(text.substr(at + name.size() + 2));
 }
 
-// Disabled: in this test the WebSocket handshake through nginx fails (status 0) although the
-// same config proxies streams when run by hand (see the report); to be fixed.
-TEST(NginxTest, DISABLED_StreamsThroughTheLoadBalancer) {
+TEST(NginxTest, StreamsThroughTheLoadBalancer) {
   const std::string nginx = find_nginx();
   if (nginx.empty()) GTEST_SKIP() << "nginx is not installed (scripts/setup.sh installs it)";
   test::TempDir dir("nginx");
@@ -53,6 +68,7 @@ TEST(NginxTest, DISABLED_StreamsThroughTheLoadBalancer) {
                                 "--threads", "1"}, log1);
   const pid_t s2 = test::spawn({"--models", ServerModels::get().dir(), "--listen", "127.0.0.1:0",
                                 "--threads", "1"}, log2);
+  Children children{{s1, s2}};
   const uint16_t p1 = test::wait_port(log1), p2 = test::wait_port(log2);
   ASSERT_NE(p1, 0) << test::read_all(log1);
   ASSERT_NE(p2, 0) << test::read_all(log2);
@@ -75,8 +91,14 @@ TEST(NginxTest, DISABLED_StreamsThroughTheLoadBalancer) {
   test::write_file(t + "/nginx.conf", std::vector<uint8_t>(main_conf.begin(), main_conf.end()));
   const pid_t ng = test::spawn({"-p", t, "-e", t + "/error.log", "-c", t + "/nginx.conf"},
                                t + "/nginx.out", nginx);
+  children.pids.push_back(ng);
+  // nginx writes its pid file once it listens.
   const bool up = test::eventually(
-      [&] { return test::http_request(port, "/healthz").result_int() == 200; }, 10);
+      [&] {
+        return std::filesystem::exists(t + "/nginx.pid") &&
+               test::http_request(port, "/healthz").result_int() == 200;
+      },
+      10);
   EXPECT_TRUE(up) << test::read_all(t + "/nginx.out") << test::read_all(t + "/error.log");
 
   if (up) {
@@ -86,7 +108,7 @@ TEST(NginxTest, DISABLED_StreamsThroughTheLoadBalancer) {
     for (int i = 0; i < kStreams; ++i) {
       const test::StreamResult r = test::stream(port, "/v1/stream/bunny");
       ASSERT_EQ(r.status, 101) << r.refusal_body << r.error << test::read_all(t + "/access.log")
-                               << test::read_all(t + "/error.log");
+                               << test::read_all(t + "/error.log") << test::read_all(t + "/nginx.out");
       EXPECT_EQ(r.bytes, bunny.bytes);
       EXPECT_EQ(r.end["reason"], "complete");
       EXPECT_EQ(r.close_code, 1000);
@@ -112,6 +134,7 @@ TEST(NginxTest, DISABLED_StreamsThroughTheLoadBalancer) {
   kill(s2, SIGTERM);
   EXPECT_EQ(test::wait_exit(s1, 5), 0);
   EXPECT_EQ(test::wait_exit(s2, 5), 0);
+  children.pids.clear();  // reaped
 }
 
 }  // namespace

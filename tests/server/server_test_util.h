@@ -122,6 +122,7 @@ class WsClient {
     beast::error_code ec;
     ws_.next_layer().connect({net::ip::make_address("127.0.0.1"), port}, ec);
     connected_ = !ec;
+    if (ec) connect_error_ = ec.message();
     if (connected_) set_socket_timeout(ws_.next_layer(), timeout_seconds);
     ws_.read_message_max(64u << 20);
   }
@@ -129,7 +130,10 @@ class WsClient {
   // Sends the upgrade; returns 101 or the refusal's HTTP status (0 on a socket error).
   int handshake(const std::string& target, const std::string& authorization = {},
                 std::string* body = nullptr) {
-    if (!connected_) return 0;
+    if (!connected_) {
+      if (body) *body = "connect failed: " + connect_error_;
+      return 0;
+    }
     ws_.set_option(websocket::stream_base::decorator([authorization](websocket::request_type& r) {
       if (!authorization.empty()) r.set(beast::http::field::authorization, authorization);
     }));
@@ -207,6 +211,7 @@ class WsClient {
   net::io_context ioc_;
   websocket::stream<tcp::socket> ws_;
   bool connected_ = false;
+  std::string connect_error_;
 };
 
 // One whole stream of `target`.
