@@ -1,10 +1,12 @@
 // pm_bench_codec: what a whole pmstream stream costs against Draco, and what each byte buys.
 //
 //   pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict]
-//                  [--no-rd] [--fidelity] [--samples N] [--round-ratio R]
+//                  [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]
 //
-// For each mesh: the .pm stream (Draco base + coded vsplits) in bytes and bits per vertex
-// beside the real draco_encoder executable (-qp 11 and 14, -cl 7 and 10) on the same file;
+// For each mesh: the .pm stream (Draco base + coded vsplits; --snap: with
+// EncodeOptions::snap_placements) in bytes and bits per vertex, the coded bits per split by
+// field (the positions split into the edge vector and the placement), beside the real
+// draco_encoder executable (-qp 11 and 14, -cl 7 and 10) on the same file;
 // decode + reconstruct time of the whole stream beside an in-process Draco decode of the
 // draco_encoder file (medians); and the rate-distortion table: at byte budgets from 2 % to
 // 100 % of the Draco -qp B -cl 7 file, the RMS error (bench/metro.h) of the LOD the stream
@@ -36,6 +38,7 @@
 #include "common/pm_builder.h"
 #include "common/quantize.h"
 #include "proto/pm_file.h"
+#include "proto/vsplit_encoder.h"
 
 namespace pm {
 namespace {
@@ -50,6 +53,7 @@ struct Args {
   bool fidelity = false;
   uint64_t samples = 0;  // Metro samples per direction (0: 10 per face)
   double round_ratio = BuildOptions{}.round_cost_ratio;
+  bool snap = false;  // EncodeOptions::snap_placements
 };
 
 double bpv(uint64_t bytes, uint32_t vertices) { return 8.0 * double(bytes) / double(vertices); }
@@ -180,6 +184,25 @@ Timing time_pm_decode(const std::vector<uint8_t>& bytes, int runs, uint32_t chec
       runs);
 }
 
+// The position bits split into the edge vector D and the placement (j and the offset): codes
+// the prepared PM's batches again with a VsplitEncoder of its own (same batches, same bits).
+VsplitEncoder::FieldBits position_breakdown(const ProgressiveMesh& pm) {
+  VsplitEncoder coder;
+  if (!coder.reset(pm.base).is_ok()) return {};
+  coder.measure_field_bits(true);
+  std::vector<uint8_t> scratch;
+  uint32_t first = 0;
+  float error = pm.base_error, error_model = pm.base_error_model;
+  for (uint32_t count : plan_batches(uint32_t(pm.vsplits.size()), {})) {
+    scratch.clear();
+    if (!coder.encode_batch(pm.vsplits, first, count, error, error_model, &scratch).is_ok()) break;
+    error = pm.vsplits[first + count - 1].error;
+    error_model = pm.vsplits[first + count - 1].error_model;
+    first += count;
+  }
+  return coder.field_bits();
+}
+
 int run_mesh(const std::string& path, const Args& args) {
   Result<Mesh> input = read_mesh(path);
   if (!input.is_ok()) {
@@ -204,7 +227,9 @@ int run_mesh(const std::string& path, const Args& args) {
   ProgressiveMesh prepared;
   uint32_t checksum = 0;
   EncodeReport report;
-  Result<std::vector<uint8_t>> bytes = encode_pm_file(*pm, {}, &prepared, &checksum, &report);
+  EncodeOptions encode;
+  encode.snap_placements = args.snap;
+  Result<std::vector<uint8_t>> bytes = encode_pm_file(*pm, encode, &prepared, &checksum, &report);
   if (!bytes.is_ok()) {
     std::fprintf(stderr, "%s\n", bytes.status().message().c_str());
     return 1;
@@ -228,6 +253,9 @@ int run_mesh(const std::string& path, const Args& args) {
   std::printf("coded record bits per split: vs %.2f, vl/vr %.2f, positions %.2f, errors %.2f\n",
               report.vs_bits / ns, report.wing_bits / ns, report.position_bits / ns,
               report.error_bits / ns);
+  const VsplitEncoder::FieldBits parts = position_breakdown(prepared);
+  std::printf("positions: edge vector D %.2f, placement (j and offset) %.2f bits per split\n",
+              parts.edge / ns, parts.placement / ns);
   std::printf("| draco_encoder | bytes | bits/vertex | pmstream / draco |\n|---|---|---|---|\n");
   std::vector<uint8_t> reference;  // -qp bits -cl 7
   for (int qp : {11, 14}) {
@@ -363,15 +391,17 @@ int main(int argc, char** argv) {
       args.fidelity = true;
     } else if (a == "--no-rd") {
       args.rd = false;
+    } else if (a == "--snap") {
+      args.snap = true;
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R]\n");
+      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]\n");
       return 2;
     } else {
       args.meshes.push_back(a);
     }
   }
   if (args.meshes.empty()) {
-    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R]\n");
+    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]\n");
     return 2;
   }
   int status = 0;

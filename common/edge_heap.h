@@ -21,6 +21,20 @@ class EdgeHeap {
   uint32_t top() const { return heap_[0].id; }
   float top_cost() const { return heap_[0].cost; }
 
+  // Cache hints for an update or removal of id coming up (the heap is far bigger than the
+  // cache): first its position, then, once that has arrived, its entry and that entry's
+  // children, where a sift down goes first.
+  void prefetch_position(uint32_t id) const { __builtin_prefetch(&position_[id]); }
+  void prefetch_entry(uint32_t id) const {
+    const uint32_t pos = position_[id];
+    if (pos == kInvalidIndex) return;
+    __builtin_prefetch(&heap_[pos]);
+    if (2 * size_t(pos) + 1 < heap_.size()) __builtin_prefetch(&heap_[2 * pos + 1]);
+  }
+  // The id at heap position pos < size(): position 0 is the top, 1 and 2 are the next
+  // candidates for it (for prefetching what the next pops will need).
+  uint32_t id_at(uint32_t pos) const { return heap_[pos].id; }
+
   // Replaces the contents with (id, cost) pairs in O(n) (Floyd's heap construction).
   void build(const std::vector<uint32_t>& ids, const std::vector<float>& costs) {
     for (const Entry& e : heap_) position_[e.id] = kInvalidIndex;

@@ -10,6 +10,7 @@
 #include "common/lod_mesh.h"
 
 #include <algorithm>
+#include <cassert>
 #include <string>
 
 #include "common/corner_table.h"
@@ -93,26 +94,54 @@ Status LodMesh::reset(const QuantizedMesh& base) {
   return Status::ok();
 }
 
-Status LodMesh::refine(const VertexSplit& s) {
+Status LodMesh::refused(const VertexSplit& s, const std::string& why) const {
+  return Status::corrupt("vsplit " + std::to_string(splits_applied()) + " (vs " + idx(s.vs) +
+                         ", vl " + idx(s.vl) + ", vr " + idx(s.vr) + "): " + why);
+}
+
+Status LodMesh::check_indices(const VertexSplit& s) const {
   const uint32_t nv = vertex_count();
   const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
-  auto bad = [&](const std::string& why) {
-    return Status::corrupt("vsplit " + std::to_string(splits_applied()) + " (vs " + idx(vs) +
-                           ", vl " + idx(vl) + ", vr " + idx(vr) + "): " + why);
-  };
-  if (vs >= nv) return bad("vs is not a vertex of the current mesh");
-  if (vl != kInvalidIndex && vl >= nv) return bad("vl is not a vertex of the current mesh");
-  if (vr != kInvalidIndex && vr >= nv) return bad("vr is not a vertex of the current mesh");
-  if (vl == kInvalidIndex && vr == kInvalidIndex) return bad("both wings are absent");
-  if (vl == vr || vl == vs || vr == vs) return bad("repeated vertex");
+  if (vs >= nv) return refused(s, "vs is not a vertex of the current mesh");
+  if (vl != kInvalidIndex && vl >= nv) return refused(s, "vl is not a vertex of the current mesh");
+  if (vr != kInvalidIndex && vr >= nv) return refused(s, "vr is not a vertex of the current mesh");
+  if (vl == kInvalidIndex && vr == kInvalidIndex) return refused(s, "both wings are absent");
+  if (vl == vr || vl == vs || vr == vs) return refused(s, "repeated vertex");
   if (nv == kInvalidIndex - 1 || corners_.size() > size_t(UINT32_MAX) - 6) {
-    return bad("mesh too large");
+    return refused(s, "mesh too large");
   }
+  return Status::ok();
+}
 
-  // The fan of vs, in turn_next order, and the faces next to the wings.
-  std::vector<uint32_t>& fan = scratch_;
-  fan.clear();
-  const bool closed = collect_fan_once(opposite_.data(), vertex_corner_[vs], fan, face_count() + 1);
+Status LodMesh::refine(const VertexSplit& s) {
+  PM_RETURN_IF_ERROR(check_indices(s));
+  // The fan of vs, in turn_next order.
+  const bool closed =
+      collect_fan_once(opposite_.data(), vertex_corner_[s.vs], scratch_, face_count() + 1);
+  return split_fan(s, closed);
+}
+
+Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of_vs) {
+  PM_RETURN_IF_ERROR(check_indices(s));
+  assert([&] {
+    std::vector<uint32_t> walked;
+    corners_around(s.vs, walked);
+    return walked == fan_of_vs;
+  }());
+  if (fan_of_vs.empty()) return refine(s);
+  scratch_.assign(fan_of_vs.begin(), fan_of_vs.end());
+  // Closed: the face after the last one is the first (one load, of a face just read).
+  const bool closed = turn_next(opposite_.data(), fan_of_vs.back()) == fan_of_vs.front();
+  return split_fan(s, closed);
+}
+
+// The split itself, with scratch_ = the fan of vs (corners_around order) and the indices checked.
+Status LodMesh::split_fan(const VertexSplit& s, bool closed) {
+  const uint32_t nv = vertex_count();
+  const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
+  auto bad = [&](const char* why) { return refused(s, why); };
+  // The faces next to the wings.
+  const std::vector<uint32_t>& fan = scratch_;
   const size_t n = fan.size();
   size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
   for (size_t i = 0; i < n; ++i) {
@@ -202,11 +231,10 @@ Status LodMesh::coarsen(const VertexSplit& s) {
   if (vs != s.vs) return Status::invalid_argument("coarsen: record is not the last split");
 
   // Every corner of vt outside the removed faces goes back to vs.
+  // (Which corner vs keeps below depends on the order; nothing else does, and corners_around()
+  // only promises an order up to rotation for a closed fan, so one walk is enough.)
   std::vector<uint32_t>& fan = scratch_;
-  // collect_fan, not collect_fan_once: which corner vs keeps below depends on the order, and
-  // the vsplit codec sees it through corners_around().
-  fan.clear();
-  collect_fan(opposite_.data(), vertex_corner_[vt], fan, face_count() + 1);
+  collect_fan_once(opposite_.data(), vertex_corner_[vt], fan, face_count() + 1);
   for (uint32_t c : fan) {
     if (c < first_corner) corners_[c] = vs;
   }
@@ -257,7 +285,9 @@ void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
 
 void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {
   out.clear();
-  if (v < vertex_count()) collect_fan(opposite_.data(), vertex_corner_[v], out, face_count() + 1);
+  if (v < vertex_count()) {
+    collect_fan_once(opposite_.data(), vertex_corner_[v], out, face_count() + 1);
+  }
 }
 
 Status LodMesh::validate() const {

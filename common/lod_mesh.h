@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "common/mesh.h"
@@ -23,6 +24,9 @@ class LodMesh {
   // would break the mesh (vl or vr not next to vs, both absent, ...) is refused with an error
   // and leaves the mesh unchanged.
   Status refine(const VertexSplit& split);
+  // The same, given `fan_of_vs`: what corners_around(split.vs) returns on the mesh as it is now
+  // (asserted in debug builds). Saves walking the fan again when the caller has just walked it.
+  Status refine(const VertexSplit& split, const std::vector<uint32_t>& fan_of_vs);
 
   // Undoes the last vertex split applied (the mesh must have been refined at least once).
   // `split` must be the record that was applied last.
@@ -34,6 +38,10 @@ class LodMesh {
 
   const std::vector<int32_t>& positions() const { return positions_; }  // 3 per vertex
   const std::vector<uint32_t>& indices() const { return corners_; }     // 3 per face
+  // The corner table (common/corner_table.h): the opposite of each corner (kInvalidIndex on a
+  // border) and one corner of vertex v < vertex_count().
+  const std::vector<uint32_t>& opposites() const { return opposite_; }
+  uint32_t vertex_corner(uint32_t v) const { return vertex_corner_[v]; }
 
   QuantizedMesh to_mesh() const { return {positions_, corners_}; }
 
@@ -65,14 +73,18 @@ class LodMesh {
   // Scratch: valid until the next call that changes the mesh.
   const std::vector<uint32_t>& last_fan() const { return scratch_; }
 
-  // Replaces `out` with the corners of vertex v (one per incident face), in fan order.
+  // Replaces `out` with the corners of vertex v (one per incident face), in turn_next order:
+  // from the fan start for an open fan; for a closed fan from the corner the mesh stores for v
+  // (so its order is defined only up to rotation). Empty if v is not a vertex.
   void corners_around(uint32_t v, std::vector<uint32_t>& out) const;
 
   // Checks every invariant of the corner table (tests call it after each operation).
   Status validate() const;
 
  private:
-  uint32_t fan_start(uint32_t corner) const;
+  Status refused(const VertexSplit& split, const std::string& why) const;
+  Status check_indices(const VertexSplit& split) const;
+  Status split_fan(const VertexSplit& split, bool closed);
   void link(uint32_t a, uint32_t b);
 
   uint32_t base_vertices_ = 0;

@@ -9,6 +9,11 @@
 // to the top; after a collapse every edge around the surviving vertex is re-costed. When the heap
 // runs dry, all remaining edges are re-costed once more in case a neighbour's change made one
 // legal again, until a sweep collapses nothing.
+//
+// Speed: the heap order jumps around the mesh, so the neighbourhood of each collapse is seldom
+// in the cache and much of the time goes to waiting for memory. The re-costing after a
+// collapse therefore fetches what all its edges need at once (the fans of the far ends walked
+// side by side, quadrics, positions and heap slots prefetched), so the misses overlap.
 #include "common/pm_builder.h"
 
 #include <algorithm>
@@ -80,13 +85,24 @@ class Builder {
     return g;
   }
 
-  Candidate best_candidate(uint32_t c) const;
+  // The cheapest collapse of the edge opposite corner c. fan_a / fan_b, if given, are the fans
+  // (fan_of) of its endpoints a = vertex(next(c)) and b = vertex(prev(c)).
+  Candidate best_candidate(uint32_t c, const std::vector<uint32_t>* fan_a = nullptr,
+                           const std::vector<uint32_t>* fan_b = nullptr) const;
   double cost_of(const Quadric& q, const Int3& target) const;
-  void star_terms(uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g, double* h) const;
+  // Whether the placement looks at the faces around an edge as they are now (star_terms).
+  bool uses_stars() const {
+    return opt_.mode != CollapseMode::kHalfEdge &&
+           (opt_.preserve_volume || opt_.memoryless_weight > 0);
+  }
+  void star_terms(uint32_t a, const std::vector<uint32_t>& fan_a, uint32_t b,
+                  const std::vector<uint32_t>& fan_b, Quadric* memoryless, Vec3* g,
+                  double* h) const;
   void keep_volume(const Quadric& q, double r, const Vec3& g, double h, Vec3* x) const;
-  void recost(uint32_t c) {
+  void recost(uint32_t c, const std::vector<uint32_t>* fan_a = nullptr,
+              const std::vector<uint32_t>* fan_b = nullptr) {
     forced_[c] = kFree;
-    heap_.update(c, float(best_candidate(c).cost));
+    heap_.update(c, float(best_candidate(c, fan_a, fan_b).cost));
   }
   void recost_all();
   bool is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats);
@@ -113,6 +129,10 @@ class Builder {
     if (start) *start = first;
     return false;
   }
+  // Puts the fan of vertices[i] in fans[i], for i < n, as fan_of would. The walks take turns a
+  // step at a time, so their cache misses overlap rather than wait for one another.
+  void gather_fans(const uint32_t* vertices, uint32_t n,
+                   std::vector<std::vector<uint32_t>>& fans);
   // True if wing vertex w would be left degenerate by losing one face: it has one face only on
   // a border, or three faces around it inside (edge link condition: the tetrahedron case).
   bool wing_too_small(uint32_t w) const {
@@ -153,7 +173,15 @@ class Builder {
   uint32_t live_faces_ = 0;
   // Scratch fans, reused so the collapse loop does not allocate.
   std::vector<uint32_t> fan_a_, fan_b_;
-  mutable std::vector<uint32_t> fan_v_;  // for star_terms, called from const planning code
+  mutable std::vector<uint32_t> fan_va_, fan_vb_;  // best_candidate's own (const planning)
+  // recost_around: the edges around the centre, their far ends, and the far ends' fans.
+  std::vector<uint32_t> ring_edges_, ring_;
+  std::vector<std::vector<uint32_t>> ring_fans_;
+  struct Walk {
+    uint32_t fan, first, at;
+    bool backward;
+  };
+  std::vector<Walk> walks_;
 };
 
 Status Builder::init() {
@@ -217,7 +245,8 @@ double Builder::cost_of(const Quadric& q, const Int3& target) const {
   return e;
 }
 
-Candidate Builder::best_candidate(uint32_t c) const {
+Candidate Builder::best_candidate(uint32_t c, const std::vector<uint32_t>* fan_a,
+                                  const std::vector<uint32_t>* fan_b) const {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
   const Int3 pa{pos_[3 * a], pos_[3 * a + 1], pos_[3 * a + 2]};
   const Int3 pb{pos_[3 * b], pos_[3 * b + 1], pos_[3 * b + 2]};
@@ -225,10 +254,11 @@ Candidate Builder::best_candidate(uint32_t c) const {
   Vec3 g{0, 0, 0};
   double h = 0;
   const bool full = opt_.mode == CollapseMode::kFull;
-  const bool segment = opt_.mode == CollapseMode::kSegment;
-  if ((full || segment) && (opt_.preserve_volume || opt_.memoryless_weight > 0)) {
+  if (uses_stars()) {
+    if (!fan_a) fan_of(a, fan_va_), fan_a = &fan_va_;
+    if (!fan_b) fan_of(b, fan_vb_), fan_b = &fan_vb_;
     Quadric memoryless;
-    star_terms(a, b, &memoryless, &g, &h);
+    star_terms(a, *fan_a, b, *fan_b, &memoryless, &g, &h);
     const double weight = q.weight;  // the memoryless term adds error, not area
     q += memoryless;
     q.weight = weight;
@@ -301,15 +331,16 @@ Candidate Builder::best_candidate(uint32_t c) const {
 // option's weight) and the volume constraint g.x = h under which the collapse leaves the
 // enclosed volume unchanged (face t sweeps a tetrahedron of signed volume n_t.(x - p_t)/6,
 // with n_t its doubled-area normal).
-void Builder::star_terms(uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g, double* h) const {
+void Builder::star_terms(uint32_t a, const std::vector<uint32_t>& fan_a, uint32_t b,
+                         const std::vector<uint32_t>& fan_b, Quadric* memoryless, Vec3* g,
+                         double* h) const {
   Quadric m;
   double area = 0;
   *g = {0, 0, 0};
   *h = 0;
   for (uint32_t v : {a, b}) {
-    fan_of(v, fan_v_);
     const Vec3 p = point(v);
-    for (uint32_t k : fan_v_) {
+    for (uint32_t k : v == a ? fan_a : fan_b) {
       const uint32_t y = corners_[next_corner(k)], z = corners_[prev_corner(k)];
       if (v == b && (y == a || z == a)) continue;  // faces of both stars count once
       const Vec3 py = point(y), pz = point(z);
@@ -498,18 +529,100 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
   recost_around(vs);
 }
 
+void Builder::gather_fans(const uint32_t* vertices, uint32_t n,
+                          std::vector<std::vector<uint32_t>>& fans) {
+  if (fans.size() < n) fans.resize(n);
+  walks_.clear();
+  for (uint32_t i = 0; i < n; ++i) {
+    fans[i].clear();
+    const uint32_t c0 = vertex_corner_[vertices[i]];
+    walks_.push_back({i, c0, c0, false});
+  }
+  // Each walk goes as fan_of does: forward (turn_next) until back at its first corner or at a
+  // border, then backward (turn_prev) from its first corner to the other border.
+  while (!walks_.empty()) {
+    for (size_t j = 0; j < walks_.size();) {
+      Walk& w = walks_[j];
+      fans[w.fan].push_back(w.at);
+      __builtin_prefetch(&corners_[w.at]);
+      uint32_t next;
+      if (w.backward) {
+        next = turn_prev(opposite_.data(), w.at);
+      } else {
+        next = turn_next(opposite_.data(), w.at);
+        if (next == w.first) {
+          next = kInvalidIndex;
+        } else if (next == kInvalidIndex) {
+          w.backward = true;
+          next = turn_prev(opposite_.data(), w.first);
+        }
+      }
+      if (next == kInvalidIndex) {
+        w = walks_.back();
+        walks_.pop_back();
+        continue;
+      }
+      w.at = next;
+      ++j;
+    }
+  }
+}
+
+// Re-costs every edge around v. The 2-ring of a collapse is seldom in the cache (the heap order
+// jumps around the mesh), so what the edges need is fetched for all of them at once first.
 void Builder::recost_around(uint32_t v) {
   uint32_t start = kInvalidIndex;
   const bool closed = fan_of(v, fan_a_, &start);
-  auto touch = [&](uint32_t e) {
-    const uint32_t o = opposite_[e];
+  // Edge (v, next vertex) of each face, plus the start border edge of an open fan.
+  ring_edges_.clear();
+  ring_.clear();
+  for (uint32_t c : fan_a_) {
+    ring_edges_.push_back(prev_corner(c));
+    ring_.push_back(corners_[next_corner(c)]);
+  }
+  if (!closed) {
+    ring_edges_.push_back(next_corner(start));
+    ring_.push_back(corners_[prev_corner(start)]);
+  }
+  const uint32_t n = uint32_t(ring_.size());
+  // The far ends' quadrics and the edges' heap positions (either corner may hold the entry).
+  for (uint32_t i = 0; i < n; ++i) {
+    const char* q = reinterpret_cast<const char*>(&quadric_[ring_[i]]);
+    __builtin_prefetch(q);
+    __builtin_prefetch(q + sizeof(Quadric) - 1);
+    const uint32_t e = ring_edges_[i], o = opposite_[e];
+    heap_.prefetch_position(e);
+    if (o != kInvalidIndex) heap_.prefetch_position(o);
+  }
+  // The far ends' fans, walked side by side, then the positions their faces need.
+  const bool stars = uses_stars();
+  if (stars) {
+    gather_fans(ring_.data(), n, ring_fans_);
+    for (uint32_t i = 0; i < n; ++i) {
+      for (uint32_t k : ring_fans_[i]) {
+        __builtin_prefetch(&pos_[3 * corners_[next_corner(k)]]);
+        __builtin_prefetch(&pos_[3 * corners_[prev_corner(k)]]);
+      }
+    }
+  }
+  // The heap entries, whose positions have arrived by now.
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t e = ring_edges_[i], o = opposite_[e];
+    heap_.prefetch_entry(e);
+    if (o != kInvalidIndex) heap_.prefetch_entry(o);
+  }
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t e = ring_edges_[i], o = opposite_[e];
     const uint32_t keep = canonical(e);
     if (o != kInvalidIndex) heap_.remove(keep == e ? o : e);
-    recost(keep);
-  };
-  // Edge (v, next vertex) of each face, plus the start border edge of an open fan.
-  for (uint32_t c : fan_a_) touch(prev_corner(c));
-  if (!closed) touch(next_corner(start));
+    if (!stars) {
+      recost(keep);
+    } else if (corners_[next_corner(keep)] == v) {
+      recost(keep, &fan_a_, &ring_fans_[i]);
+    } else {
+      recost(keep, &ring_fans_[i], &fan_a_);
+    }
+  }
 }
 
 // Ends a round of independent collapses: its locks lapse and the edges it put aside come back.
@@ -517,10 +630,31 @@ void Builder::end_round() {
   ++round_;
   round_collapses_ = 0;
   deferred_cost_ = INFINITY;
-  for (uint32_t c : deferred_) {
-    if (corners_[c] == kInvalidIndex) continue;  // its face was collapsed since
-    const uint32_t k = canonical(c);
-    if (!heap_.contains(k)) recost(k);
+  // In batches whose fans are gathered together (see recost_around).
+  constexpr size_t kBatch = 16;
+  const bool stars = uses_stars();
+  for (size_t i0 = 0; i0 < deferred_.size(); i0 += kBatch) {
+    const size_t i1 = std::min(deferred_.size(), i0 + kBatch);
+    ring_edges_.clear();
+    ring_.clear();
+    for (size_t i = i0; i < i1; ++i) {
+      const uint32_t c = deferred_[i];
+      if (corners_[c] == kInvalidIndex) continue;  // its face was collapsed since
+      const uint32_t k = canonical(c);
+      ring_edges_.push_back(k);
+      ring_.push_back(corners_[next_corner(k)]);
+      ring_.push_back(corners_[prev_corner(k)]);
+    }
+    if (stars) gather_fans(ring_.data(), uint32_t(ring_.size()), ring_fans_);
+    for (size_t i = 0; i < ring_edges_.size(); ++i) {
+      const uint32_t k = ring_edges_[i];
+      if (heap_.contains(k)) continue;  // re-costed since it was put aside, or listed twice
+      if (stars) {
+        recost(k, &ring_fans_[2 * i], &ring_fans_[2 * i + 1]);
+      } else {
+        recost(k);
+      }
+    }
   }
   deferred_.clear();
 }
@@ -539,6 +673,12 @@ void Builder::run(BuildStats* stats) {
         continue;
       }
       const uint32_t c = heap_.top();
+      // The next top is most likely one of this one's children: start fetching their faces.
+      for (uint32_t pos = 1; pos < 3 && pos < heap_.size(); ++pos) {
+        const uint32_t next = heap_.id_at(pos);
+        __builtin_prefetch(&corners_[next]);
+        __builtin_prefetch(&opposite_[next]);
+      }
       const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
       // In a round, an edge next to a collapse of the same round waits for the next round.
       if (rounds && (locked_[a] == round_ || locked_[b] == round_)) {
@@ -552,8 +692,17 @@ void Builder::run(BuildStats* stats) {
         continue;
       }
       // The plan is recomputed rather than stored: it is deterministic and cheap, and storing
-      // it per corner would cost 16 bytes a corner of memory traffic.
-      const Candidate plan = best_candidate(c);
+      // it per corner would cost 16 bytes a corner of memory traffic. The two fans are walked
+      // side by side, as the edge is seldom in the cache.
+      const std::vector<uint32_t>* fan_a = nullptr;
+      const std::vector<uint32_t>* fan_b = nullptr;
+      if (uses_stars()) {
+        const uint32_t ends[2] = {a, b};
+        gather_fans(ends, 2, ring_fans_);
+        fan_a = &ring_fans_[0];
+        fan_b = &ring_fans_[1];
+      }
+      const Candidate plan = best_candidate(c, fan_a, fan_b);
       if (is_legal(c, plan.keep_a, plan.target, stats)) {
         const uint32_t vs = plan.keep_a ? a : b;
         collapse(c, plan.keep_a, plan.target, plan.cost);

@@ -11,6 +11,7 @@
 #include "proto/draco_base.h"
 #include "proto/pm_file.h"
 #include "proto/pm_format.h"
+#include "proto/placement_snap.h"
 #include "proto/split_rounds.h"
 #include "proto/vsplit_encoder.h"
 
@@ -67,7 +68,8 @@ void write_base_draco(ByteWriter& w, const QuantizedMesh& base, const std::vecto
 // Writes vsplits [first, first + count) as one VSPL chunk: with `coded` records if not null
 // (the coded payload after the prefix), else raw.
 void write_batch(ByteWriter& w, const ProgressiveMesh& pm, uint32_t first, uint32_t count,
-                 uint32_t faces_after, const std::vector<uint8_t>* coded) {
+                 uint32_t faces_after, const std::vector<uint8_t>* coded,
+                 uint8_t coded_encoding) {
   assert(count > 0);
   const VertexSplit& last = pm.vsplits[first + count - 1];
   const size_t start = begin_chunk(w, kChunkVspl);
@@ -79,7 +81,7 @@ void write_batch(ByteWriter& w, const ProgressiveMesh& pm, uint32_t first, uint3
   w.write_u32(faces_after);
   w.write_f32(last.error);
   w.write_f32(last.error_model);
-  w.write_u8(coded ? kVsplitEncodingCoded : kVsplitEncodingRaw);
+  w.write_u8(coded ? coded_encoding : kVsplitEncodingRaw);
   w.write_zeros(3);
   if (coded != nullptr) {
     w.write_bytes(coded->data(), coded->size());
@@ -161,7 +163,7 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
     if (coding) coding = coder.encode_batch(pm.vsplits, first, count, error, error_model, &coded).is_ok();
     // Raw when coding is off or failed, or when it would not be smaller.
     const bool use_coded = coding && !coded.empty();
-    write_batch(w, pm, first, count, faces, use_coded ? &coded : nullptr);
+    write_batch(w, pm, first, count, faces, use_coded ? &coded : nullptr, coder.encoding());
     if (report != nullptr) report->coded_batches += use_coded;
     error = pm.vsplits[first + count - 1].error;
     error_model = pm.vsplits[first + count - 1].error_model;
@@ -208,6 +210,10 @@ std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& o
 
 Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOptions& options) {
   EncodedBase out;
+  // Before the base is encoded: snapping moves coarse positions, base ones included.
+  if (options.vsplit_encoding == VsplitEncoding::kCoded && options.snap_placements) {
+    snap_placements(pm);
+  }
   // Coded records: errors to 8 significant bits, and each round of independent splits in vs
   // order (a PM whose splits do not apply is left in its order; it is written raw anyway).
   const auto prepare_vsplits = [&] {

@@ -336,15 +336,15 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
     }
     // Kept in step for later coded batches; a failure only matters if one comes.
     if (vsplit_decoder_.usable()) (void)vsplit_decoder_.apply_raw(b.vsplits);
-  } else if (encoding == kVsplitEncodingCoded) {
-    PM_RETURN_IF_ERROR(vsplit_decoder_.decode_batch(r.current(), r.remaining(), r.offset(),
+  } else if (encoding == kVsplitEncodingCoded || encoding == kVsplitEncodingFrame) {
+    PM_RETURN_IF_ERROR(vsplit_decoder_.decode_batch(encoding, r.current(), r.remaining(), r.offset(),
                                                     vsplits_, count, h, last_error_,
                                                     last_error_model_, &b.vsplits));
     for (const VertexSplit& s : b.vsplits) faces += s.face_count();
   } else {
     return Status::unsupported("vsplit encoding " + std::to_string(encoding) +
                                " is not supported by this decoder (it supports 0 = raw, "
-                               "1 = coded)");
+                               "1 and 2 = coded)");
   }
   if (faces != b.faces_after || faces > h.full_faces) {
     return Status::corrupt("face count after the batch is " + std::to_string(b.faces_after) +

@@ -49,6 +49,12 @@ struct EncodeOptions {
   // rounds the errors to 8 significant bits and orders each round of independent splits by vs
   // (both before the checksum), which is what makes the coding compact.
   VsplitEncoding vsplit_encoding = VsplitEncoding::kCoded;
+  // Coded: prepare_for_encoding first moves each coarse vertex onto the placement lattice of
+  // VSPL encoding 2 (proto/placement_snap.h), which makes the placement offsets cheap to code
+  // (bunny: 21 % smaller). Only coarser LODs change (by up to about 1/20 of an edge) and the
+  // finest mesh stays exact, but flat CAD models lose accuracy at mid LODs (fandisk: up to 8x
+  // the RMS at 1000 vertices; bench/RESULTS.md), so it is off by default.
+  bool snap_placements = false;
 };
 
 // The batch sizes encode_pm uses for vsplit_count records (empty when vsplit_count is 0).

@@ -34,7 +34,7 @@ inline constexpr std::array<uint8_t, 8> kPmSignature = {0x89, 'P',  'M',  'S',
 // A decoder reads any file with its own major version and any minor version (newer minors
 // only add what older decoders can skip); it refuses another major version.
 inline constexpr uint16_t kPmVersionMajor = 1;
-inline constexpr uint16_t kPmVersionMinor = 1;  // 1.1 added VSPL encoding 1 (coded)
+inline constexpr uint16_t kPmVersionMinor = 2;  // 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2
 
 // A fourcc as the u32 whose little-endian bytes spell it, so "HEAD" is stored as 'H' 'E' 'A' 'D'.
 constexpr uint32_t fourcc(char a, char b, char c, char d) {
@@ -69,6 +69,9 @@ inline constexpr uint8_t kBaseEncodingRaw = 0;
 inline constexpr uint8_t kBaseEncodingDraco = 1;  // Draco 2.2 bitstream, proto/draco_base.h
 inline constexpr uint8_t kVsplitEncodingRaw = 0;
 inline constexpr uint8_t kVsplitEncodingCoded = 1;  // range-coded, mesh-relative (1.1, section 3.6)
+// 1.2: encoding 1 with vs flags in face-count contexts, the edge vector in the fan's normal
+// frame and the placement offset in steps of an edge-length lattice (section 3.6)
+inline constexpr uint8_t kVsplitEncodingFrame = 2;
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits
 // 16-31 are informational (ignored when unknown). None is defined in 1.0.

@@ -2,6 +2,8 @@
 #include "proto/vsplit_coding.h"
 
 #include <algorithm>
+#include <climits>
+#include <cstdlib>
 
 #include "common/corner_table.h"
 
@@ -79,6 +81,79 @@ SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs, const std::vecto
   largest = spread / (3 * int64_t(k));
   p.scale = std::min(bit_length(uint64_t(largest)), kScaleContexts - 1);
   return p;
+}
+
+uint32_t nearest_segment_point(const int32_t* before, const std::array<int32_t, 3>& a,
+                               const std::array<int32_t, 3>& b) {
+  int64_t best = INT64_MAX;
+  uint32_t best_j = 0;
+  for (int j = 0; j <= kSegmentSteps; ++j) {
+    int64_t dist = 0;
+    for (int k = 0; k < 3; ++k) dist += std::abs(int64_t(before[k]) - segment_point(a[k], b[k], j));
+    if (dist < best) {
+      best = dist;
+      best_j = uint32_t(j);
+    }
+  }
+  return best_j;
+}
+
+void count_faces(const std::vector<uint32_t>& indices, uint32_t vertex_count,
+                 std::vector<uint32_t>& counts) {
+  counts.assign(vertex_count, 0);
+  for (uint32_t v : indices) {
+    if (v < vertex_count) ++counts[v];
+  }
+}
+
+void update_face_counts(const LodMesh& mesh, const VertexSplit& s, std::vector<uint32_t>& counts) {
+  const uint32_t vt = mesh.vertex_count() - 1;
+  if (counts.size() <= vt) counts.resize(size_t(vt) + 1, 0);
+  const std::vector<uint32_t>& idx = mesh.indices();
+  uint32_t moved = 0;
+  for (uint32_t c : mesh.last_fan()) moved += idx[c] == vt;
+  const uint32_t added = uint32_t(s.vl != kInvalidIndex) + uint32_t(s.vr != kInvalidIndex);
+  counts[s.vs] = uint32_t(mesh.last_fan().size()) - moved + added;
+  counts[vt] = moved + added;
+  if (s.vl != kInvalidIndex) ++counts[s.vl];
+  if (s.vr != kInvalidIndex) ++counts[s.vr];
+}
+
+LocalFrame fan_frame(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                     bool closed) {
+  LocalFrame f;
+  const size_t k = nb.size();
+  if (k < 2 || k > kMaxFrameFan) return f;
+  const std::vector<int32_t>& pos = mesh.positions();
+  const int32_t* c = &pos[3 * size_t(vs)];
+  // Face i of the fan is (vs, nb[i + 1], nb[i]): its normal is (nb[i + 1] - vs) x (nb[i] - vs).
+  // |coordinate differences| < 2^24, so each product is below 2^49 and the sum below 2^57.
+  std::array<int64_t, 3> n{};
+  const size_t faces = closed ? k : k - 1;
+  for (size_t i = 0; i < faces; ++i) {
+    const int32_t* a = &pos[3 * size_t(nb[(i + 1) % k])];
+    const int32_t* b = &pos[3 * size_t(nb[i])];
+    const int64_t ax = a[0] - c[0], ay = a[1] - c[1], az = a[2] - c[2];
+    const int64_t bx = b[0] - c[0], by = b[1] - c[1], bz = b[2] - c[2];
+    n[0] += ay * bz - az * by;
+    n[1] += az * bx - ax * bz;
+    n[2] += ax * by - ay * bx;
+  }
+  uint64_t largest = 0;
+  for (int a = 0; a < 3; ++a) {
+    const uint64_t m = uint64_t(n[a] < 0 ? -n[a] : n[a]);
+    if (m > largest) {
+      largest = m;
+      f.axis = a;
+    }
+  }
+  if (largest == 0) return LocalFrame{};
+  // Keep kFrameNormalBits bits: the products with residuals then stay far inside 64 bits.
+  const int shift = std::max(0, bit_length(largest) - kFrameNormalBits);
+  for (int a = 0; a < 3; ++a) f.normal[size_t(a)] = n[a] >> shift;
+  f.t1 = f.axis == 0 ? 1 : 0;
+  f.t2 = f.axis == 2 ? 1 : 2;
+  return f;
 }
 
 }  // namespace pm

@@ -1,14 +1,17 @@
-// The coded vertex-split encoding (VSPL encoding 1, proto/PROTOCOL.md section 3.6): the parts the
-// encoder (vsplit_encoder.cpp) and the decoder (vsplit_decoder.cpp) share, i.e. the context
-// model, the canonical fan of a vertex and the position prediction. Both sides run the same
-// code over the same current mesh (a LodMesh), which is what keeps them in step.
+// The coded vertex-split encodings (VSPL encodings 1 and 2, proto/PROTOCOL.md section 3.6): the
+// parts the encoder (vsplit_encoder.cpp) and the decoder (vsplit_decoder.cpp) share, i.e. the
+// context model, the canonical fan of a vertex, the position prediction and encoding 2's local
+// frame. Both sides run the same code over the same current mesh (a LodMesh), which is what
+// keeps them in step.
 //
-// A split is coded relative to the mesh it applies to: vs as a gap in a round of independent
-// splits (vertices in increasing order, skipping the neighbours of the round's earlier vs),
-// vl and vr as positions in vs's fan, the positions as residuals from a prediction made from
-// vs's position and the two rings the split will give vs and vt.
+// A split is coded relative to the mesh it applies to: vs as a gap (encoding 2: flags in
+// face-count contexts) in a round of independent splits (vertices in increasing order,
+// skipping the neighbours of the round's earlier vs), vl and vr as positions in vs's fan, the
+// positions as residuals from a prediction made from vs's position and the two rings the split
+// will give vs and vt.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -20,8 +23,10 @@
 
 namespace pm {
 
-// Bytes of the coded payload before the range-coder bytes (after the 28-byte VSPL prefix).
+// Bytes of the coded payload before the range-coder bytes (after the 28-byte VSPL prefix):
+// encoding 1, then encoding 2 (which adds offset_shift).
 inline constexpr size_t kCodedHeaderSize = 4;
+inline constexpr size_t kFrameCodedHeaderSize = 5;
 // A gap may reach at most this many vertex indices past the previous vs of its round; the
 // encoder starts a new round instead. Bounds the decoder's work per record.
 inline constexpr uint32_t kMaxGapScan = 1024;
@@ -29,22 +34,38 @@ inline constexpr uint32_t kMaxGapScan = 1024;
 inline constexpr uint32_t kMaxPredictedFan = 4096;
 // Scale contexts of the position residuals: bit length of the largest predicted component.
 inline constexpr int kScaleContexts = 18;
+// Encoding 2 codes each vs after the first of a round as flags over the unmarked vertices,
+// in the context of the vertex's face count (clamped): high-valence vertices split more often.
+inline constexpr uint32_t kFaceCountContexts = 16;
 
 // Every adaptive context of one batch (all start at probability 1/2 for each batch).
 struct VsplitContexts {
   UIntModel round_size;
   UIntModel vs_first;
-  UIntModel vs_gap;
+  UIntModel vs_gap;                           // encoding 1
+  BitModel vs_flag[kFaceCountContexts];       // encoding 2: "this unmarked vertex is the next vs"
   BitModel wings_both;      // open fan: both wings present?
   BitModel wing_l_present;  // open fan, one wing: is it vl?
   IndexTreeModel vl_index;
   IndexTreeModel vr_offset;
   SIntModel edge[kScaleContexts][3];      // D = vt - vs(after), per scale and axis
   IndexTreeModel placement;               // j of the nearest segment point to vs(before)
-  SIntModel offset[kScaleContexts][3];    // vs(before) - that segment point
+  SIntModel offset[kScaleContexts][3];    // vs(before) - that segment point (encoding 2: / step)
+  SIntModel offset_rest[kScaleContexts][3];  // encoding 2: the offset's remainder modulo step
   SIntModel error_delta;
   SIntModel error_model_delta;
 };
+
+// Face counts per vertex (how many faces have v as a corner), kept for encoding 2's vs
+// contexts. count_faces starts them from a mesh's index array; update_face_counts follows a
+// split that `mesh` has just applied (LodMesh::refine succeeded, so last_fan() is the fan of
+// vs before it, whose moved corners now hold vt).
+void count_faces(const std::vector<uint32_t>& indices, uint32_t vertex_count,
+                 std::vector<uint32_t>& counts);
+void update_face_counts(const LodMesh& mesh, const VertexSplit& s, std::vector<uint32_t>& counts);
+inline uint32_t face_count_context(uint32_t faces) {
+  return faces < kFaceCountContexts ? faces : kFaceCountContexts - 1;
+}
 
 // The neighbours of v in canonical fan order (PROTOCOL.md 3.6.4): around an open fan from its
 // start (n + 1 neighbours for n faces), around a closed fan from the smallest vertex index (n
@@ -71,6 +92,61 @@ struct SplitPrediction {
 // wings at fan positions il and ir (kInvalidIndex when absent).
 SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs,
                               const std::vector<uint32_t>& nb, uint32_t il, uint32_t ir);
+
+// The local frame of encoding 2 (PROTOCOL.md 3.6.6): the normal of vs's fan, scaled down to at
+// most kFrameNormalBits bits, and its dominant axis. On a smooth surface the edge vector lies
+// nearly in the tangent plane, so its normal-axis coordinate follows from the two others.
+// (The placement offset is not along the normal: mostly across the edge, in the tangent
+// plane, so coding it in this frame gained nothing.)
+inline constexpr uint32_t kMaxFrameFan = 256;  // larger fans get no frame (keeps sums in 64 bits)
+inline constexpr int kFrameNormalBits = 16;
+struct LocalFrame {
+  std::array<int64_t, 3> normal{};  // zero when the fan has no usable normal
+  int axis = 2;                     // the normal axis: largest |normal[a]|, the first on ties
+  int t1 = 0, t2 = 1;               // the two other axes, in increasing order
+};
+
+// The frame of vs's fan `nb` (closed or open, as canonical_fan said).
+LocalFrame fan_frame(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                     bool closed);
+
+// round(num / den) for den > 0, halves rounded up: floor((2 num + den) / (2 den)).
+inline int64_t div_round(int64_t num, int64_t den) {
+  const int64_t n = 2 * num + den, d = 2 * den;
+  return n >= 0 ? n / d : -((-n + d - 1) / d);
+}
+
+// The normal-axis component that puts (u along t1, v along t2, result along axis) in the
+// tangent plane: round(-(n_t1 u + n_t2 v) / n_axis); 0 without a frame.
+inline int64_t tangent_complete(const LocalFrame& f, int64_t u, int64_t v) {
+  const int64_t nz = f.normal[size_t(f.axis)];
+  if (nz == 0) return 0;
+  const int64_t num = -(f.normal[size_t(f.t1)] * u + f.normal[size_t(f.t2)] * v);
+  return nz > 0 ? div_round(num, nz) : div_round(-num, -nz);
+}
+
+// Scale context of the placement offsets in encoding 2: bit length of |D|_1 / 3, clamped.
+inline int edge_scale(const std::array<int64_t, 3>& d) {
+  const int64_t l1 = (d[0] < 0 ? -d[0] : d[0]) + (d[1] < 0 ? -d[1] : d[1]) + (d[2] < 0 ? -d[2] : d[2]);
+  return std::min(bit_length(uint64_t(l1 / 3)), kScaleContexts - 1);
+}
+
+// Encoding 2 can code the placement offset as k steps plus a remainder, the step following
+// the edge length: max(1, |D|_1 >> shift) with the batch's `offset_shift` (0: step 1, the
+// offset as it is). A PM whose coarse positions were snapped to the lattice of shift
+// kOffsetStepShift (about 1/10 of the edge; proto/placement_snap.h) has no remainders.
+inline constexpr int kOffsetStepShift = 4;
+inline constexpr int kMaxOffsetShift = 31;
+inline int64_t offset_step(const std::array<int64_t, 3>& d, int shift) {
+  if (shift == 0) return 1;
+  const int64_t l1 = (d[0] < 0 ? -d[0] : d[0]) + (d[1] < 0 ? -d[1] : d[1]) + (d[2] < 0 ? -d[2] : d[2]);
+  return std::max<int64_t>(1, l1 >> shift);
+}
+
+// The placement the encoder codes: j of the segment point nearest (L1) to `before` on the
+// edge from a (vs after) to b (vt), the smallest j on ties.
+uint32_t nearest_segment_point(const int32_t* before, const std::array<int32_t, 3>& a,
+                               const std::array<int32_t, 3>& b);
 
 // round(weight * x / 256) as floor((weight * x + 128) / 256), exactly as PROTOCOL.md 3.6.5 says.
 inline int64_t apply_weight(int32_t weight, int64_t x) { return (int64_t(weight) * x + 128) >> 8; }

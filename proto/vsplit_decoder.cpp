@@ -14,6 +14,7 @@ VsplitDecoder::VsplitDecoder() : ctx_(1) {}
 Status VsplitDecoder::reset(const QuantizedMesh& base) {
   broken_ = mesh_.reset(base).with_context("base mesh");
   ctx_[0] = VsplitContexts{};
+  count_faces(base.indices, base.vertex_count(), faces_);
   stamp_.assign(base.vertex_count(), 0);
   round_id_ = 0;
   return broken_;
@@ -24,14 +25,19 @@ Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits) {
   for (const VertexSplit& s : splits) {
     broken_ = mesh_.refine(s);
     if (!broken_.is_ok()) return broken_;
+    update_face_counts(mesh_, s, faces_);
   }
   return Status::ok();
 }
 
-Status VsplitDecoder::decode_batch(const uint8_t* data, size_t size, uint64_t offset,
+Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t size, uint64_t offset,
                                    uint32_t first_index, uint32_t count, const PmHeader& header,
                                    float prev_error, float prev_error_model,
                                    std::vector<VertexSplit>* out) {
+  if (encoding != kVsplitEncodingCoded && encoding != kVsplitEncodingFrame) {
+    return Status::unsupported("vsplit encoding " + std::to_string(encoding) + " is not coded");
+  }
+  const bool frame = encoding == kVsplitEncodingFrame;
   if (!broken_.is_ok()) {
     return Status::corrupt("a coded batch needs the current mesh, which is not available: " +
                            broken_.message());
@@ -53,6 +59,14 @@ Status VsplitDecoder::decode_batch(const uint8_t* data, size_t size, uint64_t of
                            std::to_string(model_shift) + " must be <= 31");
   }
   const int32_t weight_edge = int16_t(weight_edge_bits);
+  uint8_t offset_shift = 0;
+  if (frame) {
+    PM_RETURN_IF_ERROR(r.read_u8(&offset_shift, "placement offset shift"));
+    if (offset_shift > kMaxOffsetShift) {
+      return Status::corrupt("placement offset shift " + std::to_string(offset_shift) +
+                             " must be <= " + std::to_string(kMaxOffsetShift));
+    }
+  }
   const uint64_t coder_offset = r.offset();
   RangeDecoder rc(r.current(), r.remaining());
   if (!rc.init_ok()) {
@@ -92,6 +106,20 @@ Status VsplitDecoder::decode_batch(const uint8_t* data, size_t size, uint64_t of
         const uint64_t vs = decode_uint(rc, ctx.vs_first);
         if (vs >= n0) return bad("vs " + std::to_string(vs) + " >= vertex count " + std::to_string(n0));
         s.vs = uint32_t(vs);
+      } else if (frame) {
+        // Flags over the unmarked vertices after the previous vs, the first 1 is the next vs;
+        // bounded like the gaps of encoding 1.
+        const uint32_t end = uint32_t(std::min<uint64_t>(n0, uint64_t(prev_vs) + 1 + kMaxGapScan));
+        uint32_t v = prev_vs + 1;
+        for (; v < end; ++v) {
+          if (stamp_[v] == round_id_) continue;
+          if (rc.decode(ctx.vs_flag[face_count_context(faces_[v])]) != 0) break;
+        }
+        if (v >= end) {
+          return bad("no vs flag within " + std::to_string(kMaxGapScan) + " vertices after " +
+                     std::to_string(prev_vs) + " (vertex count " + std::to_string(n0) + ")");
+        }
+        s.vs = v;
       } else {
         const uint64_t coded_gap = decode_uint(rc, ctx.vs_gap);
         uint64_t gap = coded_gap;
@@ -139,16 +167,43 @@ Status VsplitDecoder::decode_batch(const uint8_t* data, size_t size, uint64_t of
       const SplitPrediction p = predict_split(mesh_, s.vs, nb_, il, ir);
       const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
       std::array<int64_t, 3> d;
+      if (frame) {
+        // Tangent axes first; the normal axis as its deviation from the tangent plane.
+        const LocalFrame f = fan_frame(mesh_, s.vs, nb_, closed);
+        const int64_t u = decode_sint(rc, ctx.edge[p.scale][0]);
+        const int64_t v = decode_sint(rc, ctx.edge[p.scale][1]);
+        d[size_t(f.t1)] = u;
+        d[size_t(f.t2)] = v;
+        d[size_t(f.axis)] = decode_sint(rc, ctx.edge[p.scale][2]) + tangent_complete(f, u, v);
+      } else {
+        for (int a = 0; a < 3; ++a) d[size_t(a)] = decode_sint(rc, ctx.edge[p.scale][a]);
+      }
       for (int a = 0; a < 3; ++a) {
-        d[a] = decode_sint(rc, ctx.edge[p.scale][a]) + apply_weight(weight_edge, p.edge[a]);
+        d[size_t(a)] += apply_weight(weight_edge, p.edge[a]);
+        // vt - vs must fit the grid; also keeps the products below far from overflow.
+        if (d[size_t(a)] < -max_value || d[size_t(a)] > max_value) {
+          return bad("decoded edge vector coordinate " + std::to_string(a) + " (" +
+                     std::to_string(d[size_t(a)]) + ") is larger than the grid");
+        }
       }
       const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);
       if (placement >= kPlacementSymbols) {
         return bad("placement " + std::to_string(placement) + " > " + std::to_string(kSegmentSteps));
       }
+      const int offset_scale = frame ? edge_scale(d) : p.scale;
+      const int64_t step = offset_step(d, offset_shift);
+      const int rest_scale = std::min(bit_length(uint64_t(step)), kScaleContexts - 1);
       for (int a = 0; a < 3; ++a) {
         // vs(before) = segment_point(vs(after), vt, j) + offset: invert the segment point.
-        const int64_t on_edge = int64_t(before[a]) - decode_sint(rc, ctx.offset[p.scale][a]);
+        int64_t offset = decode_sint(rc, ctx.offset[offset_scale][a]);
+        if (step > 1) {
+          // Encoding 2: offset = k steps + remainder; |k| beyond the grid cannot be valid.
+          if (offset < -max_value || offset > max_value) {
+            return bad("decoded placement offset " + std::to_string(offset) + " steps is larger than the grid");
+          }
+          offset = offset * step + decode_sint(rc, ctx.offset_rest[rest_scale][a]);
+        }
+        const int64_t on_edge = int64_t(before[a]) - offset;
         const int64_t vs_after = segment_start(on_edge, d[a], int(placement));
         const int64_t vt = vs_after + d[a];
         if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
@@ -178,11 +233,12 @@ Status VsplitDecoder::decode_batch(const uint8_t* data, size_t size, uint64_t of
       // The neighbours of vs cannot split in this round: they are skipped by later gaps.
       stamp_[s.vs] = round_id_;
       for (uint32_t v : nb_) stamp_[v] = round_id_;
-      const Status applied = mesh_.refine(s);
+      const Status applied = mesh_.refine(s, corners_);  // corners_: vs's fan, walked above
       if (!applied.is_ok()) {
         broken_ = applied;
         return applied.with_context("record " + std::to_string(done));
       }
+      update_face_counts(mesh_, s, faces_);
       out->push_back(s);
     }
   }

@@ -27,13 +27,15 @@ class VsplitDecoder {
   // unusable for later coded batches (the error is returned and kept).
   Status apply_raw(const std::vector<VertexSplit>& splits);
 
-  // Decodes `count` coded records of the batch starting at split `first_index` from `data`
+  // Decodes `count` records of a batch in coded encoding `encoding` (kVsplitEncodingCoded or
+  // kVsplitEncodingFrame; they differ only in how the positions are coded) starting at split
+  // `first_index` from `data`
   // (the payload after the 28-byte VSPL prefix; `offset` is the stream offset of data[0], for
   // messages), appends them to *out and applies them. `prev_error` and `prev_error_model` are
   // the errors before the batch (the previous batch's, or the header's base errors). Every
   // decoded index is checked against the current mesh and every record with check_vsplit;
   // the payload must be consumed exactly. Errors name the record and the byte.
-  Status decode_batch(const uint8_t* data, size_t size, uint64_t offset, uint32_t first_index,
+  Status decode_batch(uint8_t encoding, const uint8_t* data, size_t size, uint64_t offset, uint32_t first_index,
                       uint32_t count, const PmHeader& header, float prev_error,
                       float prev_error_model, std::vector<VertexSplit>* out);
 
@@ -46,6 +48,7 @@ class VsplitDecoder {
   Status broken_ = Status::corrupt("no base mesh");
   std::vector<VsplitContexts> ctx_;  // one, on the heap; a vector keeps the decoder copyable
   std::vector<uint32_t> stamp_;  // round id per vertex: vs of this round or next to one
+  std::vector<uint32_t> faces_;  // face count per vertex of the tracked mesh (vs contexts)
   uint32_t round_id_ = 0;
   std::vector<uint32_t> corners_, nb_;  // scratch
 };

@@ -16,9 +16,11 @@ namespace pm {
 struct VsplitEncoder::Record {
   uint32_t round_size = 0;  // > 0 on the first record of a round
   uint64_t vs_symbol = 0;   // vs (first of a round) or the gap
+  uint32_t flags_begin = 0, flags_end = 0;  // encoding 2: its vs flags in flag_context_
   bool closed = false, has_l = false, has_r = false;
   uint32_t fan = 0, l_symbol = 0, r_symbol = 0;
   SplitPrediction prediction;
+  LocalFrame frame;
   std::array<int64_t, 3> edge{}, offset{};
   uint32_t placement = 0;
   int64_t error_drop = 0, model_drop = 0;
@@ -30,6 +32,7 @@ VsplitEncoder::~VsplitEncoder() = default;
 Status VsplitEncoder::reset(const QuantizedMesh& base) {
   broken_ = mesh_.reset(base);
   *ctx_ = VsplitContexts{};
+  count_faces(base.indices, base.vertex_count(), faces_);
   stamp_.assign(base.vertex_count(), 0);
   round_id_ = 0;
   return broken_;
@@ -37,7 +40,10 @@ Status VsplitEncoder::reset(const QuantizedMesh& base) {
 
 Status VsplitEncoder::apply_raw(const std::vector<VertexSplit>& splits, uint32_t first,
                                 uint32_t count) {
-  for (uint32_t i = first; i < first + count && broken_.is_ok(); ++i) broken_ = mesh_.refine(splits[i]);
+  for (uint32_t i = first; i < first + count && broken_.is_ok(); ++i) {
+    broken_ = mesh_.refine(splits[i]);
+    if (broken_.is_ok()) update_face_counts(mesh_, splits[i], faces_);
+  }
   return broken_;
 }
 
@@ -72,6 +78,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
 
   // Pass 1: rounds, symbols and predictions, applying each split.
   records_.assign(count, Record{});
+  flag_context_.clear();
   double edge_xy = 0, edge_yy = 0;
   uint32_t round_start = 0, n0 = 0, prev_vs = 0;
   for (uint32_t k = 0; k < count; ++k) {
@@ -84,7 +91,13 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
                        s.vs - prev_vs <= kMaxGapScan && stamp_[s.vs] != round_id_;
     if (joins) {
       uint64_t gap = 0;
-      for (uint32_t v = prev_vs + 1; v < s.vs; ++v) gap += stamp_[v] != round_id_;
+      rec.flags_begin = uint32_t(flag_context_.size());
+      for (uint32_t v = prev_vs + 1; v <= s.vs; ++v) {
+        if (stamp_[v] == round_id_) continue;
+        flag_context_.push_back(uint8_t(face_count_context(faces_[v])));
+        gap += v != s.vs;
+      }
+      rec.flags_end = uint32_t(flag_context_.size());
       rec.vs_symbol = gap;
     } else {
       if (k > 0) records_[round_start].round_size = k - round_start;
@@ -123,19 +136,9 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     rec.r_symbol = rec.has_l && rec.has_r ? (ir + rec.fan - il) % rec.fan - 1 : 0;
 
     rec.prediction = predict_split(mesh_, s.vs, nb_, il, ir);
+    if (encoding_ == kVsplitEncodingFrame) rec.frame = fan_frame(mesh_, s.vs, nb_, rec.closed);
     const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
-    // The segment point nearest to vs's position before the split (L1; the first on ties).
-    int64_t best = INT64_MAX;
-    for (int j = 0; j <= kSegmentSteps; ++j) {
-      int64_t dist = 0;
-      for (int a = 0; a < 3; ++a) {
-        dist += std::abs(int64_t(before[a]) - segment_point(s.vs_position[a], s.vt_position[a], j));
-      }
-      if (dist < best) {
-        best = dist;
-        rec.placement = uint32_t(j);
-      }
-    }
+    rec.placement = nearest_segment_point(before, s.vs_position, s.vt_position);
     for (int a = 0; a < 3; ++a) {
       const int64_t d = int64_t(s.vt_position[a]) - s.vs_position[a];
       rec.edge[a] = d;
@@ -156,15 +159,27 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     for (uint32_t v : nb_) stamp_[v] = round_id_;
     broken_ = mesh_.refine(s);
     PM_RETURN_IF_ERROR(broken_);
+    update_face_counts(mesh_, s, faces_);
   }
   records_[round_start].round_size = count - round_start;
 
   // Pass 2: the header, then the range-coded symbols in the order the decoder reads them.
   const int32_t weight_edge = fit_weight(edge_xy, edge_yy, 256);
+  // Steps of the placement lattice when nearly every offset lies on it (a snapped PM).
+  uint32_t on_lattice = 0;
+  for (const Record& rec : records_) {
+    const int64_t step = offset_step(rec.edge, kOffsetStepShift);
+    bool zero = true;
+    for (int a = 0; a < 3; ++a) zero = zero && rec.offset[a] == div_round(rec.offset[a], step) * step;
+    on_lattice += zero;
+  }
+  const int offset_shift =
+      encoding_ == kVsplitEncodingFrame && on_lattice * 10 >= count * 9 ? kOffsetStepShift : 0;
   ByteWriter w(out);
   w.write_u8(uint8_t(error_shift));
   w.write_u8(uint8_t(model_shift));
   w.write_u16(uint16_t(int16_t(weight_edge)));
+  if (encoding_ == kVsplitEncodingFrame) w.write_u8(uint8_t(offset_shift));
   // The contexts carry over from batch to batch; kept to undo this batch if it goes out raw.
   VsplitContexts& ctx = *ctx_;
   if (!saved_) saved_ = std::make_unique<VsplitContexts>();
@@ -176,7 +191,15 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     const bool starts_round = rec.round_size > 0;
     rc.set_cost_sink(measure_ ? &field_bits_.vs : nullptr);
     if (starts_round) encode_uint(rc, ctx.round_size, rec.round_size - 1);
-    encode_uint(rc, starts_round ? ctx.vs_first : ctx.vs_gap, rec.vs_symbol);
+    if (starts_round) {
+      encode_uint(rc, ctx.vs_first, rec.vs_symbol);
+    } else if (encoding_ == kVsplitEncodingFrame) {
+      for (uint32_t i = rec.flags_begin; i < rec.flags_end; ++i) {
+        rc.encode(ctx.vs_flag[flag_context_[i]], i + 1 == rec.flags_end);
+      }
+    } else {
+      encode_uint(rc, ctx.vs_gap, rec.vs_symbol);
+    }
     rc.set_cost_sink(measure_ ? &field_bits_.wings : nullptr);
     if (!rec.closed) {
       rc.encode(ctx.wings_both, rec.has_l && rec.has_r);
@@ -188,18 +211,42 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     } else {
       encode_index(rc, ctx.vr_offset, rec.fan, rec.l_symbol);
     }
-    rc.set_cost_sink(measure_ ? &field_bits_.positions : nullptr);
+    rc.set_cost_sink(measure_ ? &field_bits_.edge : nullptr);
     const SplitPrediction& p = rec.prediction;
-    for (int a = 0; a < 3; ++a) {
-      encode_sint(rc, ctx.edge[p.scale][a], rec.edge[a] - apply_weight(weight_edge, p.edge[a]));
+    std::array<int64_t, 3> r;
+    for (int a = 0; a < 3; ++a) r[a] = rec.edge[a] - apply_weight(weight_edge, p.edge[a]);
+    if (encoding_ == kVsplitEncodingFrame) {
+      // Tangent axes first; the normal axis as its deviation from the tangent plane.
+      const LocalFrame& f = rec.frame;
+      encode_sint(rc, ctx.edge[p.scale][0], r[f.t1]);
+      encode_sint(rc, ctx.edge[p.scale][1], r[f.t2]);
+      encode_sint(rc, ctx.edge[p.scale][2], r[f.axis] - tangent_complete(f, r[f.t1], r[f.t2]));
+    } else {
+      for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.edge[p.scale][a], r[a]);
     }
+    rc.set_cost_sink(measure_ ? &field_bits_.placement : nullptr);
     encode_index(rc, ctx.placement, kPlacementSymbols, rec.placement);
-    for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.offset[p.scale][a], rec.offset[a]);
+    // Encoding 2 scales the offset contexts by the edge (the optimum's distance from the edge
+    // follows the edge length), encoding 1 by the ring.
+    const int os = encoding_ == kVsplitEncodingFrame ? edge_scale(rec.edge) : p.scale;
+    if (encoding_ == kVsplitEncodingFrame) {
+      // k steps plus the remainder (none after snap_placements).
+      const int64_t step = offset_step(rec.edge, offset_shift);
+      const int rs = std::min(bit_length(uint64_t(step)), kScaleContexts - 1);
+      for (int a = 0; a < 3; ++a) {
+        const int64_t k = div_round(rec.offset[a], step);
+        encode_sint(rc, ctx.offset[os][a], k);
+        if (step > 1) encode_sint(rc, ctx.offset_rest[rs][a], rec.offset[a] - k * step);
+      }
+    } else {
+      for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.offset[os][a], rec.offset[a]);
+    }
     rc.set_cost_sink(measure_ ? &field_bits_.errors : nullptr);
     encode_sint(rc, ctx.error_delta, rec.error_drop);
     encode_sint(rc, ctx.error_model_delta, rec.model_drop);
   }
   rc.set_cost_sink(nullptr);
+  field_bits_.positions = field_bits_.edge + field_bits_.placement;
   rc.flush();
   if (out->size() - start >= size_t(count) * kRawVsplitSize) {
     // Not smaller than raw: the caller writes raw records, which the decoder does not model.

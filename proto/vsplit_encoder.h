@@ -9,6 +9,7 @@
 #include "common/lod_mesh.h"
 #include "common/pm.h"
 #include "common/status.h"
+#include "proto/pm_format.h"
 #include "proto/vsplit_coding.h"
 
 namespace pm {
@@ -36,9 +37,15 @@ class VsplitEncoder {
 
   bool usable() const { return broken_.is_ok(); }
 
+  // The coded encoding to write: kVsplitEncodingFrame (2, the default) or kVsplitEncodingCoded
+  // (1, kept for tests of older streams). Set before the first batch.
+  void set_encoding(uint8_t encoding) { encoding_ = encoding; }
+  uint8_t encoding() const { return encoding_; }
+
   // Ideal coded size so far of each part of the records, in bits (for benchmarks).
   struct FieldBits {
     double vs = 0, wings = 0, positions = 0, errors = 0;
+    double edge = 0, placement = 0;  // the two parts of positions: D, then j and the offset
   };
   const FieldBits& field_bits() const { return field_bits_; }
   void measure_field_bits(bool on) { measure_ = on; }
@@ -51,9 +58,12 @@ class VsplitEncoder {
   std::unique_ptr<VsplitContexts> ctx_, saved_;
   std::vector<Record> records_;
   std::vector<uint32_t> stamp_;
+  std::vector<uint32_t> faces_;        // face count per vertex of the tracked mesh
+  std::vector<uint8_t> flag_context_;  // encoding 2: the context of every vs flag of a batch
   uint32_t round_id_ = 0;
   FieldBits field_bits_;
   bool measure_ = false;
+  uint8_t encoding_ = kVsplitEncodingFrame;
   std::vector<uint32_t> corners_, nb_;
 };
 

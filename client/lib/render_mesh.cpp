@@ -132,7 +132,7 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
   // Everything is new to the renderer.
   dirty_vertices_.clear();
   dirty_faces_.clear();
-  for (uint32_t v = 0; v < nv; ++v) mark_vertex(v);
+  for (uint32_t v = 0; v < nv; ++v) mark_moved(v);
   for (uint32_t f = 0; f < nf; ++f) mark_face(f);
   logging_ = false;
   log_.clear();
@@ -155,6 +155,12 @@ void RenderMesh::reserve(uint32_t vertices, uint32_t faces) {
     vflags_[v] |= kDirty;
     dirty_vertices_.push_back(v);
   }
+}
+
+// A vertex whose position changed, too (else take_changes() only redoes its normal).
+[[gnu::always_inline]] inline void RenderMesh::mark_moved(uint32_t v) {
+  vflags_[v] |= kMoved;
+  mark_vertex(v);
 }
 
 [[gnu::always_inline]] inline void RenderMesh::mark_face(uint32_t f) {
@@ -213,8 +219,8 @@ Status RenderMesh::refine(const VertexSplit& s) {
   const int32_t* p = lod_.positions().data();
   const uint32_t* ix = lod_.indices().data();
   log_vertex(vs, old_vs);
-  mark_vertex(vs);
-  mark_vertex(vt);
+  mark_moved(vs);
+  mark_moved(vt);
   // Every face (vn, va, vb) that had vs changed: vs moved, and some of them now have vt. With
   // n(p) = (pa - p) x (pb - p), n(p1) - n(p0) = (p1 - p0) x (pa - pb): one cross product per
   // face gives the change for va and vb; the sums of vs and vt add up in registers.
@@ -282,23 +288,37 @@ Status RenderMesh::refine(const VertexSplit& s) {
 }
 
 Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) {
-  // The fan walk and the neighbours' sums are cache misses: start loading them a few splits
-  // ahead (vertex corner first, then the first face it points to). Deeper prefetching (two
-  // steps round the fan) measured no better (bench/RESULTS.md).
-  constexpr size_t kFar = 8, kNear = 4;
+  // The fan walk and the neighbours' sums are cache misses: load them ahead. vs's corner slot,
+  // position and sum kFar splits ahead, then its fan kNear splits ahead, a face per split
+  // (common/fan_prefetch.h), with the positions, sums and flags of each face's vertices. That
+  // walk costs about 90 ns a split, which pays only once the mesh is out of cache (A/B, min CPU
+  // of 8 x 5 runs: knot-1m 489 against 855 ms, bunny 19.2 against 20.5, fandisk 2.65 against
+  // 2.03); below kWalkFaces faces, only vs's first face and the wings are prefetched.
+  constexpr size_t kFar = 16, kNear = 10, kWalkAhead = 4;
+  constexpr uint32_t kWalkFaces = 32768;
   const size_t n = splits.size();
+  auto prefetch_vertex = [this](uint32_t v) {
+    prefetch_bytes(sums_.data() + 3 * size_t(v), 24);
+    prefetch_bytes(lod_.positions().data() + 3 * size_t(v), 12);
+    __builtin_prefetch(vflags_.data() + v);
+  };
+  prefetch_.clear();
+  for (size_t k = 0; k < n && k < kNear; ++k) prefetch_.start(lod_, splits[k].vs);
   size_t k = 0;
   Status st;
   for (; k < n; ++k) {
-    if (k + kFar < n) lod_.prefetch_vertex(splits[k + kFar].vs);
-    if (k + kNear < n) {
-      const VertexSplit& a = splits[k + kNear];
+    if (k + kFar < n && splits[k + kFar].vs < vertex_count()) {
+      lod_.prefetch_vertex(splits[k + kFar].vs);
+      prefetch_vertex(splits[k + kFar].vs);
+    }
+    if (face_count() >= kWalkFaces) {
+      if (k + kNear < n) prefetch_.start(lod_, splits[k + kNear].vs);
+      prefetch_.step(lod_, prefetch_vertex);
+    } else if (k + kWalkAhead < n) {
+      const VertexSplit& a = splits[k + kWalkAhead];
       lod_.prefetch_fan(a.vs);
       for (const uint32_t v : {a.vs, a.vl, a.vr}) {
-        if (v < vertex_count()) {
-          __builtin_prefetch(&sums_[3 * size_t(v)]);
-          __builtin_prefetch(&lod_.positions()[3 * size_t(v)]);
-        }
+        if (v < vertex_count()) prefetch_vertex(v);
       }
     }
     st = refine(splits[k]);
@@ -367,7 +387,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
       if (t[k] != vt) mark_vertex(t[k]);
     }
   }
-  mark_vertex(vs);
+  mark_moved(vs);
   assert(sums_[3 * size_t(vt)] == 0 && sums_[3 * size_t(vt) + 1] == 0 &&
          sums_[3 * size_t(vt) + 2] == 0);
   return Status::ok();
@@ -423,17 +443,22 @@ void RenderMesh::take_changes(ChangeSet* out) {
       __builtin_prefetch(&normals_[a]);
     }
     const uint32_t v = dirty_vertices_[i];
-    vflags_[v] &= uint8_t(~kDirty);
+    const bool moved = vflags_[v] & kMoved;
+    vflags_[v] &= uint8_t(~(kDirty | kMoved));
     if (v >= nv) continue;
-    const std::array<float, 3> pos = position_of(v);
-    const std::array<float, 3> nrm = normal_of(v);
-    float* pd = &positions_[3 * size_t(v)];
-    float* nd = &normals_[3 * size_t(v)];
-    if (v < pv) {
-      if (std::memcmp(pd, pos.data(), sizeof pos) != 0) changed_.push_back(v);
-      if (std::memcmp(nd, nrm.data(), sizeof nrm) != 0) dirty_vertices_[normal_changes++] = v;
+    // Most dirty vertices are neighbours of a split, whose positions did not change. (Every
+    // vertex at or past pv was created or reset since, so is marked moved.)
+    if (moved) {
+      const std::array<float, 3> pos = position_of(v);
+      float* pd = &positions_[3 * size_t(v)];
+      if (v < pv && std::memcmp(pd, pos.data(), sizeof pos) != 0) changed_.push_back(v);
+      std::memcpy(pd, pos.data(), sizeof pos);
     }
-    std::memcpy(pd, pos.data(), sizeof pos);
+    const std::array<float, 3> nrm = normal_of(v);
+    float* nd = &normals_[3 * size_t(v)];
+    if (v < pv && std::memcmp(nd, nrm.data(), sizeof nrm) != 0) {
+      dirty_vertices_[normal_changes++] = v;
+    }
     std::memcpy(nd, nrm.data(), sizeof nrm);
   }
   make_ranges(changed_, pv, nv, bits_, out->positions);

@@ -14,6 +14,7 @@
 #include <span>
 #include <vector>
 
+#include "common/fan_prefetch.h"
 #include "common/lod_mesh.h"
 #include "common/mesh.h"
 #include "common/pm.h"
@@ -112,10 +113,12 @@ class RenderMesh {
   std::vector<VertexState> end_touch_log();
 
  private:
-  enum : uint8_t { kDirty = 1, kLogged = 2, kMark = 4 };
+  // kDirty: in dirty_vertices_ / dirty_faces_; kMoved: the vertex's position changed too.
+  enum : uint8_t { kDirty = 1, kLogged = 2, kMark = 4, kMoved = 8 };
 
   bool on_grid(const Int3& p) const;
   void mark_vertex(uint32_t v);
+  void mark_moved(uint32_t v);
   void mark_face(uint32_t f);
   void log_vertex(uint32_t v, const int32_t* position);
   void log_vertex_slow(uint32_t v, const int32_t* position);
@@ -130,6 +133,7 @@ class RenderMesh {
   std::vector<uint32_t> dirty_vertices_;  // touched since the last take_changes(), each once
   std::vector<uint32_t> dirty_faces_;
   std::vector<uint32_t> fan_;      // scratch for coarsen
+  FanPrefetcher prefetch_;         // for refine(span)
   std::vector<uint32_t> changed_;  // scratch for take_changes
   std::vector<uint64_t> bits_;     // scratch for take_changes, all zero between calls
   bool logging_ = false;

@@ -109,8 +109,14 @@ Status StreamingMesh::on_batch(VsplitBatch batch) {
   }
   uint64_t faces = lod_faces_.back();
   batch_starts_.push_back(uint32_t(first));
-  splits_.reserve(first + count);
-  lod_faces_.reserve(first + count + 1);
+  // Geometric growth: reserving exactly first + count would reallocate (and copy every split
+  // received so far) on each batch, quadratic in the stream (12 s of a 14 s feed of knot-1m).
+  if (splits_.capacity() < first + count) {
+    splits_.reserve(std::max(2 * splits_.capacity(), first + count));
+  }
+  if (lod_faces_.capacity() < first + count + 1) {
+    lod_faces_.reserve(std::max(2 * lod_faces_.capacity(), first + count + 1));
+  }
   for (const VertexSplit& s : batch.vsplits) {
     splits_.push_back(s);
     faces += s.face_count();

@@ -116,6 +116,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     hello_seen_ = false;
     end_seen_ = false;
     text_.clear();
+    buffer_.clear();  // a message cut short by the lost connection must not prefix the next
     if constexpr (kTls) {
       ws_.emplace(strand_, *tls_);
     } else {
@@ -191,6 +192,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     const std::string target =
         request_target(request_.url, query_for(request_, from_batch, checksum, so_far));
     response_ = {};
+    response_.result(http::status::unknown);  // stays 0 unless a response arrives
     ws_->async_handshake(response_, request_.url.host_header, target,
                          beast::bind_front_handler(&Session::on_ws_handshake, this->shared_from_this()));
   }

@@ -24,6 +24,9 @@ struct ServerOptions {
   uint32_t max_sessions_per_ip = 0;   // per client address; 0: no cap of its own
   uint64_t rate_limit = 0;            // bytes/s cap per stream; 0: none
   uint32_t send_buffer = 0;           // SO_SNDBUF of each connection; 0: the system's
+  // Whole chunks per WebSocket frame up to this many bytes (stream_cursor.h: frame_budget);
+  // 0: one chunk per frame.
+  uint32_t max_frame_bytes = 64000;
   std::chrono::milliseconds handshake_timeout{10000};  // HTTP request, TLS and WS handshakes
   std::chrono::milliseconds idle_timeout{60000};       // WebSocket session with no traffic
   std::chrono::milliseconds shutdown_grace{3000};      // stop(): wait this long for closes

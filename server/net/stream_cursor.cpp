@@ -17,19 +17,33 @@ bool StreamCursor::fits(uint64_t size) const {
   return !limits_.max_bytes || bytes_sent_ + size <= *limits_.max_bytes;
 }
 
-StreamCursor::Next StreamCursor::next(StreamFrame* frame) const {
+uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent) {
+  if (max_frame_bytes == 0) return 0;
+  uint64_t budget = std::min(max_frame_bytes, bytes_sent);
+  if (rate > 0) budget = std::min(budget, rate / 10);
+  return budget;
+}
+
+StreamCursor::Next StreamCursor::next(StreamFrame* frame, uint64_t budget) const {
   const Model& m = *model_;
   if (next_unit_ >= m.units()) return Next::kComplete;
   if (limit_hit_) return Next::kLimit;
   StreamFrame f;
   f.first_unit = next_unit_;
   f.end_unit = next_unit_ + 1;
-  // The last batch carries DONE along when both fit.
   const uint32_t done = m.done_unit();
-  if (f.first_unit + 1 == done && f.first_unit >= 2) {
-    const uint64_t both = m.unit_size(f.first_unit) + m.unit_size(done);
-    if (fits(both)) f.end_unit = done + 1;
+  // Take whole units while they fit the budget (and max_bytes); a batch that meets a stop limit
+  // is the last unit. Signature + HEAD always go alone: a client learns the header first.
+  const auto size_to = [&](uint32_t end) { return m.unit_begin[end] - m.unit_begin[f.first_unit]; };
+  if (f.first_unit >= 1) {
+    while (f.end_unit < m.units() && size_to(f.end_unit + 1) <= budget &&
+           fits(size_to(f.end_unit + 1)) &&
+           !(f.end_unit - 1 >= 2 && f.end_unit - 1 < done && batch_meets_limits(f.end_unit - 3))) {
+      ++f.end_unit;
+    }
   }
+  // The last batch carries DONE along when both fit, whatever the budget.
+  if (f.end_unit == done && f.end_unit - 1 >= 2 && fits(size_to(done + 1))) f.end_unit = done + 1;
   f.data = m.unit_data(f.first_unit);
   f.size = m.unit_begin[f.end_unit] - m.unit_begin[f.first_unit];
   // Signature, HEAD and BASE always go; max_bytes only stops VSPL and DONE.

@@ -4,7 +4,8 @@
 //
 // Frames: signature + HEAD, then BASE, then one VSPL per frame, DONE in the same frame as the
 // last batch (in a frame of its own on a resume from the last batch, or when max_bytes leaves
-// room for the batch only).
+// room for the batch only). With a frame budget, a frame also takes the whole units after its
+// first one while the frame stays within the budget: fewer, larger writes for fast links.
 #pragma once
 
 #include <cstdint>
@@ -23,6 +24,12 @@ struct StreamFrame {
   uint64_t size = 0;
 };
 
+// The frame budget of the next frame: 0 (one unit) when coalescing is off (max_frame_bytes 0);
+// otherwise at most max_frame_bytes and at most what the stream has sent so far, so that the
+// first frames stay small and a client that decodes whole frames never lags far behind the bytes
+// it holds; under a rate cap also at most a tenth of a second's worth, so pacing stays even.
+uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent);
+
 class StreamCursor {
  public:
   enum class Next { kFrame, kComplete, kLimit };
@@ -33,8 +40,9 @@ class StreamCursor {
                StreamLimits limits);
 
   // kFrame and *frame: what to send now. kComplete: DONE was sent. kLimit: a limit stops the
-  // stream before the next unit.
-  Next next(StreamFrame* frame) const;
+  // stream before the next unit. `budget`: how many bytes the frame may hold in all; its first
+  // unit goes whatever its size, and a limit that the frame's batches reach ends the frame.
+  Next next(StreamFrame* frame, uint64_t budget = 0) const;
   // The frame from next() was written.
   void sent(const StreamFrame& frame);
 

@@ -78,7 +78,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "pmstream-server"); }));
     ws_.read_message_max(kMaxClientMessageBytes);
-    ws_.auto_fragment(false);  // one frame per chunk, written from the model buffer as is
+    ws_.auto_fragment(false);  // one WebSocket frame per write, sent from the model buffer as is
     bucket_.set_rate(effective_rate(client_rate_, ctx_->options.rate_limit), Clock::now());
     ws_.async_accept(req_, beast::bind_front_handler(&WsSession::on_accept, this->shared_from_this()));
   }
@@ -140,7 +140,9 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     if (ending_ || paused_ || timer_pending_) return;
     if (stop_requested_) return send_end("stopped");
     StreamFrame frame;
-    switch (cursor_.next(&frame)) {
+    const uint64_t budget =
+        frame_budget(ctx_->options.max_frame_bytes, bucket_.rate(), cursor_.bytes_sent());
+    switch (cursor_.next(&frame, budget)) {
       case StreamCursor::Next::kComplete: return send_end("complete");
       case StreamCursor::Next::kLimit: return send_end("limit");
       case StreamCursor::Next::kFrame: break;

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
+#include <span>
 
 #include "client_test_util.h"
 
@@ -119,6 +121,36 @@ TEST(RenderMeshTest, RoundTripsToRandomLodsGiveIdenticalBuffers) {
       EXPECT_EQ(m.faces(), faces);
     }
   }
+}
+
+// refine(span) walks the fans of coming splits ahead once the mesh has kWalkFaces (32768)
+// faces (common/fan_prefetch.h): only loads, so a batch refine must give exactly what single
+// refines give, batch after batch, on a mesh past that size (open: the walks turn at borders).
+TEST(RenderMeshTest, BatchRefinesOfALargeMeshEqualSingleRefines) {
+  const test::NamedPm p = test::make_named_pm("open_cylinder(130,160)", test::open_cylinder(130, 160));
+  const size_t n = p.pm.vsplits.size();
+  ASSERT_GT(lod_face_counts(p.pm).back(), 40000u);
+  RenderMesh batch, single;
+  ASSERT_TRUE(batch.reset(p.pm.base, p.pm.quantizer).is_ok());
+  ASSERT_TRUE(single.reset(p.pm.base, p.pm.quantizer).is_ok());
+  for (size_t k = 0; k < n;) {
+    const size_t count = std::min<size_t>(n - k, 4096);
+    size_t applied = 0;
+    ASSERT_TRUE(batch.refine(std::span<const VertexSplit>(p.pm.vsplits).subspan(k, count), &applied)
+                    .is_ok());
+    ASSERT_EQ(applied, count);
+    for (size_t i = k; i < k + count; ++i) ASSERT_TRUE(single.refine(p.pm.vsplits[i]).is_ok());
+    k += count;
+    const ChangeSet cb = batch.take_changes(), cs = single.take_changes();
+    ASSERT_EQ(batch.lod().indices(), single.lod().indices()) << "after " << k;
+    ASSERT_EQ(batch.lod().positions(), single.lod().positions()) << "after " << k;
+    EXPECT_EQ(cb.positions, cs.positions) << "after " << k;
+    EXPECT_EQ(cb.normals, cs.normals) << "after " << k;
+    EXPECT_EQ(cb.faces, cs.faces) << "after " << k;
+    EXPECT_TRUE(same_floats(batch.normals(), single.normals())) << "after " << k;
+  }
+  expect_buffers_equal(batch, reference(p.pm, n), "full mesh");
+  EXPECT_TRUE(batch.lod().validate().is_ok());
 }
 
 TEST(RenderMeshTest, FirstTakeListsEverything) {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <bit>
 #include <cstring>
 #include <random>
@@ -235,7 +237,7 @@ TEST_F(VsplCodecTest, EveryPrefixIsRejectedOrAPartialStream) {
 std::vector<test::RawChunk> coded_batches(const std::vector<uint8_t>& bytes) {
   std::vector<test::RawChunk> out;
   for (const test::RawChunk& c : test::walk_chunks(bytes)) {
-    if (c.type == kChunkVspl && bytes[c.payload() + 24] == kVsplitEncodingCoded) out.push_back(c);
+    if (c.type == kChunkVspl && bytes[c.payload() + 24] != kVsplitEncodingRaw) out.push_back(c);
   }
   return out;
 }
@@ -294,6 +296,21 @@ TEST_F(VsplCodecTest, CodedPayloadMustBeConsumedExactly) {
   }
 }
 
+// Encoding 2's placement lattice shift is bounded: 32 is refused, naming the field.
+TEST_F(VsplCodecTest, OffsetShiftAbove31IsRefused) {
+  const Case& c = find("sphere");
+  auto bytes = encode_pm_file(c.pm);
+  ASSERT_TRUE(bytes.is_ok());
+  const test::RawChunk b = coded_batches(*bytes).front();
+  ASSERT_EQ((*bytes)[b.payload() + 24], kVsplitEncodingFrame);
+  std::vector<uint8_t> damaged = *bytes;
+  damaged[b.payload() + kVsplPrefixSize + 4] = 32;
+  test::fix_crc(damaged, b.offset);
+  auto r = decode_pm(damaged.data(), damaged.size());
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_NE(r.status().message().find("offset shift 32"), std::string::npos) << r.status().message();
+}
+
 // A coded batch applied to the wrong mesh (the base instead of the mesh after batch 0): the
 // decoder's index and topology checks catch it, naming the split and record.
 TEST_F(VsplCodecTest, CodedBatchAgainstTheWrongMeshIsAnError) {
@@ -311,12 +328,128 @@ TEST_F(VsplCodecTest, CodedBatchAgainstTheWrongMeshIsAnError) {
   VsplitDecoder decoder;
   ASSERT_TRUE(decoder.reset(prepared.base).is_ok());
   std::vector<VertexSplit> out;
-  const Status s = decoder.decode_batch(payload + kVsplPrefixSize, b.length - kVsplPrefixSize,
+  const Status s = decoder.decode_batch(payload[24], payload + kVsplPrefixSize, b.length - kVsplPrefixSize,
                                         b.payload() + kVsplPrefixSize, first, count, info.header,
                                         0, 0, &out);
   ASSERT_FALSE(s.is_ok());
   EXPECT_NE(s.message().find("record"), std::string::npos) << s.message();
   EXPECT_FALSE(decoder.usable() && out.size() == count);
+}
+
+// Codes a prepared PM's splits with VsplitEncoder in `encoding` (batches of plan_batches) and
+// decodes them back with VsplitDecoder; returns the coded bytes (0 on a failure, reported).
+size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding) {
+  VsplitEncoder enc;
+  enc.set_encoding(encoding);
+  VsplitDecoder dec;
+  if (!enc.reset(pm.base).is_ok() || !dec.reset(pm.base).is_ok()) return 0;
+  const std::vector<uint32_t> plan = plan_batches(uint32_t(pm.vsplits.size()), {});
+  const PmHeader header = make_header(pm, 0, uint32_t(plan.size()));
+  size_t total = 0;
+  uint32_t first = 0;
+  float error = pm.base_error, error_model = pm.base_error_model;
+  std::vector<uint8_t> bytes;
+  std::vector<VertexSplit> out;
+  for (uint32_t count : plan) {
+    bytes.clear();
+    EXPECT_TRUE(enc.encode_batch(pm.vsplits, first, count, error, error_model, &bytes).is_ok());
+    if (bytes.empty()) {  // not smaller than raw: the stream would carry it raw
+      EXPECT_TRUE(dec.apply_raw({pm.vsplits.begin() + first, pm.vsplits.begin() + first + count}).is_ok());
+    } else {
+      out.clear();
+      const Status s = dec.decode_batch(encoding, bytes.data(), bytes.size(), 0, first, count,
+                                        header, error, error_model, &out);
+      EXPECT_TRUE(s.is_ok()) << s.message();
+      if (!s.is_ok()) return 0;
+      for (uint32_t k = 0; k < count; ++k) {
+        EXPECT_TRUE(same_split(out[k], pm.vsplits[first + k])) << "vsplit " << first + k;
+      }
+      total += bytes.size();
+    }
+    error = pm.vsplits[first + count - 1].error;
+    error_model = pm.vsplits[first + count - 1].error_model;
+    first += count;
+  }
+  return total;
+}
+
+// Both coded encodings round-trip (1.1 streams stay readable), and encoding 2's local frame
+// makes the records smaller on curved surfaces.
+TEST_F(VsplCodecTest, BothCodedEncodingsRoundTripAndTheFrameIsSmaller) {
+  for (const char* name : {"sphere", "cylinder", "plane", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    ProgressiveMesh prepared;
+    ASSERT_TRUE(encode_pm_file(find(name).pm, {}, &prepared).is_ok());
+    const size_t v1 = coded_round_trip(prepared, kVsplitEncodingCoded);
+    const size_t v2 = coded_round_trip(prepared, kVsplitEncodingFrame);
+    ASSERT_GT(v1, 0u);
+    ASSERT_GT(v2, 0u);
+    if (std::string(name) == "sphere" || std::string(name) == "bunny-lowres") {
+      EXPECT_LT(v2, v1);
+    }
+  }
+}
+
+// The finest mesh's positions, sorted (numbering-independent).
+std::vector<std::array<int32_t, 3>> finest_positions(const ProgressiveMesh& pm) {
+  auto full = extract_lod(pm, pm.vsplits.size());
+  EXPECT_TRUE(full.is_ok());
+  std::vector<std::array<int32_t, 3>> out;
+  for (size_t v = 0; full.is_ok() && v < full->vertex_count(); ++v) {
+    out.push_back({full->positions[3 * v], full->positions[3 * v + 1], full->positions[3 * v + 2]});
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Snapping moves only coarse positions: the stream round-trips, the finest mesh keeps its
+// positions, and the placement offsets (now whole steps) code smaller.
+TEST_F(VsplCodecTest, SnappedPlacementsKeepTheFinestMeshAndShrinkTheStream) {
+  for (const char* name : {"sphere", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    EncodeOptions snap;
+    snap.snap_placements = true;
+    ProgressiveMesh plain_pm, snapped_pm;
+    auto plain = encode_pm_file(find(name).pm, {}, &plain_pm);
+    auto snapped = encode_pm_file(find(name).pm, snap, &snapped_pm);
+    ASSERT_TRUE(plain.is_ok() && snapped.is_ok());
+    auto decoded = decode_pm(snapped->data(), snapped->size());
+    ASSERT_TRUE(decoded.is_ok()) << decoded.status().message();
+    expect_same_pm(*decoded, snapped_pm);
+    EXPECT_EQ(finest_positions(snapped_pm), finest_positions(plain_pm));
+    EXPECT_NE(snapped_pm.base.positions, plain_pm.base.positions);  // something moved
+    EXPECT_LT(snapped->size(), plain->size());
+  }
+}
+
+TEST(VsplitFrameTest, FanNormalAndTangentPlane) {
+  // A vertex in the plane z = 7 with a closed ring of 4: the normal is along +z (fan order is
+  // counter-clockwise seen from +z), and in-plane vectors need no normal-axis component.
+  QuantizedMesh m;
+  m.positions = {10, 10, 7, 20, 10, 7, 10, 20, 7, 0, 10, 7, 10, 0, 7};
+  m.indices = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1};
+  LodMesh mesh;
+  ASSERT_TRUE(mesh.reset(m).is_ok());
+  std::vector<uint32_t> corners, nb;
+  const bool closed = canonical_fan(mesh, 0, corners, nb);
+  ASSERT_TRUE(closed);
+  const LocalFrame f = fan_frame(mesh, 0, nb, closed);
+  EXPECT_EQ(f.axis, 2);
+  EXPECT_EQ(f.t1, 0);
+  EXPECT_EQ(f.t2, 1);
+  EXPECT_GT(f.normal[2], 0);
+  EXPECT_EQ(f.normal[0], 0);
+  EXPECT_EQ(tangent_complete(f, 13, -5), 0);
+  // Tilted normal (1, 0, 2): the tangent plane has z = -x / 2, rounded half up.
+  LocalFrame tilted;
+  tilted.normal = {1, 0, 2};
+  EXPECT_EQ(tangent_complete(tilted, 4, 3), -2);
+  EXPECT_EQ(tangent_complete(tilted, 3, 0), -1);   // -1.5 rounds to -1
+  EXPECT_EQ(tangent_complete(tilted, -3, 0), 2);   // 1.5 rounds to 2
+  EXPECT_EQ(div_round(-7, 2), -3);
+  EXPECT_EQ(div_round(7, 2), 4);
+  // No frame: no prediction.
+  EXPECT_EQ(tangent_complete(LocalFrame{}, 100, 100), 0);
 }
 
 TEST(RangeCoderTest, RoundTripsBitsAndIntegersAndConsumesExactly) {

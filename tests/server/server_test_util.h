@@ -83,6 +83,8 @@ inline ServerOptions test_options(const std::string& models_dir) {
   o.log_level = LogLevel::kError;
   o.handshake_timeout = std::chrono::milliseconds(3000);
   o.idle_timeout = std::chrono::milliseconds(10000);
+  // One chunk per frame: the protocol tests count frames (ws_frames_test.cpp runs the default).
+  o.max_frame_bytes = 0;
   return o;
 }
 
@@ -109,6 +111,7 @@ struct StreamResult {
   std::string refusal_body;    // the body of a refusal
   std::vector<uint8_t> bytes;  // every binary payload, concatenated
   size_t binary_frames = 0;
+  std::vector<size_t> frame_sizes;  // of each binary frame
   json hello;
   json end;
   int close_code = -1;  // -1: no close frame (the connection dropped, or a read error)
@@ -180,6 +183,7 @@ class WsClient {
       if (binary) {
         r.bytes.insert(r.bytes.end(), msg.begin(), msg.end());
         ++r.binary_frames;
+        r.frame_sizes.push_back(msg.size());
       } else {
         json j = json::parse(msg, nullptr, false);
         if (j.is_object() && j.value("type", "") == "hello") r.hello = j;
