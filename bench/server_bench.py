@@ -12,6 +12,7 @@ session (sessions held open at a 1 byte/s cap) and the upgrade-to-base-mesh late
 sessions from the server's own metrics.
 
   bench/server_bench.py --build build --pm out/bunny.pm [--clients 1,100,1000] [--seconds 10]
+                        [--skip-decode]
 
 Only the Python standard library; nginx and wrk come from Debian (scripts/setup.sh --bench).
 The load generators share the two cores with the server, as in any single-machine run: the
@@ -189,6 +190,8 @@ def main():
     ap.add_argument("--threads", type=int, default=2, help="server threads and nginx workers")
     ap.add_argument("--idle-sessions", type=int, default=1000)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--skip-decode", action="store_true",
+                    help="leave out the decode+verify rows (client-CPU bound on large models)")
     args = ap.parse_args()
 
     server_exe = os.path.join(args.build, "server", "pmstream-server")
@@ -258,6 +261,8 @@ def main():
                 ("pmstream WS stream, decode+verify", server.pid,
                  lambda: load(client_exe, ws, k, args.seconds, server.pid, False)),
             ]
+            if args.skip_decode:
+                runs = runs[:-1]
             for name, _, fn in runs:
                 try:
                     r = fn()

@@ -37,7 +37,7 @@ using Clock = std::chrono::steady_clock;
 
 // Frames may group several chunks; each chunk is capped by the decoder anyway.
 constexpr uint64_t kMaxMessageBytes = uint64_t(2) * kDefaultMaxChunkPayload + 4096;
-constexpr size_t kDiscardReadBytes = 16 * 1024;
+constexpr size_t kDiscardReadBytes = 64 * 1024;
 
 // What an HTTP refusal of the upgrade means, for the message (PROTOCOL.md 6.1).
 const char* refusal_meaning(int status) {

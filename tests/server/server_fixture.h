@@ -89,4 +89,12 @@ class ServerModels {
   std::map<std::string, TestModel> models_;
 };
 
+// A stream that delivered the whole model: 101, the file's bytes, a clean decode, close 1000.
+inline void expect_whole_model(const StreamResult& r, const TestModel& m, const std::string& id) {
+  ASSERT_EQ(r.status, 101) << id;
+  EXPECT_EQ(r.bytes, m.bytes) << id;
+  EXPECT_EQ(check_stream(r.bytes, true), "") << id;
+  EXPECT_EQ(r.close_code, 1000) << id;
+}
+
 }  // namespace pm::test

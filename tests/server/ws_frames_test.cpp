@@ -71,10 +71,7 @@ TEST_F(WsFramesTest, FewerFramesSameBytes) {
   for (const char* id : {"cube", "sphere", "bunny"}) {
     const test::TestModel& m = model(id);
     const StreamResult r = test::stream(port(), std::string("/v1/stream/") + id);
-    ASSERT_EQ(r.status, 101) << id;
-    EXPECT_EQ(r.bytes, m.bytes) << id;
-    EXPECT_EQ(test::check_stream(r.bytes, true), "") << id;
-    EXPECT_EQ(r.close_code, 1000) << id;
+    test::expect_whole_model(r, m, id);
     EXPECT_EQ(r.end["reason"], "complete") << id;
     EXPECT_EQ(r.end["batches_sent"], m.header.batch_count) << id;
     // Never more frames than one chunk a frame; cube has many small batches: far fewer. (The

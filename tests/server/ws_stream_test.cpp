@@ -44,9 +44,7 @@ TEST_F(WsStreamTest, FullStreamIsTheFileAndDecodes) {
   for (const char* id : {"cube", "sphere", "bunny"}) {
     const test::TestModel& m = model(id);
     const StreamResult r = test::stream(port(), std::string("/v1/stream/") + id);
-    ASSERT_EQ(r.status, 101) << id;
-    EXPECT_EQ(r.bytes, m.bytes) << id;
-    EXPECT_EQ(test::check_stream(r.bytes, true), "") << id;
+    test::expect_whole_model(r, m, id);
     // Frames: signature + HEAD, BASE, one per batch (DONE rides with the last).
     EXPECT_EQ(r.binary_frames, 2 + m.header.batch_count) << id;
     EXPECT_EQ(r.hello["model"], id);
