@@ -77,7 +77,9 @@ TEST_F(WsFramesTest, FewerFramesSameBytes) {
     // Never more frames than one chunk a frame; cube has many small batches: far fewer. (The
     // others have few batches, each about as large as all before it: little to group.)
     EXPECT_LE(r.binary_frames, 2 + m.header.batch_count) << id;
-    if (std::string(id) == "cube") EXPECT_LT(r.binary_frames, (2 + m.header.batch_count) / 2) << id;
+    if (std::string(id) == "cube") {
+      EXPECT_LT(r.binary_frames, (2 + m.header.batch_count) / 2) << id;
+    }
     const uint64_t max_frame = ServerOptions().max_frame_bytes;
     expect_whole_chunks(m, r, [&](uint64_t before) { return std::min(before, max_frame); });
   }
