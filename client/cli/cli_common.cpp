@@ -38,6 +38,14 @@ Status ArgCursor::no_value() const {
   return Status::ok();
 }
 
+Status ArgCursor::take_url(std::string* url) const {
+  if (!url->empty()) {
+    return Status::invalid_argument("more than one URL ('" + *url + "' and '" + name_ + "')");
+  }
+  *url = name_;
+  return Status::ok();
+}
+
 Result<uint64_t> parse_count(const std::string& option, const std::string& text) {
   uint64_t v = 0;
   const char* end = text.data() + text.size();

@@ -33,6 +33,8 @@ class ArgCursor {
   Result<std::string> value();
   // Fails if the current option was given an inline value.
   Status no_value() const;
+  // Takes the current positional argument as the command's one URL; a second one is an error.
+  Status take_url(std::string* url) const;
 
  private:
   std::vector<std::string> args_;

@@ -82,10 +82,7 @@ Result<FetchArgs> parse_fetch_args(const std::vector<std::string>& args) {
       continue;
     }
     if (!cur.is_option()) {
-      if (!url_text.empty()) {
-        return Status::invalid_argument("more than one URL ('" + url_text + "' and '" + name + "')");
-      }
-      url_text = name;
+      PM_RETURN_IF_ERROR(cur.take_url(&url_text));
       continue;
     }
     const bool known = name == "-o" || name == "--output" || name == "--faces" ||

@@ -49,10 +49,7 @@ Result<LoadArgs> parse_load_args(const std::vector<std::string>& args) {
       continue;
     }
     if (!cur.is_option()) {
-      if (!url_text.empty()) {
-        return Status::invalid_argument("more than one URL ('" + url_text + "' and '" + name + "')");
-      }
-      url_text = name;
+      PM_RETURN_IF_ERROR(cur.take_url(&url_text));
       continue;
     }
     const bool known = name == "--clients" || name == "--duration" || name == "--streams" ||
