@@ -35,15 +35,17 @@ StreamCursor::Next StreamCursor::next(StreamFrame* frame, uint64_t budget) const
   // Take whole units while they fit the budget (and max_bytes); a batch that meets a stop limit
   // is the last unit. Signature + HEAD always go alone: a client learns the header first.
   const auto size_to = [&](uint32_t end) { return m.unit_begin[end] - m.unit_begin[f.first_unit]; };
+  const auto is_batch = [&](uint32_t unit) { return unit >= 2 && unit < done; };
   if (f.first_unit >= 1) {
     while (f.end_unit < m.units() && size_to(f.end_unit + 1) <= budget &&
-           fits(size_to(f.end_unit + 1)) &&
-           !(f.end_unit - 1 >= 2 && f.end_unit - 1 < done && batch_meets_limits(f.end_unit - 3))) {
+           fits(size_to(f.end_unit + 1))) {
+      const uint32_t last = f.end_unit - 1;
+      if (is_batch(last) && batch_meets_limits(last - 2)) break;
       ++f.end_unit;
     }
   }
   // The last batch carries DONE along when both fit, whatever the budget.
-  if (f.end_unit == done && f.end_unit - 1 >= 2 && fits(size_to(done + 1))) f.end_unit = done + 1;
+  if (f.end_unit == done && is_batch(done - 1) && fits(size_to(done + 1))) f.end_unit = done + 1;
   f.data = m.unit_data(f.first_unit);
   f.size = m.unit_begin[f.end_unit] - m.unit_begin[f.first_unit];
   // Signature, HEAD and BASE always go; max_bytes only stops VSPL and DONE.
