@@ -23,9 +23,12 @@ class EdgeHeap {
 
   // Cache hints for an update or removal of id coming up (the heap is far bigger than the
   // cache): first its position, then, once that has arrived, its entry and that entry's
-  // children, where a sift down goes first.
-  void prefetch_position(uint32_t id) const { __builtin_prefetch(&position_[id]); }
-  void prefetch_entry(uint32_t id) const {
+  // children, where a sift down goes first. Always inlined: GCC may otherwise find a function
+  // whose only effect is a prefetch "const" and drop its calls.
+  [[gnu::always_inline]] void prefetch_position(uint32_t id) const {
+    __builtin_prefetch(&position_[id]);
+  }
+  [[gnu::always_inline]] void prefetch_entry(uint32_t id) const {
     const uint32_t pos = position_[id];
     if (pos == kInvalidIndex) return;
     __builtin_prefetch(&heap_[pos]);

@@ -11,9 +11,11 @@
 // legal again, until a sweep collapses nothing.
 //
 // Speed: the heap order jumps around the mesh, so the neighbourhood of each collapse is seldom
-// in the cache and much of the time goes to waiting for memory. The re-costing after a
-// collapse therefore fetches what all its edges need at once (the fans of the far ends walked
-// side by side, quadrics, positions and heap slots prefetched), so the misses overlap.
+// in the cache and much of the time goes to waiting for memory. Costing an edge therefore
+// walks no fans: the placement's star terms (memoryless quadric, volume constraint) come from
+// per-vertex sums over each star (StarSum), kept up to date by each collapse, less the edge's
+// wing faces. The re-costing after a collapse fetches what all its edges need at once
+// (quadrics, star sums, positions and heap slots prefetched), so the misses overlap.
 #include "common/pm_builder.h"
 
 #include <algorithm>
@@ -48,6 +50,41 @@ struct Candidate {
   double cost = 0;
   double weight = 0;
 };
+
+// The terms one face contributes to the placement of a collapse whose star contains it: with n
+// its doubled-area normal and p any of its corners, the plane quadric of n (weighted by
+// area^2 = |n|^2 / 4) with its area in m.weight, and the volume terms n and n.p. Kept summed
+// per vertex over its star, so an edge's star terms are two sums less its one or two wing
+// faces, with no walk of the fans. On the integer grid n and n.p are exact, so a face's term
+// does not depend on which corner it is computed from.
+struct alignas(64) StarSum {
+  Quadric m;
+  double g0 = 0, g1 = 0, g2 = 0, h = 0;
+
+  StarSum& operator+=(const StarSum& o) {
+    m += o.m;
+    g0 += o.g0, g1 += o.g1, g2 += o.g2, h += o.h;
+    return *this;
+  }
+  StarSum& operator-=(const StarSum& o) {
+    m.a00 -= o.m.a00, m.a01 -= o.m.a01, m.a02 -= o.m.a02, m.a11 -= o.m.a11;
+    m.a12 -= o.m.a12, m.a22 -= o.m.a22, m.b0 -= o.m.b0, m.b1 -= o.m.b1, m.b2 -= o.m.b2;
+    m.c -= o.m.c, m.weight -= o.m.weight;
+    g0 -= o.g0, g1 -= o.g1, g2 -= o.g2, h -= o.h;
+    return *this;
+  }
+};
+
+inline StarSum face_term(const Vec3& p, const Vec3& py, const Vec3& pz) {
+  const Vec3 n = cross(sub(py, p), sub(pz, p));
+  StarSum t;
+  const double d = dot(n, p);
+  t.m = Quadric::plane(n, -d, 0.25);
+  t.m.weight = 0.5 * length(n);
+  t.g0 = n[0], t.g1 = n[1], t.g2 = n[2];
+  t.h = d;
+  return t;
+}
 
 class Builder {
  public:
@@ -85,27 +122,33 @@ class Builder {
     return g;
   }
 
-  // The cheapest collapse of the edge opposite corner c. fan_a / fan_b, if given, are the fans
-  // (fan_of) of its endpoints a = vertex(next(c)) and b = vertex(prev(c)).
-  Candidate best_candidate(uint32_t c, const std::vector<uint32_t>* fan_a = nullptr,
-                           const std::vector<uint32_t>* fan_b = nullptr) const;
+  // The cheapest collapse of the edge opposite corner c, between a = vertex(next(c)) and
+  // b = vertex(prev(c)).
+  Candidate best_candidate(uint32_t c) const;
   double cost_of(const Quadric& q, const Int3& target) const;
   // Whether the placement looks at the faces around an edge as they are now (star_terms).
   bool uses_stars() const {
     return opt_.mode != CollapseMode::kHalfEdge &&
            (opt_.preserve_volume || opt_.memoryless_weight > 0);
   }
-  void star_terms(uint32_t a, const std::vector<uint32_t>& fan_a, uint32_t b,
-                  const std::vector<uint32_t>& fan_b, Quadric* memoryless, Vec3* g,
+  void star_terms(uint32_t c, uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g,
                   double* h) const;
+  StarSum face_term_of(uint32_t f) const {
+    const uint32_t* v = &corners_[3 * f];
+    return face_term(point(v[0]), point(v[1]), point(v[2]));
+  }
+  // Brings the star sums up to date for collapsing vt into vs at target (fans of vs and vt in
+  // fan_a_ / fan_b_, faces fl / fr about to go), before the mesh changes.
+  void update_stars(uint32_t vs, uint32_t vt, uint32_t fl, uint32_t fr, const Int3& target);
   void keep_volume(const Quadric& q, double r, const Vec3& g, double h, Vec3* x) const;
-  void recost(uint32_t c, const std::vector<uint32_t>* fan_a = nullptr,
-              const std::vector<uint32_t>* fan_b = nullptr) {
+  void recost(uint32_t c) {
     forced_[c] = kFree;
-    heap_.update(c, float(best_candidate(c, fan_a, fan_b).cost));
+    heap_.update(c, float(best_candidate(c).cost));
   }
   void recost_all();
-  bool is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats);
+  // fans_ready: fan_a_ / fan_b_ already hold the fans of the surviving and the removed vertex.
+  bool is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats,
+                bool fans_ready = false);
   bool geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
                    const Int3& target) const;
   void collapse(uint32_t c, bool keep_a, const Int3& target, double cost);
@@ -154,6 +197,8 @@ class Builder {
   std::vector<int32_t> pos_;
   std::vector<uint32_t> corners_, opposite_, vertex_corner_;
   std::vector<Quadric> quadric_;
+  // Per vertex, the sum of face_term over its star (only when uses_stars()).
+  std::vector<StarSum> star_;
   EdgeHeap heap_;
   // Per corner: whether its edge's plan is pinned to an endpoint after the free plan failed.
   // Cleared whenever the edge is re-costed, since its neighbourhood has changed.
@@ -173,9 +218,10 @@ class Builder {
   uint32_t live_faces_ = 0;
   // Scratch fans, reused so the collapse loop does not allocate.
   std::vector<uint32_t> fan_a_, fan_b_;
-  mutable std::vector<uint32_t> fan_va_, fan_vb_;  // best_candidate's own (const planning)
-  // recost_around: the edges around the centre, their far ends, and the far ends' fans.
+  // recost_around: the edges around the centre and their far ends; run: the fans of an edge's
+  // two ends, walked side by side.
   std::vector<uint32_t> ring_edges_, ring_;
+  std::vector<float> ring_costs_;
   std::vector<std::vector<uint32_t>> ring_fans_;
   struct Walk {
     uint32_t fan, first, at;
@@ -234,6 +280,13 @@ Status Builder::init() {
       quadric_[b] += bq;
     }
   }
+  if (uses_stars()) {
+    star_.assign(nv_, StarSum{});
+    for (uint32_t f = 0; f < nf_; ++f) {
+      const StarSum t = face_term_of(f);
+      for (int k = 0; k < 3; ++k) star_[corners_[3 * f + k]] += t;
+    }
+  }
   collapses_.reserve(nv_);
   recost_all();
   return Status::ok();
@@ -245,8 +298,7 @@ double Builder::cost_of(const Quadric& q, const Int3& target) const {
   return e;
 }
 
-Candidate Builder::best_candidate(uint32_t c, const std::vector<uint32_t>* fan_a,
-                                  const std::vector<uint32_t>* fan_b) const {
+Candidate Builder::best_candidate(uint32_t c) const {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
   const Int3 pa{pos_[3 * a], pos_[3 * a + 1], pos_[3 * a + 2]};
   const Int3 pb{pos_[3 * b], pos_[3 * b + 1], pos_[3 * b + 2]};
@@ -255,10 +307,8 @@ Candidate Builder::best_candidate(uint32_t c, const std::vector<uint32_t>* fan_a
   double h = 0;
   const bool full = opt_.mode == CollapseMode::kFull;
   if (uses_stars()) {
-    if (!fan_a) fan_of(a, fan_va_), fan_a = &fan_va_;
-    if (!fan_b) fan_of(b, fan_vb_), fan_b = &fan_vb_;
     Quadric memoryless;
-    star_terms(a, *fan_a, b, *fan_b, &memoryless, &g, &h);
+    star_terms(c, a, b, &memoryless, &g, &h);
     const double weight = q.weight;  // the memoryless term adds error, not area
     q += memoryless;
     q.weight = weight;
@@ -326,41 +376,62 @@ Candidate Builder::best_candidate(uint32_t c, const std::vector<uint32_t>* fan_a
   return best;
 }
 
-// One walk over the two stars of edge (a, b) gathers what the placement needs from the mesh as
-// it is now: the memoryless quadric (faces weighted by area^2 / star area, scaled by the
+// What the placement of edge c = (a, b) needs from the mesh as it is now, over the union of
+// the two stars (from the star sums, no walk): the memoryless quadric (faces weighted by area^2 / star area, scaled by the
 // option's weight) and the volume constraint g.x = h under which the collapse leaves the
 // enclosed volume unchanged (face t sweeps a tetrahedron of signed volume n_t.(x - p_t)/6,
 // with n_t its doubled-area normal).
-void Builder::star_terms(uint32_t a, const std::vector<uint32_t>& fan_a, uint32_t b,
-                         const std::vector<uint32_t>& fan_b, Quadric* memoryless, Vec3* g,
+void Builder::star_terms(uint32_t c, uint32_t a, uint32_t b, Quadric* memoryless, Vec3* g,
                          double* h) const {
-  Quadric m;
-  double area = 0;
-  *g = {0, 0, 0};
-  *h = 0;
-  for (uint32_t v : {a, b}) {
-    const Vec3 p = point(v);
-    for (uint32_t k : v == a ? fan_a : fan_b) {
-      const uint32_t y = corners_[next_corner(k)], z = corners_[prev_corner(k)];
-      if (v == b && (y == a || z == a)) continue;  // faces of both stars count once
-      const Vec3 py = point(y), pz = point(z);
-      const Vec3 n = cross(sub(py, p), sub(pz, p));
-      *g = {(*g)[0] + n[0], (*g)[1] + n[1], (*g)[2] + n[2]};
-      *h += dot(n, p);
-      // The plane quadric of unit normal n/|n| weighted by area^2 = |n|^2 / 4 is the plain
-      // outer product of n: no normalisation needed.
-      m += Quadric::plane(n, -dot(n, p), 0.25);
-      area += 0.5 * length(n);
-    }
-  }
+  // The union of the two stars is both sums less the faces they share: the wing faces of c.
+  StarSum u = star_[a];
+  u += star_[b];
+  u -= face_term_of(c / 3);
+  const uint32_t o = opposite_[c];
+  if (o != kInvalidIndex) u -= face_term_of(o / 3);
+  *g = {u.g0, u.g1, u.g2};
+  *h = u.h;
   *memoryless = Quadric{};
-  if (area > 0 && opt_.memoryless_weight > 0) {
+  // The union holds the larger star, so its area is no smaller than half the sum: anything
+  // below that is rounding left over from faces of zero area.
+  const double area = u.m.weight;
+  if (area > 1e-9 * (star_[a].m.weight + star_[b].m.weight) && opt_.memoryless_weight > 0) {
+    const Quadric& m = u.m;
     const double f = opt_.memoryless_weight / area;
     memoryless->a00 = f * m.a00, memoryless->a01 = f * m.a01, memoryless->a02 = f * m.a02;
     memoryless->a11 = f * m.a11, memoryless->a12 = f * m.a12, memoryless->a22 = f * m.a22;
     memoryless->b0 = f * m.b0, memoryless->b1 = f * m.b1, memoryless->b2 = f * m.b2;
     memoryless->c = f * m.c;
   }
+}
+
+void Builder::update_stars(uint32_t vs, uint32_t vt, uint32_t fl, uint32_t fr,
+                           const Int3& target) {
+  const Vec3 t = point(target);
+  StarSum merged;
+  // Each face of either star changes once: the two that go leave their wing vertex's sum, the
+  // others move their vs / vt corner to the target, which changes the sums of their other two
+  // corners by the difference, and make up the new star of vs.
+  for (const std::vector<uint32_t>* fan : {&fan_a_, &fan_b_}) {
+    for (uint32_t k : *fan) {
+      const uint32_t f = k / 3;
+      if (fan == &fan_b_ && (f == fl || f == fr)) continue;  // already seen from vs
+      const uint32_t y = corners_[next_corner(k)], z = corners_[prev_corner(k)];
+      const Vec3 py = point(y), pz = point(z);
+      StarSum d = face_term(point(corners_[k]), py, pz);
+      if (f == fl || f == fr) {
+        star_[y == vt ? z : y] -= d;
+        continue;
+      }
+      const StarSum now = face_term(t, py, pz);
+      merged += now;
+      StarSum delta = now;
+      delta -= d;
+      star_[y] += delta;
+      star_[z] += delta;
+    }
+  }
+  star_[vs] = merged;
 }
 
 // Moves x, within the valley of q, onto the plane g.x = h: minimising q subject to that
@@ -413,14 +484,28 @@ bool Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uin
   return true;
 }
 
-bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats) {
+bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats,
+                       bool fans_ready) {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
   const uint32_t vs = keep_a ? a : b, vt = keep_a ? b : a;
   const uint32_t o = opposite_[c];
   const uint32_t w0 = corners_[c], w1 = o != kInvalidIndex ? corners_[o] : kInvalidIndex;
 
-  const bool closed_s = fan_of(vs, fan_a_);
-  const bool closed_t = fan_of(vt, fan_b_);
+  bool closed_s, closed_t;
+  if (fans_ready) {
+    // A fan is open where one of its faces has no neighbour across its (v, next) edge.
+    auto closed = [&](const std::vector<uint32_t>& fan) {
+      for (uint32_t k : fan) {
+        if (opposite_[prev_corner(k)] == kInvalidIndex) return false;
+      }
+      return true;
+    };
+    closed_s = closed(fan_a_);
+    closed_t = closed(fan_b_);
+  } else {
+    closed_s = fan_of(vs, fan_a_);
+    closed_t = fan_of(vt, fan_b_);
+  }
   // An interior edge between two border vertices would pinch the surface.
   if (o != kInvalidIndex && !closed_s && !closed_t) {
     if (stats) ++stats->rejected_link;
@@ -467,6 +552,14 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
   const uint32_t vl = fl != kInvalidIndex ? (keep_a ? corners_[c] : corners_[o]) : kInvalidIndex;
   const uint32_t vr = fr != kInvalidIndex ? (keep_a ? corners_[o] : corners_[c]) : kInvalidIndex;
 
+  // The heap entries of the edges at vs and vt (their slots were fetched when the edge came to
+  // the top), for the removals here and the re-costing after.
+  for (const std::vector<uint32_t>* fan : {&fan_a_, &fan_b_}) {
+    for (uint32_t k : *fan) {
+      heap_.prefetch_entry(next_corner(k));
+      heap_.prefetch_entry(prev_corner(k));
+    }
+  }
   const Quadric merged = quadric_[vs] + quadric_[vt];
   Collapse rec;
   rec.vs = vs, rec.vt = vt, rec.vl = vl, rec.vr = vr;
@@ -479,6 +572,7 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
   const double mean_sq = merged.weight > 0 ? accumulated / merged.weight : 0;
   rec.error_model = float(std::sqrt(mean_sq) * quantizer_.step);
   collapses_.push_back(rec);
+  if (!star_.empty()) update_stars(vs, vt, fl, fr, target);
 
   for (uint32_t f : {fl, fr}) {
     if (f == kInvalidIndex) continue;
@@ -594,15 +688,13 @@ void Builder::recost_around(uint32_t v) {
     heap_.prefetch_position(e);
     if (o != kInvalidIndex) heap_.prefetch_position(o);
   }
-  // The far ends' fans, walked side by side, then the positions their faces need.
-  const bool stars = uses_stars();
-  if (stars) {
-    gather_fans(ring_.data(), n, ring_fans_);
+  // The far ends' star sums (update_stars has just written them) and positions.
+  if (!star_.empty()) {
     for (uint32_t i = 0; i < n; ++i) {
-      for (uint32_t k : ring_fans_[i]) {
-        __builtin_prefetch(&pos_[3 * corners_[next_corner(k)]]);
-        __builtin_prefetch(&pos_[3 * corners_[prev_corner(k)]]);
-      }
+      const char* t = reinterpret_cast<const char*>(&star_[ring_[i]]);
+      __builtin_prefetch(t);
+      __builtin_prefetch(t + 64);
+      __builtin_prefetch(&pos_[3 * ring_[i]]);
     }
   }
   // The heap entries, whose positions have arrived by now.
@@ -611,17 +703,20 @@ void Builder::recost_around(uint32_t v) {
     heap_.prefetch_entry(e);
     if (o != kInvalidIndex) heap_.prefetch_entry(o);
   }
+  // All the costs first, then all the heap updates, so the entries' misses have the costing's
+  // time to arrive. (The heap's order is total, so the layout the updates leave does not
+  // matter: the same entries pop in the same order.)
+  ring_costs_.resize(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t keep = canonical(ring_edges_[i]);
+    forced_[keep] = kFree;
+    ring_costs_[i] = float(best_candidate(keep).cost);
+  }
   for (uint32_t i = 0; i < n; ++i) {
     const uint32_t e = ring_edges_[i], o = opposite_[e];
     const uint32_t keep = canonical(e);
     if (o != kInvalidIndex) heap_.remove(keep == e ? o : e);
-    if (!stars) {
-      recost(keep);
-    } else if (corners_[next_corner(keep)] == v) {
-      recost(keep, &fan_a_, &ring_fans_[i]);
-    } else {
-      recost(keep, &ring_fans_[i], &fan_a_);
-    }
+    heap_.update(keep, ring_costs_[i]);
   }
 }
 
@@ -630,30 +725,43 @@ void Builder::end_round() {
   ++round_;
   round_collapses_ = 0;
   deferred_cost_ = INFINITY;
-  // In batches whose fans are gathered together (see recost_around).
-  constexpr size_t kBatch = 16;
-  const bool stars = uses_stars();
+  // In batches, each in three passes (as in recost_around): fetch the edges' corners, then
+  // their ends' quadrics, star sums and positions, then cost them all, then insert them.
+  constexpr size_t kBatch = 32;
   for (size_t i0 = 0; i0 < deferred_.size(); i0 += kBatch) {
     const size_t i1 = std::min(deferred_.size(), i0 + kBatch);
+    for (size_t i = i0; i < i1; ++i) {
+      __builtin_prefetch(&corners_[deferred_[i]]);
+      __builtin_prefetch(&opposite_[deferred_[i]]);
+    }
     ring_edges_.clear();
-    ring_.clear();
     for (size_t i = i0; i < i1; ++i) {
       const uint32_t c = deferred_[i];
       if (corners_[c] == kInvalidIndex) continue;  // its face was collapsed since
       const uint32_t k = canonical(c);
+      if (heap_.contains(k)) continue;  // re-costed since it was put aside
       ring_edges_.push_back(k);
-      ring_.push_back(corners_[next_corner(k)]);
-      ring_.push_back(corners_[prev_corner(k)]);
-    }
-    if (stars) gather_fans(ring_.data(), uint32_t(ring_.size()), ring_fans_);
-    for (size_t i = 0; i < ring_edges_.size(); ++i) {
-      const uint32_t k = ring_edges_[i];
-      if (heap_.contains(k)) continue;  // re-costed since it was put aside, or listed twice
-      if (stars) {
-        recost(k, &ring_fans_[2 * i], &ring_fans_[2 * i + 1]);
-      } else {
-        recost(k);
+      for (uint32_t v : {corners_[next_corner(k)], corners_[prev_corner(k)]}) {
+        const char* q = reinterpret_cast<const char*>(&quadric_[v]);
+        __builtin_prefetch(q);
+        __builtin_prefetch(q + sizeof(Quadric) - 1);
+        __builtin_prefetch(&pos_[3 * v]);
+        if (!star_.empty()) {
+          const char* t = reinterpret_cast<const char*>(&star_[v]);
+          __builtin_prefetch(t);
+          __builtin_prefetch(t + 64);
+        }
       }
+    }
+    const size_t n = ring_edges_.size();
+    ring_costs_.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      forced_[ring_edges_[i]] = kFree;
+      ring_costs_[i] = float(best_candidate(ring_edges_[i]).cost);
+    }
+    for (size_t i = 0; i < n; ++i) {
+      // An edge listed twice goes in once (the heap's order does not depend on when).
+      if (!heap_.contains(ring_edges_[i])) heap_.update(ring_edges_[i], ring_costs_[i]);
     }
   }
   deferred_.clear();
@@ -694,16 +802,32 @@ void Builder::run(BuildStats* stats) {
       // The plan is recomputed rather than stored: it is deterministic and cheap, and storing
       // it per corner would cost 16 bytes a corner of memory traffic. The two fans are walked
       // side by side, as the edge is seldom in the cache.
-      const std::vector<uint32_t>* fan_a = nullptr;
-      const std::vector<uint32_t>* fan_b = nullptr;
-      if (uses_stars()) {
-        const uint32_t ends[2] = {a, b};
-        gather_fans(ends, 2, ring_fans_);
-        fan_a = &ring_fans_[0];
-        fan_b = &ring_fans_[1];
+      const uint32_t ends[2] = {a, b};
+      gather_fans(ends, 2, ring_fans_);
+      // What the legality checks, the collapse and the re-costing will read of the ring,
+      // fetched while the plan is computed: positions, quadrics and star sums, and the heap
+      // slots and plan pins of the fan faces' corners (a line per face), since the edges at
+      // vs after the collapse are edges of these faces.
+      for (int e = 0; e < 2; ++e) {
+        for (uint32_t k : ring_fans_[e]) {
+          heap_.prefetch_position(k - k % 3);
+          __builtin_prefetch(&forced_[k]);
+          const uint32_t y = corners_[next_corner(k)];
+          __builtin_prefetch(&pos_[3 * y]);
+          const char* q = reinterpret_cast<const char*>(&quadric_[y]);
+          __builtin_prefetch(q);
+          __builtin_prefetch(q + sizeof(Quadric) - 1);
+          if (!star_.empty()) {
+            const char* t = reinterpret_cast<const char*>(&star_[y]);
+            __builtin_prefetch(t);
+            __builtin_prefetch(t + 64);
+          }
+        }
       }
-      const Candidate plan = best_candidate(c, fan_a, fan_b);
-      if (is_legal(c, plan.keep_a, plan.target, stats)) {
+      const Candidate plan = best_candidate(c);
+      std::swap(fan_a_, ring_fans_[plan.keep_a ? 0 : 1]);
+      std::swap(fan_b_, ring_fans_[plan.keep_a ? 1 : 0]);
+      if (is_legal(c, plan.keep_a, plan.target, stats, true)) {
         const uint32_t vs = plan.keep_a ? a : b;
         collapse(c, plan.keep_a, plan.target, plan.cost);
         ++sweep_collapses;

@@ -189,6 +189,44 @@ TEST(PmBuilderTest, EveryMetricAndModeReconstructsExactly) {
   }
 }
 
+// Six times the enclosed volume of a closed mesh (sum of p0 . (p1 x p2)), in grid units.
+double six_volume(const QuantizedMesh& m) {
+  double v = 0;
+  for (size_t f = 0; f < m.indices.size(); f += 3) {
+    Vec3 p[3];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t i = m.indices[f + k];
+      p[k] = {double(m.positions[3 * i]), double(m.positions[3 * i + 1]),
+              double(m.positions[3 * i + 2])};
+    }
+    v += dot(p[0], cross(p[1], p[2]));
+  }
+  return v;
+}
+
+// The volume constraint of the placement keeps a closed mesh's volume through the collapses
+// (up to the grid snapping); without it the coarse sphere loses volume. The constraint is
+// built from the star sums the builder keeps up to date, so this also checks those.
+TEST(PmBuilderTest, VolumePreservingPlacementKeepsTheVolume) {
+  const Mesh sphere = test::uv_sphere(24, 32);
+  double drift[2];
+  for (int preserve = 0; preserve < 2; ++preserve) {
+    BuildOptions o = fast_build_options();
+    o.preserve_volume = preserve == 1;
+    const Built b = build(sphere, o);
+    const double v0 = six_volume(b.mesh);
+    const std::vector<uint32_t> faces = lod_face_counts(b.pm);
+    const size_t n = size_t(std::upper_bound(faces.begin(), faces.end(), 100u) - faces.begin()) - 1;
+    auto lod = extract_lod(b.pm, n);
+    ASSERT_TRUE(lod.is_ok()) << lod.status().message();
+    ASSERT_LE(lod->face_count(), 100u);
+    drift[preserve] = std::fabs(six_volume(*lod) / v0 - 1);
+  }
+  // Measured: plain 4.7 %, preserving 0.7 % (6 % if the star sums are left stale).
+  EXPECT_LT(drift[1], 0.015) << "plain " << drift[0];
+  EXPECT_LT(drift[1], 0.25 * drift[0]);
+}
+
 TEST(PmBuilderTest, HalfEdgeCollapseKeepsSurvivorsInPlace) {
   BuildOptions o;
   o.mode = CollapseMode::kHalfEdge;
