@@ -14,6 +14,7 @@
 #include <string>
 
 #include "common/corner_table.h"
+#include "common/huge_pages.h"
 
 namespace pm {
 
@@ -102,6 +103,12 @@ Status LodMesh::refused(const VertexSplit& s, const std::string& why) const {
 Status LodMesh::check_indices(const VertexSplit& s) const {
   const uint32_t nv = vertex_count();
   const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
+  // Every test below at once, for the common case (vl == vr also covers both absent).
+  if (vs < nv && (vl < nv || vl == kInvalidIndex) && (vr < nv || vr == kInvalidIndex) &&
+      vl != vr && vl != vs && vr != vs && nv != kInvalidIndex - 1 &&
+      corners_.size() <= size_t(UINT32_MAX) - 6) [[likely]] {
+    return Status::ok();
+  }
   if (vs >= nv) return refused(s, "vs is not a vertex of the current mesh");
   if (vl != kInvalidIndex && vl >= nv) return refused(s, "vl is not a vertex of the current mesh");
   if (vr != kInvalidIndex && vr >= nv) return refused(s, "vr is not a vertex of the current mesh");
@@ -276,11 +283,12 @@ Status LodMesh::coarsen(const VertexSplit& s) {
 }
 
 void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
-  positions_.reserve(size_t(vertices) * 3);
-  vertex_corner_.reserve(vertices);
+  // Huge pages for the arrays the fan walks read at random (common/huge_pages.h).
+  reserve_huge(positions_, size_t(vertices) * 3);
+  reserve_huge(vertex_corner_, vertices);
   vs_before_.reserve(vertices > base_vertices_ ? vertices - base_vertices_ : 0);
-  corners_.reserve(size_t(faces) * 3);
-  opposite_.reserve(size_t(faces) * 3);
+  reserve_huge(corners_, size_t(faces) * 3);
+  reserve_huge(opposite_, size_t(faces) * 3);
 }
 
 void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {

@@ -44,12 +44,13 @@ SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs, const std::vecto
     for (int a = 0; a < 3; ++a) sum[a] += pos[3 * size_t(v) + a];
   };
   if (il != kInvalidIndex && ir != kInvalidIndex) {
-    for (uint32_t i = il;; i = (i + 1) % k) {
+    // (i + 1) mod k without a division: this runs for every split the decoder reads.
+    for (uint32_t i = il;; i = i + 1 == k ? 0 : i + 1) {
       add(sum_t, nb[i]);
       ++count_t;
       if (i == ir) break;
     }
-    for (uint32_t i = ir;; i = (i + 1) % k) {
+    for (uint32_t i = ir;; i = i + 1 == k ? 0 : i + 1) {
       add(sum_a, nb[i]);
       ++count_a;
       if (i == il) break;
@@ -131,7 +132,7 @@ LocalFrame fan_frame(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_
   std::array<int64_t, 3> n{};
   const size_t faces = closed ? k : k - 1;
   for (size_t i = 0; i < faces; ++i) {
-    const int32_t* a = &pos[3 * size_t(nb[(i + 1) % k])];
+    const int32_t* a = &pos[3 * size_t(nb[i + 1 < k ? i + 1 : 0])];
     const int32_t* b = &pos[3 * size_t(nb[i])];
     const int64_t ax = a[0] - c[0], ay = a[1] - c[1], az = a[2] - c[2];
     const int64_t bx = b[0] - c[0], by = b[1] - c[1], bz = b[2] - c[2];

@@ -154,7 +154,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         if (has_r) {
           const uint32_t o = decode_index(rc, ctx.vr_offset, fan - 1) + 1;
           if (o >= fan) return bad("vr fan offset " + std::to_string(o) + " >= fan size " + std::to_string(fan));
-          ir = (il + o) % fan;
+          ir = il + o >= fan ? il + o - fan : il + o;  // (il + o) mod fan, both below fan
         }
       } else {
         ir = decode_index(rc, ctx.vr_offset, fan);
@@ -229,7 +229,10 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         return Status::truncated("coded vsplit " + std::to_string(index) + " (record " +
                                  std::to_string(done) + "): the range-coded bytes end before it");
       }
-      PM_RETURN_IF_ERROR(check_vsplit(s, index, header).with_context("record " + std::to_string(done)));
+      // The context string only on failure: building it cost about 100 instructions a record.
+      if (Status st = check_vsplit(s, index, header); !st.is_ok()) {
+        return st.with_context("record " + std::to_string(done));
+      }
       // The neighbours of vs cannot split in this round: they are skipped by later gaps.
       stamp_[s.vs] = round_id_;
       for (uint32_t v : nb_) stamp_[v] = round_id_;

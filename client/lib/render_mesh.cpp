@@ -7,6 +7,7 @@
 #include <string>
 
 #include "common/corner_table.h"
+#include "common/huge_pages.h"
 
 namespace pm {
 
@@ -14,7 +15,8 @@ namespace {
 
 // (p1 - p0) x (p2 - p0) on the grid: |coordinates| < 2^24, so each product is below 2^48 and
 // each component below 2^49 in magnitude.
-inline void face_cross(const int32_t* p0, const int32_t* p1, const int32_t* p2, int64_t* n) {
+[[gnu::always_inline]] inline void face_cross(const int32_t* p0, const int32_t* p1,
+                                              const int32_t* p2, int64_t* n) {
   const int64_t ax = int64_t(p1[0]) - p0[0], ay = int64_t(p1[1]) - p0[1],
                 az = int64_t(p1[2]) - p0[2];
   const int64_t bx = int64_t(p2[0]) - p0[0], by = int64_t(p2[1]) - p0[1],
@@ -38,34 +40,43 @@ void push_run(std::vector<IndexRange>& out, uint32_t begin, uint32_t end) {
   }
 }
 
-// Turns ids (distinct, all < prev) into sorted merged ranges, then appends [prev, cur) when the
-// count grew. Few ids are sorted; many are set in a bitmap of prev bits and read back in order,
-// which costs prev / 64 word reads instead of a sort. `bits` is scratch (left all zero).
-void make_ranges(std::vector<uint32_t>& ids, uint32_t prev, uint32_t cur,
-                 std::vector<uint64_t>& bits, std::vector<IndexRange>& out) {
-  const size_t words = (size_t(prev) + 63) / 64;
-  if (ids.size() * 16 < words) {
-    std::sort(ids.begin(), ids.end());
-    for (const uint32_t id : ids) push_run(out, id, id + 1);
-  } else {
-    if (bits.size() < words) bits.resize(words, 0);
-    for (const uint32_t id : ids) bits[id >> 6] |= uint64_t(1) << (id & 63);
-    for (size_t w = 0; w < words; ++w) {
-      uint64_t word = bits[w];
-      if (word == 0) continue;
-      bits[w] = 0;
-      // Each run of ones in the word is a range.
-      while (word != 0) {
-        const int start = __builtin_ctzll(word);
-        const uint64_t shifted = word >> start;
-        const int length = ~shifted == 0 ? 64 - start : __builtin_ctzll(~shifted);
-        const uint32_t begin = uint32_t(w * 64) + uint32_t(start);
-        push_run(out, begin, begin + uint32_t(length));
-        word = length + start >= 64 ? 0 : word & ~(((uint64_t(1) << length) - 1) << start);
-      }
-    }
+// Sorts ids (distinct, all < limit) in place. Few ids are sorted; many are set in a bitmap of
+// limit bits and read back in order, which costs limit / 64 word reads instead of a sort.
+// `bits` is scratch (left all zero).
+void sort_ids(uint32_t* ids, size_t count, uint32_t limit, std::vector<uint64_t>& bits) {
+  const size_t words = (size_t(limit) + 63) / 64;
+  if (count * 16 < words) {
+    std::sort(ids, ids + count);
+    return;
   }
+  if (bits.size() < words) bits.resize(words, 0);
+  for (size_t i = 0; i < count; ++i) bits[ids[i] >> 6] |= uint64_t(1) << (ids[i] & 63);
+  uint32_t* out = ids;
+  for (size_t w = 0; w < words; ++w) {
+    uint64_t word = bits[w];
+    if (word == 0) continue;
+    bits[w] = 0;
+    for (; word != 0; word &= word - 1) *out++ = uint32_t(w * 64) + uint32_t(__builtin_ctzll(word));
+  }
+  assert(out == ids + count);
+}
+
+// Appends ids (sorted, distinct, all < prev) as merged ranges, then [prev, cur) when the count
+// grew.
+void sorted_ranges(const uint32_t* ids, size_t count, uint32_t prev, uint32_t cur,
+                   std::vector<IndexRange>& out) {
+  for (size_t i = 0; i < count; ++i) push_run(out, ids[i], ids[i] + 1);
   if (cur > prev) push_run(out, prev, cur);
+}
+
+// Room for `more` ids after the first `count` of `list` (whose size is its room, not its
+// count), growing it geometrically: the refine loop then writes ids without a check each.
+[[gnu::always_inline]] inline uint32_t* room(std::vector<uint32_t>& list, size_t count,
+                                             size_t more) {
+  if (list.size() < count + more) [[unlikely]] {
+    list.resize(std::max(2 * list.size(), count + more));
+  }
+  return list.data() + count;
 }
 
 }  // namespace
@@ -107,11 +118,9 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
   if (Status st = lod_.reset(base); !st.is_ok()) {
     // Leave an empty mesh rather than a half-built one.
     (void)lod_.reset(QuantizedMesh{});
-    sums_.clear();
-    vflags_.clear();
+    slots_.clear();
     fflags_.clear();
-    dirty_vertices_.clear();
-    dirty_faces_.clear();
+    dirty_vertex_count_ = dirty_face_count_ = 0;
     positions_.clear();
     normals_.clear();
     faces_.clear();
@@ -119,10 +128,10 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
     return st;
   }
   const uint32_t nv = vertex_count(), nf = face_count();
-  sums_.assign(size_t(nv) * 3, 0);
-  vflags_.assign(nv, 0);
+  slots_.assign(nv, VertexSlot{});
   fflags_.assign(nf, 0);
   const int32_t* p = lod_.positions().data();
+  for (uint32_t v = 0; v < nv; ++v) std::memcpy(slots_[v].position, p + 3 * size_t(v), 12);
   const uint32_t* ix = lod_.indices().data();
   int64_t n[3];
   for (uint32_t f = 0; f < nf; ++f) {
@@ -130,8 +139,7 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
     for (int k = 0; k < 3; ++k) add_face_normal(ix[3 * f + k], n);
   }
   // Everything is new to the renderer.
-  dirty_vertices_.clear();
-  dirty_faces_.clear();
+  dirty_vertex_count_ = dirty_face_count_ = 0;
   for (uint32_t v = 0; v < nv; ++v) mark_moved(v);
   for (uint32_t f = 0; f < nf; ++f) mark_face(f);
   logging_ = false;
@@ -145,28 +153,32 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
 
 void RenderMesh::reserve(uint32_t vertices, uint32_t faces) {
   lod_.reserve(vertices, faces);
-  sums_.reserve(size_t(vertices) * 3);
-  vflags_.reserve(vertices);
-  fflags_.reserve(faces);
+  reserve_huge(slots_, vertices);
+  reserve_huge(fflags_, faces);
+  reserve_huge(positions_, size_t(vertices) * 3);
+  reserve_huge(normals_, size_t(vertices) * 3);
+  reserve_huge(faces_, size_t(faces) * 3);
 }
 
 [[gnu::always_inline]] inline void RenderMesh::mark_vertex(uint32_t v) {
-  if (!(vflags_[v] & kDirty)) {
-    vflags_[v] |= kDirty;
-    dirty_vertices_.push_back(v);
+  if (!(vflags(v) & kDirty)) {
+    vflags(v) |= kDirty;
+    room(dirty_vertices_, dirty_vertex_count_, 1)[0] = v;
+    ++dirty_vertex_count_;
   }
 }
 
 // A vertex whose position changed, too (else take_changes() only redoes its normal).
 [[gnu::always_inline]] inline void RenderMesh::mark_moved(uint32_t v) {
-  vflags_[v] |= kMoved;
+  vflags(v) |= kMoved;
   mark_vertex(v);
 }
 
 [[gnu::always_inline]] inline void RenderMesh::mark_face(uint32_t f) {
   if (!(fflags_[f] & kDirty)) {
     fflags_[f] |= kDirty;
-    dirty_faces_.push_back(f);
+    room(dirty_faces_, dirty_face_count_, 1)[0] = f;
+    ++dirty_face_count_;
   }
 }
 
@@ -175,22 +187,22 @@ void RenderMesh::reserve(uint32_t vertices, uint32_t faces) {
 }
 
 void RenderMesh::log_vertex_slow(uint32_t v, const int32_t* position) {
-  if (v >= log_vertices_ || (vflags_[v] & kLogged)) return;
-  vflags_[v] |= kLogged;
+  if (v >= log_vertices_ || (vflags(v) & kLogged)) return;
+  vflags(v) |= kLogged;
   log_.push_back({v, {position[0], position[1], position[2]}, normal_sum(v)});
 }
 
 // Unsigned, so that the sums wrap instead of overflowing; only their final value (a real sum of
 // a vertex's face normals, far below 2^63) is read as signed.
 inline void RenderMesh::add_face_normal(uint32_t v, const int64_t* n) {
-  uint64_t* s = &sums_[3 * size_t(v)];
+  uint64_t* s = slots_[v].sum;
   s[0] += uint64_t(n[0]);
   s[1] += uint64_t(n[1]);
   s[2] += uint64_t(n[2]);
 }
 
 inline void RenderMesh::sub_face_normal(uint32_t v, const int64_t* n) {
-  uint64_t* s = &sums_[3 * size_t(v)];
+  uint64_t* s = slots_[v].sum;
   s[0] -= uint64_t(n[0]);
   s[1] -= uint64_t(n[1]);
   s[2] -= uint64_t(n[2]);
@@ -209,14 +221,17 @@ Status RenderMesh::refine(const VertexSplit& s) {
   const uint32_t vt = vertex_count() - 1, nf = face_count();
   // Slots of vertices and faces removed by coarsen() stay, so these only grow past the largest
   // mesh so far (push_back: cheaper than resize in this loop).
-  if (vflags_.size() == vt) {
-    vflags_.push_back(0);
-    for (int k = 0; k < 3; ++k) sums_.push_back(0);
+  if (slots_.size() == vt) {
+    slots_.push_back(VertexSlot{});
   } else {
-    std::fill_n(&sums_[3 * size_t(vt)], 3, 0);
+    std::fill_n(slots_[vt].sum, 3, 0);
   }
+  std::memcpy(slots_[vt].position, s.vt_position.data(), 12);
+  std::memcpy(slots_[vs].position, s.vs_position.data(), 12);
   while (fflags_.size() < nf) fflags_.push_back(0);
-  const int32_t* p = lod_.positions().data();
+  // Positions from the slots (the same values as lod_.positions()): with the sums, one line.
+  const VertexSlot* slots = slots_.data();
+  auto pos = [slots](uint32_t v) { return slots[v].position; };
   const uint32_t* ix = lod_.indices().data();
   log_vertex(vs, old_vs);
   mark_moved(vs);
@@ -224,7 +239,7 @@ Status RenderMesh::refine(const VertexSplit& s) {
   // Every face (vn, va, vb) that had vs changed: vs moved, and some of them now have vt. With
   // n(p) = (pa - p) x (pb - p), n(p1) - n(p0) = (p1 - p0) x (pa - pb): one cross product per
   // face gives the change for va and vb; the sums of vs and vt add up in registers.
-  const int32_t* pt = p + 3 * size_t(vt);
+  const int32_t* pt = pos(vt);
   const int64_t ds[3] = {int64_t(s.vs_position[0]) - old_vs[0], int64_t(s.vs_position[1]) - old_vs[1],
                          int64_t(s.vs_position[2]) - old_vs[2]};
   const int64_t dt[3] = {int64_t(pt[0]) - old_vs[0], int64_t(pt[1]) - old_vs[1],
@@ -241,8 +256,8 @@ Status RenderMesh::refine(const VertexSplit& s) {
     const uint32_t vb = ix[prev_corner(c)];
     va = ix[next_corner(c)];
     assert(i == 0 || vb == ix[next_corner(fan[i - 1])]);
-    const int32_t* pa = p + 3 * size_t(va);
-    const int32_t* pb = p + 3 * size_t(vb);
+    const int32_t* pa = pos(va);
+    const int32_t* pb = pos(vb);
     if (i == 0) {
       log_vertex(vb, pb);
       mark_vertex(vb);
@@ -276,9 +291,9 @@ Status RenderMesh::refine(const VertexSplit& s) {
   // The new faces, (vs, vt, vl) and/or (vt, vs, vr), at the end of the face array.
   for (uint32_t f = nf - s.face_count(); f < nf; ++f) {
     const uint32_t* t = ix + 3 * size_t(f);
-    face_cross(p + 3 * size_t(t[0]), p + 3 * size_t(t[1]), p + 3 * size_t(t[2]), n_new);
+    face_cross(pos(t[0]), pos(t[1]), pos(t[2]), n_new);
     for (int k = 0; k < 3; ++k) {
-      log_vertex(t[k], p + 3 * size_t(t[k]));  // a wing with no face in the fan of vs
+      log_vertex(t[k], pos(t[k]));  // a wing with no face in the fan of vs
       add_face_normal(t[k], n_new);
       mark_vertex(t[k]);
     }
@@ -289,18 +304,17 @@ Status RenderMesh::refine(const VertexSplit& s) {
 
 Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) {
   // The fan walk and the neighbours' sums are cache misses: load them ahead. vs's corner slot,
-  // position and sum kFar splits ahead, then its fan kNear splits ahead, a face per split
-  // (common/fan_prefetch.h), with the positions, sums and flags of each face's vertices. That
-  // walk costs about 90 ns a split, which pays only once the mesh is out of cache (A/B, min CPU
-  // of 8 x 5 runs: knot-1m 489 against 855 ms, bunny 19.2 against 20.5, fandisk 2.65 against
-  // 2.03); below kWalkFaces faces, only vs's first face and the wings are prefetched.
+  // position and vertex slot kFar splits ahead, then its fan kNear splits ahead, a face per
+  // split (common/fan_prefetch.h), with the vertex slot (sum, flags, position: one line) of
+  // each face's vertices. That walk costs about 90 ns a split, which pays only once the mesh
+  // is out of cache (A/B, min CPU of 8 x 5 runs: knot-1m 489 against 855 ms, bunny 19.2
+  // against 20.5, fandisk 2.65 against 2.03); below kWalkFaces faces, only vs's first face
+  // and the wings are prefetched.
   constexpr size_t kFar = 16, kNear = 10, kWalkAhead = 4;
   constexpr uint32_t kWalkFaces = 32768;
   const size_t n = splits.size();
   auto prefetch_vertex = [this](uint32_t v) {
-    prefetch_bytes(sums_.data() + 3 * size_t(v), 24);
-    prefetch_bytes(lod_.positions().data() + 3 * size_t(v), 12);
-    __builtin_prefetch(vflags_.data() + v);
+    __builtin_prefetch(slots_.data() + v);  // sum, flags and position: one line
   };
   prefetch_.clear();
   for (size_t k = 0; k < n && k < kNear; ++k) prefetch_.start(lod_, splits[k].vs);
@@ -336,14 +350,17 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
   }
   const uint32_t vs = s.vs, vt = nv - 1;
   int32_t old_vs[3], old_vt[3];
-  std::memcpy(old_vs, &lod_.positions()[3 * size_t(vs)], sizeof old_vs);
-  std::memcpy(old_vt, &lod_.positions()[3 * size_t(vt)], sizeof old_vt);
+  std::memcpy(old_vs, slots_[vs].position, sizeof old_vs);
+  std::memcpy(old_vt, slots_[vt].position, sizeof old_vt);
   uint32_t removed_corners[6];
   std::copy_n(&lod_.indices()[3 * size_t(nf_before - removed)], 3 * removed, removed_corners);
   PM_RETURN_IF_ERROR(lod_.coarsen(s));
+  std::memcpy(slots_[vs].position, &lod_.positions()[3 * size_t(vs)], 12);
 
   const uint32_t nf = face_count();
-  const int32_t* p = lod_.positions().data();
+  // Positions from the slots, as in refine().
+  const VertexSlot* slots = slots_.data();
+  auto pos = [slots](uint32_t v) { return slots[v].position; };
   const uint32_t* ix = lod_.indices().data();
   // The faces of vt that stay went back to vs: mark them, then walk every face of vs.
   for (const uint32_t c : lod_.last_fan()) {
@@ -357,10 +374,10 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
     const uint32_t f = c / 3;
     const bool was_vt = fflags_[f] & kMark;
     const uint32_t va = ix[next_corner(c)], vb = ix[prev_corner(c)];
-    log_vertex(va, p + 3 * size_t(va));
-    log_vertex(vb, p + 3 * size_t(vb));
-    face_cross(was_vt ? old_vt : old_vs, p + 3 * size_t(va), p + 3 * size_t(vb), n_old);
-    face_cross(p + 3 * size_t(vs), p + 3 * size_t(va), p + 3 * size_t(vb), n_new);
+    log_vertex(va, pos(va));
+    log_vertex(vb, pos(vb));
+    face_cross(was_vt ? old_vt : old_vs, pos(va), pos(vb), n_old);
+    face_cross(pos(vs), pos(va), pos(vb), n_new);
     sub_face_normal(was_vt ? vt : vs, n_old);
     add_face_normal(vs, n_new);
     for (int k = 0; k < 3; ++k) d[k] = n_new[k] - n_old[k];
@@ -378,7 +395,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
     const uint32_t* t = removed_corners + 3 * r;
     const int32_t* q[3];
     for (int k = 0; k < 3; ++k) {
-      q[k] = t[k] == vs ? old_vs : t[k] == vt ? old_vt : p + 3 * size_t(t[k]);
+      q[k] = t[k] == vs ? old_vs : t[k] == vt ? old_vt : pos(t[k]);
       log_vertex(t[k], q[k]);
     }
     face_cross(q[0], q[1], q[2], n_old);
@@ -388,13 +405,12 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
     }
   }
   mark_moved(vs);
-  assert(sums_[3 * size_t(vt)] == 0 && sums_[3 * size_t(vt) + 1] == 0 &&
-         sums_[3 * size_t(vt) + 2] == 0);
+  assert(slots_[vt].sum[0] == 0 && slots_[vt].sum[1] == 0 && slots_[vt].sum[2] == 0);
   return Status::ok();
 }
 
 std::array<float, 3> RenderMesh::position_of(uint32_t v) const {
-  const int32_t* g = &lod_.positions()[3 * size_t(v)];
+  const int32_t* g = slots_[v].position;
   return {float(quantizer_.to_model(g[0], 0)), float(quantizer_.to_model(g[1], 1)),
           float(quantizer_.to_model(g[2], 2))};
 }
@@ -430,21 +446,26 @@ void RenderMesh::take_changes(ChangeSet* out) {
   faces_.resize(size_t(nf) * 3);
 
   // Vertices: positions first, remembering which normals differ in dirty_vertices_' front.
+  // In index order: the dirty vertices are scattered over arrays of up to tens of MB, and an
+  // increasing walk shares pages and lines between neighbours (and lists the changes sorted).
+  const size_t dirty = dirty_vertex_count_;
+  sort_ids(dirty_vertices_.data(), dirty, uint32_t(slots_.size()), bits_);
   changed_.clear();
   size_t normal_changes = 0;
-  const size_t dirty = dirty_vertices_.size();
   for (size_t i = 0; i < dirty; ++i) {
     // Dirty vertices are scattered: load the ones a few places ahead while this one is done.
-    if (i + 8 < dirty && dirty_vertices_[i + 8] < nv) {
-      const size_t a = 3 * size_t(dirty_vertices_[i + 8]);
-      __builtin_prefetch(&sums_[a]);
-      __builtin_prefetch(&lod_.positions()[a]);
-      __builtin_prefetch(&positions_[a]);
-      __builtin_prefetch(&normals_[a]);
+    if (i + 8 < dirty) {
+      // (The slot of a removed vertex too: its flags are cleared.)
+      __builtin_prefetch(&slots_[dirty_vertices_[i + 8]]);
+      if (dirty_vertices_[i + 8] < nv) {
+        const size_t a = 3 * size_t(dirty_vertices_[i + 8]);
+        __builtin_prefetch(&positions_[a]);
+        __builtin_prefetch(&normals_[a]);
+      }
     }
     const uint32_t v = dirty_vertices_[i];
-    const bool moved = vflags_[v] & kMoved;
-    vflags_[v] &= uint8_t(~(kDirty | kMoved));
+    const bool moved = vflags(v) & kMoved;
+    vflags(v) &= ~uint64_t(kDirty | kMoved);
     if (v >= nv) continue;
     // Most dirty vertices are neighbours of a split, whose positions did not change. (Every
     // vertex at or past pv was created or reset since, so is marked moved.)
@@ -461,14 +482,14 @@ void RenderMesh::take_changes(ChangeSet* out) {
     }
     std::memcpy(nd, nrm.data(), sizeof nrm);
   }
-  make_ranges(changed_, pv, nv, bits_, out->positions);
-  dirty_vertices_.resize(normal_changes);
-  make_ranges(dirty_vertices_, pv, nv, bits_, out->normals);
-  dirty_vertices_.clear();
+  sorted_ranges(changed_.data(), changed_.size(), pv, nv, out->positions);
+  sorted_ranges(dirty_vertices_.data(), normal_changes, pv, nv, out->normals);
+  dirty_vertex_count_ = 0;
 
+  const size_t dirty_faces = dirty_face_count_;
+  sort_ids(dirty_faces_.data(), dirty_faces, uint32_t(fflags_.size()), bits_);
   changed_.clear();
   const uint32_t* ix = lod_.indices().data();
-  const size_t dirty_faces = dirty_faces_.size();
   for (size_t i = 0; i < dirty_faces; ++i) {
     if (i + 8 < dirty_faces && dirty_faces_[i + 8] < nf) {
       __builtin_prefetch(&faces_[3 * size_t(dirty_faces_[i + 8])]);
@@ -486,21 +507,21 @@ void RenderMesh::take_changes(ChangeSet* out) {
     }
     std::copy_n(fs, 3, fd);
   }
-  dirty_faces_.clear();
-  make_ranges(changed_, pf, nf, bits_, out->faces);
+  dirty_face_count_ = 0;
+  sorted_ranges(changed_.data(), changed_.size(), pf, nf, out->faces);
   render_vertices_ = nv;
   render_faces_ = nf;
 }
 
 void RenderMesh::begin_touch_log() {
-  for (const VertexState& s : log_) vflags_[s.vertex] &= uint8_t(~kLogged);
+  for (const VertexState& s : log_) vflags(s.vertex) &= ~uint64_t(kLogged);
   log_.clear();
   logging_ = true;
   log_vertices_ = vertex_count();
 }
 
 std::vector<VertexState> RenderMesh::end_touch_log() {
-  for (const VertexState& s : log_) vflags_[s.vertex] &= uint8_t(~kLogged);
+  for (const VertexState& s : log_) vflags(s.vertex) &= ~uint64_t(kLogged);
   logging_ = false;
   return std::move(log_);
 }

@@ -104,7 +104,7 @@ class RenderMesh {
   std::array<float, 3> normal_of(uint32_t v) const;
   static std::array<float, 3> normal_from_sum(const std::array<uint64_t, 3>& sum);
   std::array<uint64_t, 3> normal_sum(uint32_t v) const {
-    return {sums_[3 * v], sums_[3 * v + 1], sums_[3 * v + 2]};
+    return {slots_[v].sum[0], slots_[v].sum[1], slots_[v].sum[2]};
   }
 
   // From begin_touch_log() to end_touch_log(), the first change to each vertex that existed at
@@ -127,11 +127,24 @@ class RenderMesh {
 
   LodMesh lod_;
   Quantizer quantizer_;
-  std::vector<uint64_t> sums_;     // 3 per vertex slot (slots of removed vertices are reused)
-  std::vector<uint8_t> vflags_;    // per vertex slot
+  // One per vertex slot (slots of removed vertices are reused): the normal sum, the flags and
+  // a copy of the grid position (equal to lod_.positions() for every vertex of the mesh), in
+  // one cache line, so that a scattered vertex costs refine() and take_changes() one miss
+  // instead of three.
+  struct alignas(64) VertexSlot {
+    uint64_t sum[3];
+    uint64_t flags;
+    int32_t position[3];
+  };
+  std::vector<VertexSlot> slots_;
+  uint64_t& vflags(uint32_t v) { return slots_[v].flags; }
   std::vector<uint8_t> fflags_;    // per face slot
-  std::vector<uint32_t> dirty_vertices_;  // touched since the last take_changes(), each once
+  // Touched since the last take_changes(), each once: the first dirty_*_count_ entries (the
+  // size of each vector is room kept ahead, so that refine() appends without checks).
+  std::vector<uint32_t> dirty_vertices_;
   std::vector<uint32_t> dirty_faces_;
+  size_t dirty_vertex_count_ = 0;
+  size_t dirty_face_count_ = 0;
   std::vector<uint32_t> fan_;      // scratch for coarsen
   FanPrefetcher prefetch_;         // for refine(span)
   std::vector<uint32_t> changed_;  // scratch for take_changes

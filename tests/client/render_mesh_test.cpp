@@ -153,6 +153,42 @@ TEST(RenderMeshTest, BatchRefinesOfALargeMeshEqualSingleRefines) {
   EXPECT_TRUE(batch.lod().validate().is_ok());
 }
 
+// take_changes() walks the dirty vertices and faces in index order (a bitmap for many, a sort
+// for few) and keeps each vertex's flags beside its normal sum: per-batch takes on a mesh large
+// enough for the bitmap and the fan prefetcher, down again (slots reused) and up, must list
+// exactly what differs from a rebuild.
+TEST(RenderMeshTest, BatchTakesAfterCoarseningAreExact) {
+  const test::NamedPm p = test::make_named_pm("open_cylinder(130,160)", test::open_cylinder(130, 160));
+  const size_t n = p.pm.vsplits.size();
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  RendererCopy gpu;
+  EXPECT_EQ(gpu.apply(m.take_changes(), m), 0u);
+  auto refine_to = [&](size_t target, size_t batch) {
+    while (m.splits_applied() < target) {
+      const size_t k = m.splits_applied(), count = std::min(target - k, batch);
+      ASSERT_TRUE(m.refine(std::span<const VertexSplit>(p.pm.vsplits).subspan(k, count), nullptr)
+                      .is_ok());
+      EXPECT_EQ(gpu.apply(m.take_changes(), m), 0u) << "after " << m.splits_applied();
+    }
+  };
+  auto expect_rebuild = [&](const std::string& where) {
+    const Buffers ref = reference(p.pm, m.splits_applied());
+    EXPECT_TRUE(same_floats(gpu.positions, ref.positions)) << where;
+    EXPECT_TRUE(same_floats(gpu.normals, ref.normals)) << where;
+    EXPECT_EQ(gpu.faces, ref.faces) << where;
+  };
+  refine_to(n, 4096);
+  expect_rebuild("full mesh");
+  go_to(m, p.pm, n / 3);
+  EXPECT_EQ(gpu.apply(m.take_changes(), m), 0u);
+  expect_rebuild("coarsened");
+  refine_to(n / 3 + 5, 1);  // few dirty elements in a large mesh: the sorted path
+  refine_to(n, 777);
+  expect_rebuild("refined again");
+  EXPECT_TRUE(m.lod().validate().is_ok());
+}
+
 TEST(RenderMeshTest, FirstTakeListsEverything) {
   const test::NamedPm& p = test::test_pms().front();
   ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
