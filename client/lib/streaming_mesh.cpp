@@ -220,10 +220,23 @@ Result<TimedGeomorph> StreamingMesh::refine_and_morph(size_t j, double duration_
   const size_t from = lod();
   if (j <= from) {
     PM_RETURN_IF_ERROR(go_to_lod(j));
-    return TimedGeomorph{};
+    return TimedGeomorph{{}, {}, lod()};
   }
   PM_ASSIGN_OR_RETURN(Geomorph morph, geomorph(from, j));
-  return TimedGeomorph{std::move(morph), MorphClock(now_ms, duration_ms, ramp)};
+  return TimedGeomorph{std::move(morph), MorphClock(now_ms, duration_ms, ramp), j};
+}
+
+Result<TimedGeomorph> StreamingMesh::coarsen_and_morph(size_t i, double duration_ms, double now_ms,
+                                                       MorphRamp ramp) {
+  const size_t from = lod();
+  if (i >= from) {
+    PM_RETURN_IF_ERROR(go_to_lod(i));
+    return TimedGeomorph{{}, {}, lod()};
+  }
+  // The same geomorph as refining from i to the current LOD, played backwards.
+  PM_ASSIGN_OR_RETURN(Geomorph morph, geomorph(i, from));
+  return TimedGeomorph{std::move(morph), MorphClock(now_ms, duration_ms, ramp, /*backwards=*/true),
+                       i};
 }
 
 const ChangeSet& StreamingMesh::take_changes() {

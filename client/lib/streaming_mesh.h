@@ -21,6 +21,7 @@
 // refine_and_morph(j, T, now) returns a TimedGeomorph; each frame, after take_changes() and
 // the uploads, evaluate(now, positions, normals) on the renderer's copy and upload
 // morph.vertices() until finished(now). Do not move the LOD while a morph runs.
+// coarsen_and_morph(i, T, now) is the way back: the same loop, then go_to_lod(final_lod).
 //
 // Errors: anything wrong in the stream (bad bytes, a chunk out of order, a split that does not
 // fit the mesh) is returned by feed() / push() with what and where, and from then on by every
@@ -85,6 +86,12 @@ class StreamingMesh {
   // current LOD, just goes there and returns a morph that is already finished.
   Result<TimedGeomorph> refine_and_morph(size_t j, double duration_ms, double now_ms,
                                          MorphRamp ramp = MorphRamp::kSmoothstep);
+  // The way back: from the current LOD j down to i over duration_ms from now_ms. The mesh
+  // stays at LOD j while the morph runs (alpha goes from 1 to 0); once it is finished, call
+  // go_to_lod(morph.final_lod) to drop the collapsed vertices. If i is not coarser than the
+  // current LOD, just goes there and returns a morph that is already finished.
+  Result<TimedGeomorph> coarsen_and_morph(size_t i, double duration_ms, double now_ms,
+                                          MorphRamp ramp = MorphRamp::kSmoothstep);
 
   // The render buffers and the mesh itself; take_changes() as RenderMesh's.
   const RenderMesh& render() const { return render_; }

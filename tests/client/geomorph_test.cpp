@@ -11,6 +11,25 @@
 namespace pm {
 namespace {
 
+// Feeds the whole of a test .pm to `m`.
+void feed_whole(const test::NamedPm& p, StreamingMesh* m) {
+  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
+  ASSERT_TRUE(m->feed(p.bytes.data(), p.bytes.size()).is_ok());
+}
+
+// What a renderer does with take_changes(): its copies of the buffers follow the changes.
+void follow_changes(const ChangeSet& ch, const RenderMesh& r, std::vector<float>* pos,
+                    std::vector<float>* nrm) {
+  pos->resize(3 * size_t(ch.vertex_count));
+  nrm->resize(3 * size_t(ch.vertex_count));
+  for (IndexRange c : ch.positions) {
+    std::copy(&r.positions()[3 * c.begin], &r.positions()[3 * c.end], &(*pos)[3 * c.begin]);
+  }
+  for (IndexRange c : ch.normals) {
+    std::copy(&r.normals()[3 * c.begin], &r.normals()[3 * c.end], &(*nrm)[3 * c.begin]);
+  }
+}
+
 // Ancestor in LOD i of every vertex of LOD j, computed from the splits alone.
 std::vector<uint32_t> ancestors(const ProgressiveMesh& pm, size_t i, size_t j) {
   const uint32_t nv_i = pm.base_vertices() + uint32_t(i);
@@ -104,9 +123,8 @@ TEST(GeomorphTest, EndsAreTheTwoLodsExactly) {
 
 TEST(GeomorphTest, BetweenTheEndsVerticesMoveOnTheirSegments) {
   const test::NamedPm& p = test::test_pms()[3];
-  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
   StreamingMesh m;
-  ASSERT_TRUE(m.feed(p.bytes.data(), p.bytes.size()).is_ok());
+  ASSERT_NO_FATAL_FAILURE(feed_whole(p, &m));
   const size_t n = p.pm.vsplits.size();
   Result<Geomorph> g = m.geomorph(n / 5, n);
   ASSERT_TRUE(g.is_ok());
@@ -161,15 +179,21 @@ TEST(MorphClockTest, RampsFromZeroToOneAndFinishes) {
   }
   EXPECT_TRUE(MorphClock(0, 0).finished(0)) << "zero duration";
   EXPECT_TRUE(MorphClock().finished(-1));
+
+  const MorphClock back(1000, 200, MorphRamp::kLinear, /*backwards=*/true);
+  EXPECT_EQ(back.alpha(900), 1.0f);
+  EXPECT_FLOAT_EQ(back.alpha(1050), 0.75f);
+  EXPECT_FALSE(back.finished(1199));
+  EXPECT_EQ(back.alpha(1200), 0.0f);
+  EXPECT_TRUE(back.finished(1200));
 }
 
 // The time-driven helper: refine to j and morph; alpha follows the clock, and once finished
 // the renderer's buffers are LOD j.
 TEST(MorphClockTest, RefineAndMorphEndsAtTheTargetLod) {
   const test::NamedPm& p = test::test_pms()[3];
-  ASSERT_FALSE(p.pm.vsplits.empty()) << p.name << ": the fixture did not build";
   StreamingMesh m;
-  ASSERT_TRUE(m.feed(p.bytes.data(), p.bytes.size()).is_ok());
+  ASSERT_NO_FATAL_FAILURE(feed_whole(p, &m));
   const size_t n = p.pm.vsplits.size();
   ASSERT_TRUE(m.go_to_lod(n / 2).is_ok());
   m.take_changes();
@@ -179,10 +203,7 @@ TEST(MorphClockTest, RefineAndMorphEndsAtTheTargetLod) {
   EXPECT_EQ(m.lod(), n);
   const ChangeSet& ch = m.take_changes();
   // The renderer's copy follows the changes, then the morph writes the moving vertices.
-  pos.resize(3 * size_t(ch.vertex_count));
-  nrm.resize(3 * size_t(ch.vertex_count));
-  for (IndexRange r : ch.positions) std::copy(&m.render().positions()[3 * r.begin], &m.render().positions()[3 * r.end], &pos[3 * r.begin]);
-  for (IndexRange r : ch.normals) std::copy(&m.render().normals()[3 * r.begin], &m.render().normals()[3 * r.end], &nrm[3 * r.begin]);
+  follow_changes(ch, m.render(), &pos, &nrm);
   EXPECT_EQ(tm->evaluate(5000, pos.data(), nrm.data()), 0.0f);
   EXPECT_FALSE(tm->finished(5100));
   EXPECT_FLOAT_EQ(tm->evaluate(5150, pos.data(), nrm.data()), 0.5f);
@@ -198,6 +219,53 @@ TEST(MorphClockTest, RefineAndMorphEndsAtTheTargetLod) {
   EXPECT_EQ(m.lod(), n / 3);
   EXPECT_TRUE(down->finished(6000));
   EXPECT_TRUE(down->morph.vertices().empty());
+  EXPECT_EQ(down->final_lod, n / 3);
+}
+
+// The way back: the mesh stays at j while alpha runs from 1 to 0, the renderer's copy goes
+// from LOD j to LOD i's look, and go_to_lod(final_lod) then gives LOD i's buffers exactly.
+TEST(MorphClockTest, CoarsenAndMorphEndsAtTheCoarserLod) {
+  const test::NamedPm& p = test::test_pms()[3];
+  StreamingMesh m;
+  ASSERT_NO_FATAL_FAILURE(feed_whole(p, &m));
+  const size_t n = p.pm.vsplits.size();
+  const size_t i = n / 4;
+  ASSERT_TRUE(m.go_to_lod(i).is_ok());
+  m.take_changes();
+  const std::vector<float> pos_i = m.render().positions(), nrm_i = m.render().normals();
+  ASSERT_TRUE(m.go_to_lod(n).is_ok());
+  m.take_changes();
+  std::vector<float> pos = m.render().positions(), nrm = m.render().normals();
+
+  Result<TimedGeomorph> tm = m.coarsen_and_morph(i, 300, 5000, MorphRamp::kLinear);
+  ASSERT_TRUE(tm.is_ok()) << tm.status().message();
+  EXPECT_EQ(m.lod(), n) << "the mesh stays at j while the morph runs";
+  EXPECT_EQ(tm->final_lod, i);
+  const ChangeSet& ch = m.take_changes();
+  ASSERT_EQ(size_t(ch.vertex_count), pos.size() / 3);
+  follow_changes(ch, m.render(), &pos, &nrm);
+  EXPECT_EQ(tm->evaluate(5000, pos.data(), nrm.data()), 1.0f);
+  EXPECT_TRUE(test::same_floats(pos, m.render().positions())) << "starts at LOD j";
+  EXPECT_FLOAT_EQ(tm->evaluate(5150, pos.data(), nrm.data()), 0.5f);
+  EXPECT_FALSE(tm->finished(5299));
+  EXPECT_EQ(tm->evaluate(5300, pos.data(), nrm.data()), 0.0f);
+  ASSERT_TRUE(tm->finished(5300));
+  // LOD i's look: every vertex of LOD j sits where its ancestor is in LOD i.
+  for (uint32_t v = 0; v < pos_i.size() / 3; ++v) {
+    for (int c = 0; c < 3; ++c) ASSERT_EQ(pos[3 * v + c], pos_i[3 * v + c]) << "vertex " << v;
+  }
+  ASSERT_TRUE(m.go_to_lod(tm->final_lod).is_ok());
+  EXPECT_EQ(m.lod(), i);
+  m.take_changes();
+  EXPECT_TRUE(test::same_floats(m.render().positions(), pos_i));
+  EXPECT_TRUE(test::same_floats(m.render().normals(), nrm_i));
+
+  // Not coarser than now: just goes there, already finished.
+  Result<TimedGeomorph> up = m.coarsen_and_morph(n / 2, 300, 6000);
+  ASSERT_TRUE(up.is_ok());
+  EXPECT_EQ(m.lod(), n / 2);
+  EXPECT_TRUE(up->finished(6000));
+  EXPECT_EQ(up->final_lod, n / 2);
 }
 
 }  // namespace
