@@ -7,7 +7,8 @@ namespace pm::net {
 
 const char* const kLoadUsage =
     "Usage: pmstream-client load URL --clients N [--duration S | --streams M] [--ramp S]\n"
-    "                            [--rate R] [--drop P] [--discard] [--threads T] [--json]\n"
+    "                            [--rate R] [--drop P] [--discard] [--reuse-connection]\n"
+    "                            [--threads T] [--json]\n"
     "                            [--token T] [--seed X] [--insecure] [--ca FILE]\n"
     "\n"
     "Load test: N concurrent sessions on one event loop stream the model at URL.\n"
@@ -20,6 +21,10 @@ const char* const kLoadUsage =
     "  --drop P       with probability P per stream, close the connection at a random byte\n"
     "                 and resume on a new one (from_batch)\n"
     "  --discard      only receive the bytes (no decoding, no checksum)\n"
+    "  --reuse-connection\n"
+    "                 run each session's streams one after another on one WebSocket\n"
+    "                 (keep_open=1 and a stream message after each end) instead of a new\n"
+    "                 connection per stream\n"
     "  --threads T    event loop threads (default 2)\n"
     "  --json         print the report as one JSON object\n"
     "  --token T      bearer token, if the server wants one\n"
@@ -43,9 +48,13 @@ Result<LoadArgs> parse_load_args(const std::vector<std::string>& args) {
       out.help = true;
       return out;
     }
-    if (name == "--discard" || name == "--json" || name == "--insecure") {
+    if (name == "--discard" || name == "--json" || name == "--insecure" ||
+        name == "--reuse-connection") {
       PM_RETURN_IF_ERROR(cur.no_value());
-      (name == "--discard" ? out.discard : name == "--json" ? out.json : out.insecure) = true;
+      (name == "--discard"            ? out.discard
+       : name == "--json"             ? out.json
+       : name == "--reuse-connection" ? out.reuse_connection
+                                      : out.insecure) = true;
       continue;
     }
     if (!cur.is_option()) {

@@ -20,6 +20,7 @@ struct LoadArgs {
   double ramp = 0;         // seconds over which the clients start
   double drop = 0;         // probability per stream of a forced drop and resume
   bool discard = false;    // receive only, no decoding
+  bool reuse_connection = false;  // stream again on the same WebSocket (keep_open)
   uint32_t threads = 2;    // io_context threads
   bool json = false;
   bool insecure = false;

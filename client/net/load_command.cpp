@@ -81,20 +81,33 @@ class LoadRunner {
   }
 
  private:
-  // Starts the next stream of one client slot, unless the run is over.
+  // Claims the index of one more stream; false once the run is over.
+  bool claim_stream(uint64_t* index) {
+    if (args_.duration > 0) {
+      if (Clock::now() >= deadline_) return false;
+      *index = started_.fetch_add(1);
+      return true;
+    }
+    *index = started_.fetch_add(1);
+    return *index < args_.streams;
+  }
+
+  // Starts a session for one client slot, unless the run is over. With --reuse-connection the
+  // session runs the slot's streams one after another on its WebSocket for as long as it can;
+  // a new session (connection) only follows one that failed or lost its connection.
   void next_stream() {
     uint64_t index = 0;
-    if (args_.duration > 0) {
-      if (Clock::now() >= deadline_) return;
-      index = started_.fetch_add(1);
-    } else {
-      index = started_.fetch_add(1);
-      if (index >= args_.streams) return;
-    }
+    if (!claim_stream(&index)) return;
     net::SessionOptions options;
     options.decode = !args_.discard;
     options.drop_probability = args_.drop;
     options.seed = args_.seed * 0x9E3779B97F4A7C15ull + index;
+    if (args_.reuse_connection) {
+      options.again = [this] {
+        uint64_t ignored = 0;
+        return claim_stream(&ignored);
+      };
+    }
     net::start_stream_session(ioc_, tls_, args_.request, options, nullptr,
                               [this](const net::StreamResult& r, const net::StreamReceiver*) {
                                 {
@@ -102,7 +115,7 @@ class LoadRunner {
                                   totals_.add(r);
                                   last_end_ = Clock::now();
                                 }
-                                next_stream();
+                                if (!r.reusable) next_stream();
                               });
   }
 

@@ -21,6 +21,8 @@
 #include <boost/beast/websocket.hpp>
 #include <boost/beast/websocket/ssl.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include "client/net/chunk_counter.h"
 #include "proto/pm_format.h"
 
@@ -53,7 +55,7 @@ const char* refusal_meaning(int status) {
 }
 
 std::string query_for(const StreamRequest& r, std::optional<uint32_t> from_batch,
-                      uint32_t checksum, uint64_t bytes_so_far) {
+                      uint32_t checksum, uint64_t bytes_so_far, bool keep_open) {
   std::string q;
   const auto add = [&q](const char* name, const std::string& value) {
     if (!q.empty()) q += '&';
@@ -74,6 +76,7 @@ std::string query_for(const StreamRequest& r, std::optional<uint32_t> from_batch
     add("from_batch", std::to_string(*from_batch));
     add("checksum", hex);
   }
+  if (keep_open) add("keep_open", "1");
   return q;
 }
 
@@ -113,6 +116,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   void do_connect() {
     ++result_.connections;
     connection_bytes_ = 0;
+    write_in_flight_ = false;
+    close_wanted_ = false;
+    close_sent_ = false;
     hello_seen_ = false;
     end_seen_ = false;
     text_.clear();
@@ -148,6 +154,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
 
   void on_connect(beast::error_code ec) {
     if (ec) return connection_lost("connect", "cannot connect to " + request_.url.host_header + ": " + ec.message());
+    // Small control messages (the stream message of keep_open) go out at once.
+    beast::error_code ignored;
+    beast::get_lowest_layer(*ws_).socket().set_option(tcp::no_delay(true), ignored);
     if constexpr (kTls) {
       SSL* ssl_handle = ws_->next_layer().native_handle();
       // SNI, and the name the certificate must carry.
@@ -190,7 +199,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
       so_far = stream_bytes();
     }
     const std::string target =
-        request_target(request_.url, query_for(request_, from_batch, checksum, so_far));
+        request_target(request_.url, query_for(request_, from_batch, checksum, so_far, bool(options_.again)));
     response_ = {};
     response_.result(http::status::unknown);  // stays 0 unless a response arrives
     ws_->async_handshake(response_, request_.url.host_header, target,
@@ -287,7 +296,70 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     const ServerEnd& end = std::get<ServerEnd>(*message);
     end_seen_ = true;
     result_.end_reason = end.reason;
+    if (options_.again) return on_end_kept_open();
     return true;  // the close (code 1000) follows
+  }
+
+  // --- more streams on one connection (keep_open, PROTOCOL.md 6.7) ------------------------
+
+  // The server's end finished this stream and left the WebSocket open: report the stream, then
+  // ask for the next one on the same connection or close it. Returns whether to keep reading.
+  bool on_end_kept_open() {
+    result_.reusable = true;
+    finish();  // done_ sees reusable unless the stream turned out bad
+    if (!result_.reusable) return false;
+    if (!options_.again()) {
+      close_gracefully();
+      return true;  // read on until the server's close answers ours
+    }
+    // A fresh stream: new decoder or counter, new result, times from now.
+    t0_ = Clock::now();
+    result_ = StreamResult();
+    if (receiver_) receiver_.emplace(options_.keep_vsplits);
+    counter_ = ChunkCounter();
+    connection_bytes_ = 0;
+    drop_at_ = 0;
+    reconnects_in_row_ = 0;
+    resuming_ = false;
+    hello_seen_ = false;
+    end_seen_ = false;
+    finished_ = false;
+    nlohmann::json msg = {{"type", "stream"}};
+    if (request_.max_faces) msg["max_faces"] = *request_.max_faces;
+    if (request_.max_error) msg["max_error"] = *request_.max_error;
+    if (request_.max_bytes) msg["max_bytes"] = *request_.max_bytes;
+    if (request_.rate > 0) msg["rate"] = request_.rate;
+    // The next read starts once the message is written: the server sends nothing before it
+    // has the message, and a read in flight beside the write left the write waiting for the
+    // next keep-alive ping now and then (Boost 1.74).
+    write_text(msg.dump());
+    return false;
+  }
+
+  // One text message out; the only writes of the client besides the close (Beast answers
+  // pings itself), so at most one is in flight.
+  void write_text(std::string text) {
+    out_text_ = std::move(text);
+    write_in_flight_ = true;
+    ws_->text(true);
+    ws_->async_write(asio::buffer(out_text_),
+                     beast::bind_front_handler(&Session::on_write_text, this->shared_from_this()));
+  }
+
+  void on_write_text(beast::error_code ec, size_t) {
+    write_in_flight_ = false;
+    if (ec) return connection_lost("dropped", "connection lost: " + ec.message());
+    if (close_wanted_) return close_gracefully();
+    do_read();
+  }
+
+  // Closes the WebSocket with 1000 after the write in flight, if any.
+  void close_gracefully() {
+    close_wanted_ = true;
+    if (write_in_flight_ || close_sent_ || !ws_) return;
+    close_sent_ = true;
+    ws_->async_close(websocket::close_code::normal,
+                     [self = this->shared_from_this()](beast::error_code) { self->close_quietly(); });
   }
 
   uint64_t stream_bytes() const { return receiver_ ? receiver_->bytes() : counter_.bytes(); }
@@ -406,10 +478,11 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     if (!result_.complete && result_.end_reason == "complete") {
       result_.status = Status::parse_error("server said the stream was complete before its DONE chunk");
       result_.error_kind = "protocol";
+      result_.reusable = false;
     }
     if (result_.t_end < 0) result_.t_end = since_start();
     fill_counts();
-    close_quietly();
+    if (!result_.reusable) close_quietly();
     done_(result_, receiver_ ? &*receiver_ : nullptr);
   }
 
@@ -466,6 +539,10 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   bool hello_seen_ = false;
   bool end_seen_ = false;
   bool finished_ = false;
+  std::string out_text_;  // the stream message being written
+  bool write_in_flight_ = false;
+  bool close_wanted_ = false;
+  bool close_sent_ = false;
 };
 
 }  // namespace

@@ -45,6 +45,12 @@ struct SessionOptions {
   uint32_t max_reconnects = 5;
   std::chrono::milliseconds handshake_timeout{10000};  // TCP + TLS + WebSocket handshake
   std::chrono::milliseconds idle_timeout{30000};       // no byte (pings go out at half of it)
+  // Set: the WebSocket is opened with keep_open=1 (PROTOCOL.md 6.7) and, after each stream
+  // that the server ended with its end message, `again` is asked whether to stream the model
+  // once more on the same connection (a `stream` message with the request's limits and rate);
+  // `done` is then called once per stream. When it says no, the client closes the WebSocket
+  // with 1000. Unset: one stream, and the server closes after its end.
+  std::function<bool()> again;
 };
 
 // How a stream ended. Times are seconds since start(), or -1 if never reached.
@@ -56,7 +62,10 @@ struct StreamResult {
   std::string end_reason;  // from the server's "end" message ("" if none arrived)
   ServerHello hello;       // the first connection's
   uint64_t bytes = 0;      // binary payload bytes received, all connections
-  uint32_t connections = 0;
+  uint32_t connections = 0;  // opened for this stream (0: it ran on the previous one's)
+  // keep_open: the stream ended with `end` and its WebSocket is still open, so the session goes
+  // on with `again` instead of ending.
+  bool reusable = false;
   uint32_t resumes = 0;       // new connections that continued the stream (from_batch)
   uint32_t forced_drops = 0;  // connections closed on purpose (drop_probability)
   uint32_t batches = 0;       // VSPL chunks received

@@ -1,5 +1,6 @@
 #include "server/net/http_session.h"
 
+#include <boost/asio/dispatch.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
@@ -210,9 +211,12 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       return send_reply(text_reply(http::status::bad_request, query.status().message(),
                                    ErrorKind::kBadRequest), false, false);
     }
+    // A model that is ready comes back at once, on this strand: dispatch goes on without a
+    // trip through the io_context queue (behind every busy stream's write); one that is being
+    // built comes back on the build thread and is posted.
     ctx_->store->acquire(route.id, [self = this->shared_from_this(), q = std::move(*query)](
                                        Result<std::shared_ptr<const Model>> m) mutable {
-      net::post(self->executor_, [self, q = std::move(q), m = std::move(m)]() mutable {
+      net::dispatch(self->executor_, [self, q = std::move(q), m = std::move(m)]() mutable {
         if (!self->stopping_) self->on_stream_model(std::move(q), std::move(m));
       });
     });

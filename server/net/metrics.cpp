@@ -84,6 +84,9 @@ std::string Metrics::render() const {
                 get(batches_sent_total));
   append_metric(out, "pmstream_streams_completed_total", "counter",
                 "Streams that ended with an end message.", get(streams_completed_total));
+  append_metric(out, "pmstream_streams_reused_total", "counter",
+                "Streams started again on an open WebSocket (stream message).",
+                get(streams_reused_total));
   append_metric(out, "pmstream_bytes_in_flight", "gauge",
                 "Bytes handed to WebSocket writes that have not completed.",
                 get(bytes_in_flight));
@@ -98,8 +101,8 @@ std::string Metrics::render() const {
   handshake_seconds.render("pmstream_handshake_seconds",
                            "From TCP accept to the WebSocket upgrade.", out);
   base_latency_seconds.render("pmstream_base_latency_seconds",
-                              "From the WebSocket upgrade to the base mesh written.", out);
-  stream_seconds.render("pmstream_stream_seconds", "From the WebSocket upgrade to the end.",
+                              "From the WebSocket upgrade (or stream message) to the base mesh written.", out);
+  stream_seconds.render("pmstream_stream_seconds", "From the WebSocket upgrade (or stream message) to the end.",
                         out);
   return out;
 }

@@ -54,14 +54,16 @@ struct Metrics {
   std::atomic<uint64_t> bytes_sent_total{0};    // binary payload bytes of every stream
   std::atomic<uint64_t> batches_sent_total{0};  // VSPL chunks sent
   std::atomic<uint64_t> streams_completed_total{0};  // streams that ended with `end`
+  // Streams started again on an open connection (`stream` message, PROTOCOL.md 6.7).
+  std::atomic<uint64_t> streams_reused_total{0};
   // Bytes handed to a write that has not completed yet, over all sessions. Each session has at
   // most one write in flight, so this stays below sessions x largest frame however slow the
   // readers are.
   std::atomic<int64_t> bytes_in_flight{0};
   std::array<std::atomic<uint64_t>, size_t(ErrorKind::kCount)> errors{};
   Histogram handshake_seconds;    // TCP accept -> WebSocket upgrade done
-  Histogram base_latency_seconds;  // upgrade done -> BASE chunk written
-  Histogram stream_seconds;       // upgrade done -> end of the stream
+  Histogram base_latency_seconds;  // upgrade done (or `stream` message) -> BASE chunk written
+  Histogram stream_seconds;       // upgrade done (or `stream` message) -> end of the stream
 
   void count_error(ErrorKind kind) { errors[size_t(kind)].fetch_add(1, std::memory_order_relaxed); }
   uint64_t error_count(ErrorKind kind) const {

@@ -1,7 +1,6 @@
 #include "server/net/rate_limiter.h"
 
 #include <algorithm>
-#include <cmath>
 
 namespace pm {
 
@@ -19,23 +18,25 @@ void TokenBucket::refill(Clock::time_point now) {
   }
   if (now > last_) {
     const double seconds = std::chrono::duration<double>(now - last_).count();
-    tokens_ = std::min(0.0, tokens_ + seconds * double(rate_));
+    tokens_ += seconds * double(rate_);
     last_ = now;
   }
 }
 
 void TokenBucket::set_rate(uint64_t bytes_per_second, Clock::time_point now) {
-  refill(now);
+  refill(now);  // what was earned at the old rate
   rate_ = bytes_per_second;
   if (rate_ == 0) tokens_ = 0;
 }
 
-TokenBucket::Clock::duration TokenBucket::delay(Clock::time_point now) {
+TokenBucket::Clock::duration TokenBucket::delay(uint64_t bytes, Clock::time_point now) {
   if (rate_ == 0) return Clock::duration::zero();
   refill(now);
-  if (tokens_ >= 0) return Clock::duration::zero();
-  const double seconds = -tokens_ / double(rate_);
-  // Round up so that waking up at now + delay finds the debt paid.
+  tokens_ = std::min(tokens_, double(bytes));  // no credit beyond the chunk waited for
+  // A rounding error of a millionth of a byte is not worth another timer.
+  if (tokens_ + 1e-6 >= double(bytes)) return Clock::duration::zero();
+  const double seconds = (double(bytes) - tokens_) / double(rate_);
+  // Round up so that waking up at now + delay finds the chunk paid for.
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds)) +
          Clock::duration(1);
 }
@@ -43,7 +44,7 @@ TokenBucket::Clock::duration TokenBucket::delay(Clock::time_point now) {
 void TokenBucket::consume(uint64_t bytes, Clock::time_point now) {
   if (rate_ == 0) return;
   refill(now);
-  tokens_ -= double(bytes);
+  tokens_ = std::min(tokens_, double(bytes)) - double(bytes);
 }
 
 }  // namespace pm

@@ -101,7 +101,7 @@ void Server::request_stop() {
     stop_requested_ = true;
   }
   ctx_->stopping.store(true);
-  listener_->stop();
+  if (listener_) listener_->stop();  // null when create() failed to listen
   if (signals_) {
     net::post(ioc_, [this] {
       boost::system::error_code ec;

@@ -90,6 +90,9 @@ Result<StreamQuery> parse_stream_query(std::string_view query) {
       q.checksum = *v;
     } else if (name == "token") {
       q.token = std::string(value);
+    } else if (name == "keep_open") {
+      if (value != "0" && value != "1") return bad_parameter(name, value, "is not 0 or 1");
+      q.keep_open = value == "1";
     }
   }
   if (q.from_batch && !q.checksum) {

@@ -23,6 +23,7 @@ struct StreamQuery {
   std::optional<uint32_t> from_batch;  // resume from this batch
   std::optional<uint32_t> checksum;    // finest_checksum the client has (with from_batch)
   std::optional<std::string> token;    // the `token` parameter, percent-decoded
+  bool keep_open = false;              // keep_open=1: more streams on this connection (6.7)
 };
 
 // Parses "max_faces=100&rate=5000". Unknown parameters are ignored; a known one with a value

@@ -27,6 +27,13 @@ double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
+// What a `stream` message asks for (PROTOCOL.md 6.7): the query parameters of 6.1.
+struct NextStream {
+  StreamLimits limits;
+  uint64_t rate = 0;
+  std::optional<uint32_t> from_batch;
+};
+
 template <class NextLayer>
 class WsSession : public Stoppable, public std::enable_shared_from_this<WsSession<NextLayer>> {
  public:
@@ -40,6 +47,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
         cursor_(request.model, request.query.from_batch, request.query.limits),
         from_batch_(request.query.from_batch.value_or(0)),
         client_rate_(request.query.rate),
+        keep_open_(request.query.keep_open),
         slot_(std::move(request.slot)),
         peer_(std::move(request.peer)),
         accepted_(request.accepted),
@@ -50,19 +58,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   ~WsSession() override {
     ctx_->metrics.sessions_active.fetch_sub(1, std::memory_order_relaxed);
     if (registry_id_) ctx_->registry.remove(registry_id_);
-    if (upgraded_) ctx_->metrics.stream_seconds.observe(seconds_since(upgraded_at_));
-    if (log_enabled(LogLevel::kInfo)) {
-      char fields[320];
-      std::snprintf(fields, sizeof fields,
-                    "model=%s peer=%s bytes=%llu batches=%u from_batch=%u next_batch=%u "
-                    "rate=%llu duration_ms=%.1f outcome=%s",
-                    model_->id.c_str(), peer_.c_str(),
-                    static_cast<unsigned long long>(cursor_.bytes_sent()), cursor_.batches_sent(),
-                    from_batch_, cursor_.next_batch(),
-                    static_cast<unsigned long long>(bucket_.rate()),
-                    seconds_since(accepted_) * 1e3, outcome_.empty() ? "dropped" : outcome_.c_str());
-      log_event(LogLevel::kInfo, "session_end", fields);
-    }
+    log_stream_end();
   }
 
   void run() {
@@ -97,6 +93,11 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     upgraded_at_ = Clock::now();
     ctx_->metrics.sessions_total.fetch_add(1, std::memory_order_relaxed);
     ctx_->metrics.handshake_seconds.observe(seconds_since(accepted_));
+    stream_start_ = upgraded_at_;
+    send_hello();
+  }
+
+  void send_hello() {
     const PmHeader& h = model_->header;
     char checksum[12];
     std::snprintf(checksum, sizeof checksum, "%08x", h.finest_checksum);
@@ -126,7 +127,9 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       reading_ = true;
       do_read();
     }
-    if (ending_ && !close_code_) close_code_ = websocket::close_code::normal;
+    if (ending_ && restart_ && !close_code_ && !closing_) return start_next_stream();
+    // keep_open: after `end` the connection waits for a `stream` message or the client's close.
+    if (ending_ && !close_code_ && !keep_open_) close_code_ = websocket::close_code::normal;
     send_next();
   }
 
@@ -148,7 +151,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       case StreamCursor::Next::kFrame: break;
     }
     const Clock::time_point now = Clock::now();
-    const Clock::duration wait = bucket_.delay(now);
+    const Clock::duration wait = bucket_.delay(frame.size, now);
     if (wait > Clock::duration::zero()) {
       timer_pending_ = true;
       timer_.expires_after(wait);
@@ -180,13 +183,14 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     ctx_->metrics.batches_sent_total.fetch_add(cursor_.batches_sent() - batches_before,
                                                std::memory_order_relaxed);
     if (frame_.first_unit <= 1 && frame_.end_unit > 1) {
-      ctx_->metrics.base_latency_seconds.observe(seconds_since(upgraded_at_));
+      ctx_->metrics.base_latency_seconds.observe(seconds_since(stream_start_));
     }
     send_next();
   }
 
   void send_end(const char* reason) {
     ending_ = true;
+    ended_at_ = Clock::now();
     outcome_ = reason;
     if (outcome_ == "complete") {
       ctx_->metrics.streams_completed_total.fetch_add(1, std::memory_order_relaxed);
@@ -301,10 +305,115 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       }
       cursor_.update_limits(limits);
       send_next();
+    } else if (type == "stream") {
+      if (!keep_open_) return "stream needs a connection opened with keep_open=1";
+      NextStream next;
+      if (const char* error = parse_stream_message(msg, &next)) return error;
+      restart_ = next;  // a later stream message replaces one still waiting
+      if (!ending_) {
+        // A stream is under way: it ends first, with "stopped" after the frame in progress.
+        stop_requested_ = true;
+        paused_ = false;
+        timer_.cancel();
+        send_next();
+      } else if (!write_in_flight_ && !closing_ && !close_code_) {
+        start_next_stream();
+      }  // else the end is being written: on_write_text starts the next stream
     } else {
       return "unknown message type";
     }
     return nullptr;
+  }
+
+  // The fields of a `stream` message (PROTOCOL.md 6.7): the reason text of a 1008, or null.
+  const char* parse_stream_message(const json& msg, NextStream* out) const {
+    for (const char* name : {"max_faces", "max_bytes", "rate", "from_batch"}) {
+      const auto it = msg.find(name);
+      if (it == msg.end()) continue;
+      if (!it->is_number_unsigned()) {
+        return "max_faces, max_bytes, rate and from_batch must be whole numbers >= 0";
+      }
+      const uint64_t v = it->get<uint64_t>();
+      const std::string_view n(name);
+      if (n == "max_faces") {
+        out->limits.max_faces = v;
+      } else if (n == "max_bytes") {
+        out->limits.max_bytes = v;
+      } else if (n == "rate") {
+        out->rate = v;
+      } else {
+        if (v > model_->header.batch_count) return "from_batch beyond the model's batches";
+        out->from_batch = uint32_t(v);
+      }
+    }
+    const auto e = msg.find("max_error");
+    if (e != msg.end()) {
+      if (!e->is_number() || !std::isfinite(e->get<double>()) || e->get<double>() < 0) {
+        return "max_error must be a number >= 0";
+      }
+      out->limits.max_error = e->get<double>();
+    }
+    const auto c = msg.find("checksum");
+    std::optional<uint32_t> checksum;
+    if (c != msg.end()) {
+      const std::string* text = c->is_string() ? &c->get_ref<const std::string&>() : nullptr;
+      if (!text || text->size() != 8 ||
+          text->find_first_not_of("0123456789abcdefABCDEF") != std::string::npos) {
+        return "checksum must be 8 hex digits";
+      }
+      checksum = uint32_t(std::stoul(*text, nullptr, 16));
+    }
+    if (out->from_batch) {
+      if (!checksum) return "from_batch needs checksum";
+      if (*checksum != model_->header.finest_checksum) return "checksum does not match the model";
+    }
+    return nullptr;
+  }
+
+  // Starts the stream a `stream` message asked for, once the previous one's end is written:
+  // a fresh cursor, limits, rate cap and pause state, then a new hello.
+  void start_next_stream() {
+    const NextStream next = *restart_;
+    restart_.reset();
+    log_stream_end();
+    ctx_->metrics.streams_reused_total.fetch_add(1, std::memory_order_relaxed);
+    ++stream_index_;
+    stream_start_ = Clock::now();
+    ended_at_.reset();
+    cursor_ = StreamCursor(model_, next.from_batch, next.limits);
+    from_batch_ = next.from_batch.value_or(0);
+    client_rate_ = next.rate;
+    bucket_ = TokenBucket();
+    bucket_.set_rate(effective_rate(client_rate_, ctx_->options.rate_limit), stream_start_);
+    outcome_.clear();
+    ending_ = false;
+    stop_requested_ = false;
+    paused_ = false;
+    send_hello();
+  }
+
+  // One session_end line and one stream_seconds sample per stream: when the next stream on the
+  // connection starts, or when the session goes. Without keep_open (and for a stream cut off
+  // before its end) the stream lasts until the connection is gone, close handshake included;
+  // with keep_open it ends with its end message. duration_ms of the first stream counts from
+  // the TCP accept, of later ones from their stream message.
+  void log_stream_end() {
+    const Clock::time_point end = keep_open_ && ended_at_ ? *ended_at_ : Clock::now();
+    if (upgraded_) {
+      ctx_->metrics.stream_seconds.observe(std::chrono::duration<double>(end - stream_start_).count());
+    }
+    if (!log_enabled(LogLevel::kInfo)) return;
+    const Clock::time_point start = stream_index_ == 1 ? accepted_ : stream_start_;
+    char fields[352];
+    std::snprintf(fields, sizeof fields,
+                  "model=%s peer=%s bytes=%llu batches=%u from_batch=%u next_batch=%u "
+                  "rate=%llu duration_ms=%.1f outcome=%s stream=%u",
+                  model_->id.c_str(), peer_.c_str(),
+                  static_cast<unsigned long long>(cursor_.bytes_sent()), cursor_.batches_sent(),
+                  from_batch_, cursor_.next_batch(), static_cast<unsigned long long>(bucket_.rate()),
+                  std::chrono::duration<double>(end - start).count() * 1e3,
+                  outcome_.empty() ? "dropped" : outcome_.c_str(), stream_index_);
+    log_event(LogLevel::kInfo, "session_end", fields);
   }
 
   void set_outcome(const char* outcome) {
@@ -330,10 +439,15 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   StreamCursor cursor_;
   uint32_t from_batch_ = 0;
   uint64_t client_rate_ = 0;
+  bool keep_open_ = false;  // keep_open=1: `stream` messages may follow each `end`
   StreamSlot slot_;
   std::string peer_;
   Clock::time_point accepted_;
   Clock::time_point upgraded_at_{};
+  Clock::time_point stream_start_{};  // upgrade, or the stream message of a later stream
+  std::optional<Clock::time_point> ended_at_;  // when the end message was started
+  uint32_t stream_index_ = 1;                  // 1-based, on this connection
+  std::optional<NextStream> restart_;          // asked for by a stream message, not started
   uint64_t registry_id_ = 0;
 
   beast::flat_buffer buffer_{kMaxClientMessageBytes + 64};  // control messages only

@@ -1,8 +1,9 @@
 // A WebSocket stream session (proto/PROTOCOL.md section 6): hello, the model's chunks as
 // binary frames straight from the shared model buffer, end, close. One write in flight at a
 // time and the next chunk only after it completed, so a slow reader costs no buffer of ours;
-// control messages (pause, resume, rate, limit, stop) are read meanwhile. All handlers run on
-// the connection's strand.
+// control messages (pause, resume, rate, limit, stop) are read meanwhile. With keep_open=1 the
+// connection stays open after end and a `stream` message starts the model again (PROTOCOL.md
+// 6.7). All handlers run on the connection's strand.
 #pragma once
 
 #include <boost/beast/core/tcp_stream.hpp>

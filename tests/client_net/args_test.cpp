@@ -83,6 +83,11 @@ TEST(LoadArgsTest, ParsesEveryOption) {
   EXPECT_EQ(a->threads, 3u);
   EXPECT_TRUE(a->json);
   EXPECT_EQ(a->seed, 7u);
+  EXPECT_FALSE(a->reuse_connection);
+  Result<LoadArgs> b = parse_load_args({kUrl, "--clients", "2", "--reuse-connection"});
+  ASSERT_TRUE(b) << b.status().message();
+  EXPECT_TRUE(b->reuse_connection);
+  EXPECT_FALSE(parse_load_args({kUrl, "--clients", "2", "--reuse-connection=1"}));
 }
 
 TEST(LoadArgsTest, StreamsDefaultToOnePerClient) {

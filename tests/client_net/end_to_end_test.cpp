@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include <boost/asio/io_context.hpp>
@@ -366,6 +367,83 @@ TEST_F(EndToEndTest, LoadWith200SessionsAndDropsAllOk) {
   EXPECT_EQ(j["latency_ms"]["full"]["count"], 200);
   EXPECT_GT(j["cpu_seconds"].get<double>(), 0);
   EXPECT_GE(j["latency_ms"]["full"]["p99"].get<double>(), j["latency_ms"]["full"]["p50"].get<double>());
+}
+
+TEST_F(EndToEndTest, ReusedConnectionStreamsTheExactMeshEachTime) {
+  ASSERT_NE(server_, nullptr);
+  Result<StreamUrl> u = parse_stream_url(url("bunny"));
+  ASSERT_TRUE(u);
+  StreamRequest request;
+  request.url = *u;
+  const uint64_t reused_before = server_->metrics().streams_reused_total.load();
+  for (const bool decode : {true, false}) {
+    SessionOptions options;
+    options.decode = decode;
+    int more = 2;
+    options.again = [&more] { return more-- > 0; };
+    std::vector<StreamResult> results;
+    std::vector<uint32_t> checksums;
+    boost::asio::io_context ioc;
+    start_stream_session(ioc, nullptr, request, options, nullptr,
+                         [&](const StreamResult& r, const StreamReceiver* rx) {
+                           results.push_back(r);
+                           if (rx != nullptr && rx->has_base()) {
+                             checksums.push_back(mesh_checksum(rx->lod().to_mesh()));
+                           }
+                         });
+    ioc.run();  // returns once the client closed the WebSocket after the third stream
+    ASSERT_EQ(results.size(), 3u) << "decode " << decode;
+    for (size_t i = 0; i < results.size(); ++i) {
+      const StreamResult& r = results[i];
+      ASSERT_TRUE(r.status) << i << ": " << r.status.message();
+      EXPECT_TRUE(r.complete) << i;
+      EXPECT_TRUE(r.reusable) << i;
+      EXPECT_EQ(r.end_reason, "complete") << i;
+      EXPECT_EQ(r.bytes, bunny_->bytes.size()) << i;
+      EXPECT_EQ(r.hello.finest_checksum, bunny_->checksum) << i;
+      EXPECT_EQ(r.connections, i == 0 ? 1u : 0u) << i;
+      EXPECT_LE(0, r.t_hello) << i;
+      EXPECT_LE(r.t_hello, r.t_base) << i;
+      EXPECT_LE(r.t_base, r.t_end) << i;
+      if (decode) {
+        EXPECT_EQ(r.vsplits, bunny_->pm.vsplits.size()) << i;
+      } else {
+        EXPECT_EQ(r.batches, r.hello.batches) << i;
+      }
+    }
+    if (decode) {
+      EXPECT_EQ(checksums, std::vector<uint32_t>(3, bunny_->checksum));
+    }
+  }
+  EXPECT_EQ(server_->metrics().streams_reused_total.load() - reused_before, 4u);
+  // The client closed each connection: the server holds none of them.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (server_->metrics().sessions_active.load() != 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(server_->metrics().sessions_active.load(), 0);
+}
+
+TEST_F(EndToEndTest, LoadReusesConnectionsAndResumesOnNewOnes) {
+  test::RunResult r = client({"load", url("sphere"), "--clients", "3", "--streams", "12",
+                              "--reuse-connection", "--discard", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 12);
+  EXPECT_EQ(j["sessions_complete"], 12);
+  EXPECT_EQ(j["connections"], 3);
+  EXPECT_EQ(j["bytes"], 12 * sphere_->bytes.size());
+  // Every stream drops its connection: it goes on on a new one, which later streams reuse.
+  r = client({"load", url("sphere"), "--clients", "3", "--streams", "12", "--reuse-connection",
+              "--drop", "1", "--json", "--seed", "5"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 12);
+  EXPECT_EQ(j["sessions_complete"], 12);
+  // (A drop before the first batch starts the stream over, and picks a drop point again.)
+  const uint64_t drops = j["forced_drops"];
+  EXPECT_GE(drops, 12u);
+  EXPECT_EQ(j["connections"], 3 + drops);
 }
 
 TEST_F(EndToEndTest, LoadReportsFailuresByKind) {

@@ -12,15 +12,8 @@ using test::json;
 using test::ServerModels;
 namespace bhttp = boost::beast::http;
 
-class HttpTest : public ::testing::Test {
+class HttpTest : public test::SuiteServerTest {
  protected:
-  static void SetUpTestSuite() {
-    server_ = test::start_server(test::test_options(ServerModels::get().dir())).release();
-  }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
   static bhttp::response<bhttp::string_body> get(
       const std::string& target,
       const std::vector<std::pair<bhttp::field, std::string>>& headers = {},
@@ -31,9 +24,7 @@ class HttpTest : public ::testing::Test {
     const std::vector<uint8_t>& b = ServerModels::get()[id].bytes;
     return std::string(b.begin(), b.end());
   }
-  static Server* server_;
 };
-Server* HttpTest::server_ = nullptr;
 
 TEST_F(HttpTest, HealthAndMetrics) {
   auto r = get("/healthz");
@@ -185,6 +176,18 @@ TEST(HttpBuildTest, MeshFilesAreBuiltOnFirstUse) {
   list = json::parse(test::http_request(server->port(), "/v1/models").body());
   EXPECT_EQ(list["models"][0]["state"], "ready");
   EXPECT_EQ(list["models"][0]["full_faces"], 3674);
+}
+
+// A port already in use fails Server::create with a message naming it; the half-built server
+// is then destroyed without ever having listened, which must not crash.
+TEST_F(HttpTest, PortInUseIsAStartupErrorNotACrash) {
+  ServerOptions o = test::test_options(ServerModels::get().dir());
+  o.port = server_->port();
+  Result<std::unique_ptr<Server>> second = Server::create(o);
+  ASSERT_FALSE(second);
+  EXPECT_NE(second.status().message().find(std::to_string(o.port)), std::string::npos)
+      << second.status().message();
+  EXPECT_EQ(get("/healthz").result_int(), 200) << "the first server keeps serving";
 }
 
 }  // namespace

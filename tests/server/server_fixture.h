@@ -97,4 +97,20 @@ inline void expect_whole_model(const StreamResult& r, const TestModel& m, const 
   EXPECT_EQ(r.close_code, 1000) << id;
 }
 
+// A test suite with one in-process server over ServerModels, started once for the suite. A
+// suite that wants other options hides SetUpTestSuite() and calls start(its options).
+class SuiteServerTest : public ::testing::Test {
+ protected:
+  static void start(const ServerOptions& options) { server_ = start_server(options).release(); }
+  static void SetUpTestSuite() { start(test_options(ServerModels::get().dir())); }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+  }
+  static uint16_t port() { return server_->port(); }
+  static const TestModel& model(const std::string& id) { return ServerModels::get()[id]; }
+
+  static inline Server* server_ = nullptr;
+};
+
 }  // namespace pm::test

@@ -21,6 +21,17 @@ TEST(StreamQueryTest, ParsesEveryParameter) {
   EXPECT_EQ(q->token, "a b");
 }
 
+TEST(StreamQueryTest, KeepOpenIsZeroOrOne) {
+  EXPECT_FALSE(parse_stream_query("")->keep_open);
+  EXPECT_FALSE(parse_stream_query("keep_open=0")->keep_open);
+  EXPECT_TRUE(parse_stream_query("max_faces=5&keep_open=1")->keep_open);
+  for (const char* bad : {"keep_open=", "keep_open=2", "keep_open=true", "keep_open"}) {
+    Result<StreamQuery> q = parse_stream_query(bad);
+    ASSERT_FALSE(q) << bad;
+    EXPECT_NE(q.status().message().find("keep_open"), std::string::npos) << q.status().message();
+  }
+}
+
 TEST(StreamQueryTest, EmptyMeansNoLimits) {
   Result<StreamQuery> q = parse_stream_query("");
   ASSERT_TRUE(q);

@@ -26,19 +26,13 @@ TEST(FrameBudgetTest, GrowsWithTheStreamAndStaysUnderTheCaps) {
   EXPECT_EQ(frame_budget(256000, 20000, 1u << 30), 2000u);  // a tenth of a second at the cap
 }
 
-class WsFramesTest : public ::testing::Test {
+class WsFramesTest : public test::SuiteServerTest {
  protected:
   static void SetUpTestSuite() {
     ServerOptions o = test::test_options(ServerModels::get().dir());
     o.max_frame_bytes = ServerOptions().max_frame_bytes;  // the default grouping
-    server_ = test::start_server(o).release();
+    start(o);
   }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
-  static uint16_t port() { return server_->port(); }
-  static const test::TestModel& model(const std::string& id) { return ServerModels::get()[id]; }
 
   // Every frame ends where a chunk ends (the signature rides with HEAD); a frame is no larger
   // than its first chunk or `cap(bytes before it)`, whichever is larger (DONE rides with the
@@ -63,9 +57,7 @@ class WsFramesTest : public ::testing::Test {
     }
   }
 
-  static Server* server_;
 };
-Server* WsFramesTest::server_ = nullptr;
 
 TEST_F(WsFramesTest, FewerFramesSameBytes) {
   for (const char* id : {"cube", "sphere", "bunny"}) {

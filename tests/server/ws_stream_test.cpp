@@ -15,18 +15,8 @@ using test::ServerModels;
 using test::StreamResult;
 using test::WsClient;
 
-class WsStreamTest : public ::testing::Test {
+class WsStreamTest : public test::SuiteServerTest {
  protected:
-  static void SetUpTestSuite() {
-    ServerModels::get();
-    server_ = test::start_server(test::test_options(ServerModels::get().dir())).release();
-  }
-  static void TearDownTestSuite() {
-    delete server_;
-    server_ = nullptr;
-  }
-  static uint16_t port() { return server_->port(); }
-  static const test::TestModel& model(const std::string& id) { return ServerModels::get()[id]; }
 
   // After any hostile client: the server still streams a whole model.
   static void expect_still_serving() {
@@ -36,9 +26,7 @@ class WsStreamTest : public ::testing::Test {
     EXPECT_EQ(r.close_code, 1000);
   }
 
-  static Server* server_;
 };
-Server* WsStreamTest::server_ = nullptr;
 
 TEST_F(WsStreamTest, FullStreamIsTheFileAndDecodes) {
   for (const char* id : {"cube", "sphere", "bunny"}) {
@@ -251,17 +239,39 @@ TEST_F(WsStreamTest, ControlMessages) {
 
 TEST_F(WsStreamTest, RateCapPacesTheStream) {
   const test::TestModel& m = model("cube");
-  // (size - last frame) / rate is the time the bucket needs; aim for about a second.
-  const uint64_t last_frame = m.bytes.size() - m.batch_offset(m.header.batch_count - 1);
-  const uint64_t paced = m.bytes.size() - last_frame;
-  const uint64_t rate = paced;  // bytes per second
+  // Every frame is paid for before it starts, so the whole stream takes size / rate.
+  const uint64_t rate = m.bytes.size();  // bytes per second: about a second
   const auto t0 = std::chrono::steady_clock::now();
   const StreamResult r = test::stream(port(), "/v1/stream/cube?rate=" + std::to_string(rate));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(r.status, 101);
   EXPECT_EQ(r.hello["rate"], rate);
   EXPECT_EQ(r.bytes, m.bytes);
-  EXPECT_NEAR(seconds, double(paced) / double(rate), 0.25) << "rate " << rate;
+  EXPECT_NEAR(seconds, double(m.bytes.size()) / double(rate), 0.25) << "rate " << rate;
+}
+
+// The base mesh is paid for like any other frame: a capped stream cannot deliver it faster
+// than the cap, however short the stream.
+TEST_F(WsStreamTest, RateCapHoldsForTheBaseMesh) {
+  const test::TestModel& m = model("cube");
+  const uint64_t through_base = m.batch_offset(0);  // header and base chunks
+  const uint64_t rate = through_base * 4;           // a quarter of a second for them
+  WsClient c(port());
+  ASSERT_EQ(c.handshake("/v1/stream/cube?rate=" + std::to_string(rate)), 101);
+  StreamResult r;
+  std::string msg;
+  bool binary = false;
+  ASSERT_TRUE(c.read(msg, &binary, r));  // hello
+  ASSERT_FALSE(binary);
+  const auto t0 = std::chrono::steady_clock::now();
+  uint64_t received = 0;
+  while (received < through_base) {
+    ASSERT_TRUE(c.read(msg, &binary, r));
+    ASSERT_TRUE(binary) << msg;
+    received += msg.size();
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(seconds, 0.9 * double(through_base) / double(rate));
 }
 
 TEST_F(WsStreamTest, TwoHundredConcurrentSessionsAllComplete) {
