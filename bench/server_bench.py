@@ -5,14 +5,19 @@ For each K in --clients (default 1,100,1000) it runs, in the same run on the sam
   nginx  + wrk                     : the .pm file as a static file over HTTP (the peer)
   pmstream-server + wrk            : the same file from GET /v1/models/{id}.pm
   pmstream-server + pmstream-client load --discard : WebSocket streams (the product path)
+  pmstream-server + pmstream-client load --discard --reuse-connection : the same streams one
+                                   after another on one WebSocket per session (keep_open,
+                                   PROTOCOL.md 6.7), as wrk reuses keep-alive connections
   pmstream-server + pmstream-client load           : streams decoded and verified
 and prints one table: throughput, requests or streams per second, latency percentiles, server
 CPU seconds and peak resident memory. Then it measures the server's resident memory per idle
 session (sessions held open at a 1 byte/s cap) and the upgrade-to-base-mesh latency at 100
-sessions from the server's own metrics.
+sessions: client side (connect included) from the load client, server side (upgrade or stream
+message -> base mesh written) from the server's pmstream_base_latency_seconds histogram, whose
+buckets are read before and after each WebSocket run.
 
   bench/server_bench.py --build build --pm out/bunny.pm [--clients 1,100,1000] [--seconds 10]
-                        [--skip-decode]
+                        [--skip-decode] [--skip-reuse]
 
 Only the Python standard library; nginx and wrk come from Debian (scripts/setup.sh --bench).
 The load generators share the two cores with the server, as in any single-machine run: the
@@ -141,13 +146,53 @@ def wrk(url, clients, seconds, server_pid, lua_path):
     }
 
 
-def load(client, url, clients, seconds, server_pid, discard, extra=()):
+def server_histogram(port, name):
+    """Cumulative bucket counts {le: count} of one histogram on the server's /metrics ({} if
+    the server does not answer: the run itself then reports the error)."""
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5) as r:
+            text = r.read().decode()
+    except OSError:
+        return {}
+    out = {}
+    for m in re.finditer(name + r'_bucket\{le="([^"]+)"\} (\d+)', text):
+        out[float("inf") if m.group(1) == "+Inf" else float(m.group(1))] = int(m.group(2))
+    return out
+
+
+def histogram_quantile(before, after, q):
+    """q-quantile in ms of the observations between two snapshots, interpolated within the
+    bucket as Prometheus' histogram_quantile does; None without observations."""
+    bounds = sorted(after)
+    counts = [after[b] - before.get(b, 0) for b in bounds]
+    total = counts[-1] if counts else 0
+    if total == 0:
+        return None
+    rank = q * total
+    prev_bound, prev_count = 0.0, 0
+    for b, c in zip(bounds, counts):
+        if c >= rank:
+            if b == float("inf"):
+                return prev_bound * 1e3
+            return (prev_bound + (b - prev_bound) * (rank - prev_count) / max(1, c - prev_count)) * 1e3
+        prev_bound, prev_count = b, c
+    return None
+
+
+def load(client, url, clients, seconds, server_pid, discard, extra=(), metrics_port=None):
     cmd = [client, "load", url, "--clients", str(clients), "--duration", str(seconds),
            "--json"] + (["--discard"] if discard else []) + list(extra)
+    hist0 = server_histogram(metrics_port, "pmstream_base_latency_seconds") if metrics_port else {}
     out, cpu, rss, gen_cpu = run_measured(cmd, server_pid, seconds)
+    hist1 = server_histogram(metrics_port, "pmstream_base_latency_seconds") if metrics_port else {}
     j = json.loads(out[out.index("{"):])
     full = j["latency_ms"].get("full", {})
+    srv_base = histogram_quantile(hist0, hist1, 0.99) if hist1 else None
+    n = hist1.get(float("inf"), 0) - hist0.get(float("inf"), 0) if hist1 else 0
+    within_20 = (hist1.get(0.02, 0) - hist0.get(0.02, 0)) / n if n else None
     return {
+        "server_base_p99": srv_base, "server_base_within_20ms": within_20,
+        "connections": j.get("connections", 0),
         "throughput": j["throughput_bytes_per_s"], "per_s": j["sessions_ok"] / j["seconds"],
         "ok": j["sessions_ok"], "failed": j["sessions_failed"], "p50": full.get("p50", 0),
         "p99": full.get("p99", 0), "max": full.get("max", 0), "server_cpu": cpu,
@@ -192,6 +237,8 @@ def main():
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--skip-decode", action="store_true",
                     help="leave out the decode+verify rows (client-CPU bound on large models)")
+    ap.add_argument("--skip-reuse", action="store_true",
+                    help="leave out the reused-connection rows")
     args = ap.parse_args()
 
     server_exe = os.path.join(args.build, "server", "pmstream-server")
@@ -257,12 +304,19 @@ def main():
                  lambda: wrk(f"http://127.0.0.1:{sport}/v1/models/{model_id}.pm", k, args.seconds,
                              server.pid, lua)),
                 ("pmstream WS stream, discard", server.pid,
-                 lambda: load(client_exe, ws, k, args.seconds, server.pid, True)),
+                 lambda: load(client_exe, ws, k, args.seconds, server.pid, True,
+                              metrics_port=sport)),
+                ("pmstream WS reused conn, discard", server.pid,
+                 lambda: load(client_exe, ws, k, args.seconds, server.pid, True,
+                              ["--reuse-connection"], metrics_port=sport)),
                 ("pmstream WS stream, decode+verify", server.pid,
-                 lambda: load(client_exe, ws, k, args.seconds, server.pid, False)),
+                 lambda: load(client_exe, ws, k, args.seconds, server.pid, False,
+                              metrics_port=sport)),
             ]
             if args.skip_decode:
-                runs = runs[:-1]
+                runs = [r for r in runs if "decode" not in r[0]]
+            if args.skip_reuse:
+                runs = [r for r in runs if "reused" not in r[0]]
             for name, _, fn in runs:
                 try:
                     r = fn()
@@ -316,8 +370,14 @@ def main():
               f"{extra['idle_kib_per_session']:.1f} KiB per idle session")
     for r in rows:
         if r.get("base_p99") and r["clients"] == 100:
-            print(f"time to base mesh at 100 sessions (client side, connect included), p99: "
-                  f"{r['base_p99']:.2f} ms ({r['name']})")
+            connect = "stream message to base" if "reused" in r["name"] else "connect included"
+            srv = r.get("server_base_p99")
+            within = r.get("server_base_within_20ms")
+            print(f"time to base mesh at 100 sessions, p99: client side ({connect}) "
+                  f"{r['base_p99']:.2f} ms, server side (upgrade or stream message -> base "
+                  f"written) {srv if srv is None else round(srv, 2)} ms"
+                  + (f", {within * 100:.1f} % within 20 ms" if within is not None else "")
+                  + f" ({r['name']}, {r['connections']} connections for {r['ok']} streams)")
     for l in extra.get("metrics_tail", []):
         print("  " + l)
 
