@@ -17,9 +17,10 @@ bool StreamCursor::fits(uint64_t size) const {
   return !limits_.max_bytes || bytes_sent_ + size <= *limits_.max_bytes;
 }
 
-uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent) {
+uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent,
+                      uint64_t opening_bytes) {
   if (max_frame_bytes == 0) return 0;
-  uint64_t budget = std::min(max_frame_bytes, bytes_sent);
+  uint64_t budget = std::min(max_frame_bytes, std::max(bytes_sent, opening_bytes));
   if (rate > 0) budget = std::min(budget, rate / 10);
   return budget;
 }
@@ -33,16 +34,16 @@ StreamCursor::Next StreamCursor::next(StreamFrame* frame, uint64_t budget) const
   f.end_unit = next_unit_ + 1;
   const uint32_t done = m.done_unit();
   // Take whole units while they fit the budget (and max_bytes); a batch that meets a stop limit
-  // is the last unit. Signature + HEAD always go alone: a client learns the header first.
+  // is the last unit. Signature + HEAD take at most BASE along, so that the base mesh is on the
+  // wire after one write while the first batches still come in small frames.
   const auto size_to = [&](uint32_t end) { return m.unit_begin[end] - m.unit_begin[f.first_unit]; };
   const auto is_batch = [&](uint32_t unit) { return unit >= 2 && unit < done; };
-  if (f.first_unit >= 1) {
-    while (f.end_unit < m.units() && size_to(f.end_unit + 1) <= budget &&
-           fits(size_to(f.end_unit + 1))) {
-      const uint32_t last = f.end_unit - 1;
-      if (is_batch(last) && batch_meets_limits(last - 2)) break;
-      ++f.end_unit;
-    }
+  const uint32_t end_limit = f.first_unit == 0 ? 2 : m.units();
+  while (f.end_unit < end_limit && size_to(f.end_unit + 1) <= budget &&
+         fits(size_to(f.end_unit + 1))) {
+    const uint32_t last = f.end_unit - 1;
+    if (is_batch(last) && batch_meets_limits(last - 2)) break;
+    ++f.end_unit;
   }
   // The last batch carries DONE along when both fit, whatever the budget.
   if (f.end_unit == done && is_batch(done - 1) && fits(size_to(done + 1))) f.end_unit = done + 1;

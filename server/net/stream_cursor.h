@@ -2,10 +2,11 @@
 // units (model.h), with the stop limits. Pure logic, no socket: ws_session.cpp asks it for a
 // frame, writes it, and reports it sent.
 //
-// Frames: signature + HEAD, then BASE, then one VSPL per frame, DONE in the same frame as the
+// Frames (one unit each): signature + HEAD, then BASE, then one VSPL per frame, DONE in the same frame as the
 // last batch (in a frame of its own on a resume from the last batch, or when max_bytes leaves
 // room for the batch only). With a frame budget, a frame also takes the whole units after its
-// first one while the frame stays within the budget: fewer, larger writes for fast links.
+// first one while the frame stays within the budget (signature + HEAD: BASE at most): fewer,
+// larger writes for fast links.
 #pragma once
 
 #include <cstdint>
@@ -28,7 +29,10 @@ struct StreamFrame {
 // otherwise at most max_frame_bytes and at most what the stream has sent so far, so that the
 // first frames stay small and a client that decodes whole frames never lags far behind the bytes
 // it holds; under a rate cap also at most a tenth of a second's worth, so pacing stays even.
-uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent);
+// `opening_bytes` (signature, HEAD and BASE) counts as sent already: the first frame carries
+// them together, so the base mesh is on the wire after one write, not two.
+uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent,
+                      uint64_t opening_bytes);
 
 class StreamCursor {
  public:

@@ -144,7 +144,8 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     if (stop_requested_) return send_end("stopped");
     StreamFrame frame;
     const uint64_t budget =
-        frame_budget(ctx_->options.max_frame_bytes, bucket_.rate(), cursor_.bytes_sent());
+        frame_budget(ctx_->options.max_frame_bytes, bucket_.rate(), cursor_.bytes_sent(),
+                     model_->unit_begin[model_->batch_unit(0)]);
     switch (cursor_.next(&frame, budget)) {
       case StreamCursor::Next::kComplete: return send_end("complete");
       case StreamCursor::Next::kLimit: return send_end("limit");

@@ -19,11 +19,13 @@ using test::ServerModels;
 using test::StreamResult;
 
 TEST(FrameBudgetTest, GrowsWithTheStreamAndStaysUnderTheCaps) {
-  EXPECT_EQ(frame_budget(0, 0, 1u << 20), 0u);           // coalescing off
-  EXPECT_EQ(frame_budget(256000, 0, 0), 0u);             // the first frame: one unit
-  EXPECT_EQ(frame_budget(256000, 0, 5000), 5000u);       // at most what went before it
-  EXPECT_EQ(frame_budget(256000, 0, 1u << 30), 256000u); // at most the maximum
-  EXPECT_EQ(frame_budget(256000, 20000, 1u << 30), 2000u);  // a tenth of a second at the cap
+  EXPECT_EQ(frame_budget(0, 0, 1u << 20, 300), 0u);           // coalescing off
+  EXPECT_EQ(frame_budget(256000, 0, 0, 300), 300u);           // the first frame: HEAD + BASE
+  EXPECT_EQ(frame_budget(256000, 0, 0, 0), 0u);               // (nothing before: one unit)
+  EXPECT_EQ(frame_budget(256000, 0, 5000, 300), 5000u);       // at most what went before it
+  EXPECT_EQ(frame_budget(256000, 0, 1u << 30, 300), 256000u); // at most the maximum
+  EXPECT_EQ(frame_budget(256000, 0, 0, 1u << 20), 256000u);   // a huge base: in a frame of its own
+  EXPECT_EQ(frame_budget(256000, 20000, 1u << 30, 300), 2000u);  // a tenth of a second at the cap
 }
 
 class WsFramesTest : public test::SuiteServerTest {
@@ -72,8 +74,12 @@ TEST_F(WsFramesTest, FewerFramesSameBytes) {
     if (std::string(id) == "cube") {
       EXPECT_LT(r.binary_frames, (2 + m.header.batch_count) / 2) << id;
     }
+    // The first frame is signature + HEAD + BASE: the base mesh after one write.
+    ASSERT_FALSE(r.frame_sizes.empty()) << id;
+    EXPECT_EQ(r.frame_sizes[0], m.batch_offset(0)) << id;
     const uint64_t max_frame = ServerOptions().max_frame_bytes;
-    expect_whole_chunks(m, r, [&](uint64_t before) { return std::min(before, max_frame); });
+    const uint64_t opening = m.batch_offset(0);
+    expect_whole_chunks(m, r, [&](uint64_t before) { return std::min(std::max(before, opening), max_frame); });
   }
 }
 
@@ -117,7 +123,8 @@ TEST_F(WsFramesTest, ResumeAndRateCapKeepTheirShape) {
   const StreamResult capped = test::stream(port(), "/v1/stream/sphere?rate=" + std::to_string(rate));
   ASSERT_EQ(capped.status, 101);
   EXPECT_EQ(capped.bytes, m.bytes);
-  expect_whole_chunks(m, capped, [&](uint64_t before) { return std::min(before, rate / 10); });
+  const uint64_t opening = m.batch_offset(0);
+  expect_whole_chunks(m, capped, [&](uint64_t before) { return std::min(std::max(before, opening), rate / 10); });
 }
 
 }  // namespace
