@@ -290,20 +290,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       timer_.cancel();  // a wait computed at the old rate
     } else if (type == "limit") {
       StreamLimits limits;
-      for (const char* name : {"max_faces", "max_bytes"}) {
-        const auto it = msg.find(name);
-        if (it == msg.end()) continue;
-        if (!it->is_number_unsigned()) return "max_faces and max_bytes must be whole numbers >= 0";
-        (std::string_view(name) == "max_faces" ? limits.max_faces : limits.max_bytes) =
-            it->get<uint64_t>();
-      }
-      const auto e = msg.find("max_error");
-      if (e != msg.end()) {
-        if (!e->is_number() || !std::isfinite(e->get<double>()) || e->get<double>() < 0) {
-          return "max_error must be a number >= 0";
-        }
-        limits.max_error = e->get<double>();
-      }
+      if (const char* error = parse_limits(msg, &limits)) return error;
       cursor_.update_limits(limits);
       send_next();
     } else if (type == "stream") {
@@ -326,33 +313,40 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     return nullptr;
   }
 
-  // The fields of a `stream` message (PROTOCOL.md 6.7): the reason text of a 1008, or null.
-  const char* parse_stream_message(const json& msg, NextStream* out) const {
-    for (const char* name : {"max_faces", "max_bytes", "rate", "from_batch"}) {
+  // The stop limits of a `limit` or `stream` message (any subset): the reason text of a 1008,
+  // or null.
+  static const char* parse_limits(const json& msg, StreamLimits* limits) {
+    for (const char* name : {"max_faces", "max_bytes"}) {
       const auto it = msg.find(name);
       if (it == msg.end()) continue;
-      if (!it->is_number_unsigned()) {
-        return "max_faces, max_bytes, rate and from_batch must be whole numbers >= 0";
-      }
-      const uint64_t v = it->get<uint64_t>();
-      const std::string_view n(name);
-      if (n == "max_faces") {
-        out->limits.max_faces = v;
-      } else if (n == "max_bytes") {
-        out->limits.max_bytes = v;
-      } else if (n == "rate") {
-        out->rate = v;
-      } else {
-        if (v > model_->header.batch_count) return "from_batch beyond the model's batches";
-        out->from_batch = uint32_t(v);
-      }
+      if (!it->is_number_unsigned()) return "max_faces and max_bytes must be whole numbers >= 0";
+      (std::string_view(name) == "max_faces" ? limits->max_faces : limits->max_bytes) =
+          it->get<uint64_t>();
     }
     const auto e = msg.find("max_error");
     if (e != msg.end()) {
       if (!e->is_number() || !std::isfinite(e->get<double>()) || e->get<double>() < 0) {
         return "max_error must be a number >= 0";
       }
-      out->limits.max_error = e->get<double>();
+      limits->max_error = e->get<double>();
+    }
+    return nullptr;
+  }
+
+  // The fields of a `stream` message (PROTOCOL.md 6.7): the reason text of a 1008, or null.
+  const char* parse_stream_message(const json& msg, NextStream* out) const {
+    if (const char* error = parse_limits(msg, &out->limits)) return error;
+    for (const char* name : {"rate", "from_batch"}) {
+      const auto it = msg.find(name);
+      if (it == msg.end()) continue;
+      if (!it->is_number_unsigned()) return "rate and from_batch must be whole numbers >= 0";
+      const uint64_t v = it->get<uint64_t>();
+      if (std::string_view(name) == "rate") {
+        out->rate = v;
+      } else {
+        if (v > model_->header.batch_count) return "from_batch beyond the model's batches";
+        out->from_batch = uint32_t(v);
+      }
     }
     const auto c = msg.find("checksum");
     std::optional<uint32_t> checksum;
