@@ -225,18 +225,18 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
   void on_stream_model(StreamQuery query, Result<std::shared_ptr<const Model>> m) {
     if (!m) return send_reply(model_error(m.status()), false, false);
     const std::shared_ptr<const Model>& model = *m;
-    if (query.from_batch) {
-      if (*query.checksum != model->header.finest_checksum) {
+    switch (check_resume(query, model->header.finest_checksum, model->header.batch_count)) {
+      case ResumeRefusal::kNone:
+        break;
+      case ResumeRefusal::kChecksumMismatch:
         return send_reply(text_reply(http::status::conflict,
                                      "checksum does not match the model (it changed): start over",
                                      ErrorKind::kResumeConflict), false, false);
-      }
-      if (*query.from_batch > model->header.batch_count) {
+      case ResumeRefusal::kBeyondLastBatch:
         return send_reply(text_reply(http::status::range_not_satisfiable,
                                      "from_batch beyond the model's " +
                                          std::to_string(model->header.batch_count) + " batches",
                                      ErrorKind::kRangeNotSatisfiable), false, false);
-      }
     }
     SessionRegistry::Refusal refusal = SessionRegistry::Refusal::kNone;
     StreamSlot slot = ctx_->registry.reserve_stream(address_, ctx_->options.max_sessions,

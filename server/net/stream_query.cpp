@@ -101,4 +101,11 @@ Result<StreamQuery> parse_stream_query(std::string_view query) {
   return q;
 }
 
+ResumeRefusal check_resume(const StreamQuery& q, uint32_t finest_checksum, uint32_t batch_count) {
+  if (!q.from_batch) return ResumeRefusal::kNone;
+  if (!q.checksum || *q.checksum != finest_checksum) return ResumeRefusal::kChecksumMismatch;
+  if (*q.from_batch > batch_count) return ResumeRefusal::kBeyondLastBatch;
+  return ResumeRefusal::kNone;
+}
+
 }  // namespace pm

@@ -32,6 +32,12 @@ struct StreamQuery {
 // e.g. "bad query parameter max_faces: 'ten' is not a decimal number".
 Result<StreamQuery> parse_stream_query(std::string_view query);
 
+// Whether a model with this finest checksum and batch count can serve the resume that `q` asks
+// for (from_batch with checksum); a query that is no resume always can. The checksum is
+// checked first: a model that changed cannot be resumed at any batch.
+enum class ResumeRefusal { kNone, kChecksumMismatch, kBeyondLastBatch };
+ResumeRefusal check_resume(const StreamQuery& q, uint32_t finest_checksum, uint32_t batch_count);
+
 // Parses a whole decimal number (digits only, at most 20, no sign) that fits in uint64_t.
 std::optional<uint64_t> parse_decimal_u64(std::string_view s);
 

@@ -27,13 +27,6 @@ double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-// What a `stream` message asks for (PROTOCOL.md 6.7): the query parameters of 6.1.
-struct NextStream {
-  StreamLimits limits;
-  uint64_t rate = 0;
-  std::optional<uint32_t> from_batch;
-};
-
 template <class NextLayer>
 class WsSession : public Stoppable, public std::enable_shared_from_this<WsSession<NextLayer>> {
  public:
@@ -295,7 +288,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       send_next();
     } else if (type == "stream") {
       if (!keep_open_) return "stream needs a connection opened with keep_open=1";
-      NextStream next;
+      StreamQuery next;
       if (const char* error = parse_stream_message(msg, &next)) return error;
       restart_ = next;  // a later stream message replaces one still waiting
       if (!ending_) {
@@ -334,7 +327,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   // The fields of a `stream` message (PROTOCOL.md 6.7): the reason text of a 1008, or null.
-  const char* parse_stream_message(const json& msg, NextStream* out) const {
+  const char* parse_stream_message(const json& msg, StreamQuery* out) const {
     if (const char* error = parse_limits(msg, &out->limits)) return error;
     for (const char* name : {"rate", "from_batch"}) {
       const auto it = msg.find(name);
@@ -344,23 +337,26 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       if (std::string_view(name) == "rate") {
         out->rate = v;
       } else {
-        if (v > model_->header.batch_count) return "from_batch beyond the model's batches";
         out->from_batch = uint32_t(v);
       }
     }
     const auto c = msg.find("checksum");
-    std::optional<uint32_t> checksum;
     if (c != msg.end()) {
       const std::string* text = c->is_string() ? &c->get_ref<const std::string&>() : nullptr;
       if (!text || text->size() != 8 ||
           text->find_first_not_of("0123456789abcdefABCDEF") != std::string::npos) {
         return "checksum must be 8 hex digits";
       }
-      checksum = uint32_t(std::stoul(*text, nullptr, 16));
+      out->checksum = uint32_t(std::stoul(*text, nullptr, 16));
     }
-    if (out->from_batch) {
-      if (!checksum) return "from_batch needs checksum";
-      if (*checksum != model_->header.finest_checksum) return "checksum does not match the model";
+    if (out->from_batch && !out->checksum) return "from_batch needs checksum";
+    switch (check_resume(*out, model_->header.finest_checksum, model_->header.batch_count)) {
+      case ResumeRefusal::kNone:
+        return nullptr;
+      case ResumeRefusal::kChecksumMismatch:
+        return "checksum does not match the model";
+      case ResumeRefusal::kBeyondLastBatch:
+        return "from_batch beyond the model's batches";
     }
     return nullptr;
   }
@@ -368,7 +364,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   // Starts the stream a `stream` message asked for, once the previous one's end is written:
   // a fresh cursor, limits, rate cap and pause state, then a new hello.
   void start_next_stream() {
-    const NextStream next = *restart_;
+    const StreamQuery next = *restart_;
     restart_.reset();
     log_stream_end();
     ctx_->metrics.streams_reused_total.fetch_add(1, std::memory_order_relaxed);
@@ -442,7 +438,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   Clock::time_point stream_start_{};  // upgrade, or the stream message of a later stream
   std::optional<Clock::time_point> ended_at_;  // when the end message was started
   uint32_t stream_index_ = 1;                  // 1-based, on this connection
-  std::optional<NextStream> restart_;          // asked for by a stream message, not started
+  std::optional<StreamQuery> restart_;          // asked for by a stream message, not started
   uint64_t registry_id_ = 0;
 
   beast::flat_buffer buffer_{kMaxClientMessageBytes + 64};  // control messages only

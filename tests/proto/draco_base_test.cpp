@@ -70,12 +70,12 @@ bool has_duplicate_positions(const QuantizedMesh& m) {
 class DracoBaseTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    cases_ = new std::vector<Case>;
+    cases_ = std::make_unique<test::SuiteCases<Case>>();
     auto add = [](const std::string& name, Result<Mesh> mesh) {
       ASSERT_TRUE(mesh.is_ok()) << name << ": " << mesh.status().message();
       auto c = make_case(name, *mesh, 200);
       ASSERT_TRUE(c.is_ok()) << name << ": " << c.status().message();
-      cases_->push_back(std::move(c).value());
+      cases_->add(std::move(c).value());
     };
     add("sphere", test::uv_sphere(24, 32));
     add("cylinder", test::open_cylinder(12, 40));
@@ -83,21 +83,11 @@ class DracoBaseTest : public ::testing::Test {
     add("cubes", cubes_sharing_a_corner());
     add("bunny-lowres", read_mesh(test::sample_path()));
   }
-  static void TearDownTestSuite() {
-    delete cases_;
-    cases_ = nullptr;
-  }
-  static const Case& find(const std::string& name) {
-    for (const Case& c : *cases_) {
-      if (c.name == name) return c;
-    }
-    ADD_FAILURE() << "no case " << name;
-    return cases_->front();
-  }
-  static std::vector<Case>* cases_;
+  static void TearDownTestSuite() { cases_.reset(); }
+  static const Case& find(const std::string& name) { return cases_->find(name); }
+  static inline std::unique_ptr<test::SuiteCases<Case>> cases_;
 };
 
-std::vector<Case>* DracoBaseTest::cases_ = nullptr;
 
 std::vector<uint8_t> encode_ok(const QuantizedMesh& base, int level = 7) {
   auto bytes = encode_base_draco(base, kBits, level);

@@ -2,8 +2,12 @@
 // (Kept here rather than in tests/test_meshes.h while the PM builder is being written.)
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <cstdint>
+#include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "common/crc32c.h"
@@ -13,6 +17,26 @@
 #include "proto/pm_format.h"
 
 namespace pm::test {
+
+// The cases a test suite builds once (in SetUpTestSuite) and its tests look up by name.
+template <class Case>
+class SuiteCases {
+ public:
+  void add(Case c) { cases_.push_back(std::move(c)); }
+  auto begin() const { return cases_.begin(); }
+  auto end() const { return cases_.end(); }
+  // The case named `name` (it has a member `name`); a test failure if there is none.
+  const Case& find(const std::string& name) const {
+    for (const Case& c : cases_) {
+      if (c.name == name) return c;
+    }
+    ADD_FAILURE() << "no case " << name;
+    return cases_.front();
+  }
+
+ private:
+  std::vector<Case> cases_;
+};
 
 // The tetrahedron on a 10-bit grid, faces oriented outwards.
 inline QuantizedMesh grid_tetrahedron() {

@@ -55,12 +55,12 @@ void expect_same_pm(const ProgressiveMesh& a, const ProgressiveMesh& b) {
 class VsplCodecTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    cases_ = new std::vector<Case>;
+    cases_ = std::make_unique<test::SuiteCases<Case>>();
     auto add = [](const std::string& name, Result<Mesh> mesh) {
       ASSERT_TRUE(mesh.is_ok()) << name << ": " << mesh.status().message();
       auto pm = build(*mesh);
       ASSERT_TRUE(pm.is_ok()) << name << ": " << pm.status().message();
-      cases_->push_back({name, std::move(pm).value()});
+      cases_->add({name, std::move(pm).value()});
     };
     add("tetrahedron", test::tetrahedron());
     add("sphere", test::uv_sphere(24, 32));
@@ -70,20 +70,10 @@ class VsplCodecTest : public ::testing::Test {
     add("bunny-lowres", read_mesh(test::sample_path()));
     for (const std::string& path : test::corpus_files()) add(path, read_mesh(path));
   }
-  static void TearDownTestSuite() {
-    delete cases_;
-    cases_ = nullptr;
-  }
-  static const Case& find(const std::string& name) {
-    for (const Case& c : *cases_) {
-      if (c.name == name) return c;
-    }
-    ADD_FAILURE() << "no case " << name;
-    return cases_->front();
-  }
-  static std::vector<Case>* cases_;
+  static void TearDownTestSuite() { cases_.reset(); }
+  static const Case& find(const std::string& name) { return cases_->find(name); }
+  static inline std::unique_ptr<test::SuiteCases<Case>> cases_;
 };
-std::vector<Case>* VsplCodecTest::cases_ = nullptr;
 
 TEST_F(VsplCodecTest, CodedStreamsRoundTripExactly) {
   for (const Case& c : *cases_) {

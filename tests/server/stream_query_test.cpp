@@ -58,6 +58,22 @@ TEST(StreamQueryTest, RefusesBadValuesNamingTheParameter) {
   }
 }
 
+TEST(StreamQueryTest, ResumeNeedsTheModelsChecksumAndABatchItHas) {
+  const uint32_t sum = 0x1a2b3c4d, batches = 7;
+  auto check = [&](const char* query) {
+    Result<StreamQuery> q = parse_stream_query(query);
+    EXPECT_TRUE(q) << query;
+    return check_resume(*q, sum, batches);
+  };
+  EXPECT_EQ(check(""), ResumeRefusal::kNone);  // no resume
+  EXPECT_EQ(check("from_batch=0&checksum=1a2b3c4d"), ResumeRefusal::kNone);
+  EXPECT_EQ(check("from_batch=7&checksum=1A2B3C4D"), ResumeRefusal::kNone);  // at the end: just the end
+  EXPECT_EQ(check("from_batch=8&checksum=1a2b3c4d"), ResumeRefusal::kBeyondLastBatch);
+  EXPECT_EQ(check("from_batch=3&checksum=1a2b3c4e"), ResumeRefusal::kChecksumMismatch);
+  // A model that changed is refused as changed whatever batch is asked for.
+  EXPECT_EQ(check("from_batch=99&checksum=00000000"), ResumeRefusal::kChecksumMismatch);
+}
+
 TEST(ByteRangeTest, SingleRanges) {
   ByteRange r = parse_byte_range("bytes=0-99", 1000);
   EXPECT_EQ(r.kind, ByteRange::Kind::kPartial);
