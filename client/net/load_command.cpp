@@ -1,8 +1,10 @@
-// pmstream-client load: many concurrent streaming sessions on one event loop, to measure a
-// server. Each session is a StreamSession on its own strand; the loop runs on --threads
-// threads, so 1,000+ sessions cost sockets and buffers, not threads.
+// pmstream-client load: many concurrent streaming sessions on a few event loops, to measure a
+// server. Each session is a StreamSession on its own strand; there is one event loop per
+// --threads thread and a client slot stays on one of them (slot i on loop i mod T), so no
+// handler wakes another thread and 1,000+ sessions cost sockets and buffers, not threads.
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -44,7 +46,12 @@ double cpu_seconds(const timeval& t) { return double(t.tv_sec) + double(t.tv_use
 class LoadRunner {
  public:
   LoadRunner(const net::LoadArgs& args, boost::asio::ssl::context* tls)
-      : args_(args), tls_(tls), ioc_(int(args.threads)) {}
+      : args_(args), tls_(tls) {
+    // Concurrency hint 1: each loop is run by one thread.
+    for (uint32_t i = 0; i < std::max<uint32_t>(1, args.threads); ++i) {
+      iocs_.push_back(std::make_unique<boost::asio::io_context>(1));
+    }
+  }
 
   net::LoadReport run() {
     rusage before{};
@@ -57,13 +64,13 @@ class LoadRunner {
     timers_.reserve(args_.clients);
     for (uint32_t slot = 0; slot < args_.clients; ++slot) {
       const double at = args_.clients > 1 ? args_.ramp * slot / args_.clients : 0;
-      auto& timer = timers_.emplace_back(std::make_unique<boost::asio::steady_timer>(ioc_));
+      auto& timer = timers_.emplace_back(std::make_unique<boost::asio::steady_timer>(ioc_of(slot)));
       timer->expires_after(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(at)));
-      timer->async_wait([this](boost::system::error_code) { next_stream(); });
+      timer->async_wait([this, slot](boost::system::error_code) { next_stream(slot); });
     }
     std::vector<std::thread> threads;
-    for (uint32_t i = 1; i < args_.threads; ++i) threads.emplace_back([this] { ioc_.run(); });
-    ioc_.run();
+    for (size_t i = 1; i < iocs_.size(); ++i) threads.emplace_back([this, i] { iocs_[i]->run(); });
+    iocs_[0]->run();
     for (std::thread& t : threads) t.join();
 
     rusage after{};
@@ -92,10 +99,12 @@ class LoadRunner {
     return *index < args_.streams;
   }
 
+  boost::asio::io_context& ioc_of(uint32_t slot) { return *iocs_[slot % iocs_.size()]; }
+
   // Starts a session for one client slot, unless the run is over. With --reuse-connection the
   // session runs the slot's streams one after another on its WebSocket for as long as it can;
   // a new session (connection) only follows one that failed or lost its connection.
-  void next_stream() {
+  void next_stream(uint32_t slot) {
     uint64_t index = 0;
     if (!claim_stream(&index)) return;
     net::SessionOptions options;
@@ -108,20 +117,20 @@ class LoadRunner {
         return claim_stream(&ignored);
       };
     }
-    net::start_stream_session(ioc_, tls_, args_.request, options, nullptr,
-                              [this](const net::StreamResult& r, const net::StreamReceiver*) {
+    net::start_stream_session(ioc_of(slot), tls_, args_.request, options, nullptr,
+                              [this, slot](const net::StreamResult& r, const net::StreamReceiver*) {
                                 {
                                   std::lock_guard<std::mutex> lock(mu_);
                                   totals_.add(r);
                                   last_end_ = Clock::now();
                                 }
-                                if (!r.reusable) next_stream();
+                                if (!r.reusable) next_stream(slot);
                               });
   }
 
   const net::LoadArgs& args_;
   boost::asio::ssl::context* tls_;
-  boost::asio::io_context ioc_;
+  std::vector<std::unique_ptr<boost::asio::io_context>> iocs_;  // one per thread
   std::vector<std::unique_ptr<boost::asio::steady_timer>> timers_;
   std::atomic<uint64_t> started_{0};
   Clock::time_point t0_, deadline_;

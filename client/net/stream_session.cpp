@@ -97,6 +97,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
         done_(std::move(done)),
         resolver_(strand_),
         timer_(strand_),
+        idle_timer_(strand_),
         rng_(options.seed) {
     if (options_.decode) receiver_.emplace(options_.keep_vsplits);
   }
@@ -115,6 +116,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
 
   void do_connect() {
     ++result_.connections;
+    ++connection_id_;
     connection_bytes_ = 0;
     write_in_flight_ = false;
     close_wanted_ = false;
@@ -182,9 +184,15 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     beast::get_lowest_layer(*ws_).expires_never();
     websocket::stream_base::timeout timeout;
     timeout.handshake_timeout = options_.handshake_timeout;
-    timeout.idle_timeout = options_.idle_timeout;
-    timeout.keep_alive_pings = true;
+    // Beast re-arms its idle timer on every read (a timer cancel, a handler and a
+    // timerfd_settime each): discard mode reads a slice per frame or less, so it keeps the
+    // idle timeout and the keep-alive pings itself (watch_idle), at a tick per half timeout.
+    timeout.idle_timeout = own_idle_watch() ? websocket::stream_base::none() : options_.idle_timeout;
+    timeout.keep_alive_pings = !own_idle_watch();
     ws_->set_option(timeout);
+    if (own_idle_watch()) {
+      ws_->control_callback([this](websocket::frame_type, beast::string_view) { idle_activity_ = true; });
+    }
     ws_->set_option(websocket::stream_base::decorator(
         [token = request_.token](websocket::request_type& req) {
           req.set(http::field::user_agent, "pmstream-client");
@@ -220,7 +228,45 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
                       (body.empty() ? "" : ": " + body));
     }
     if (ec) return connection_lost("handshake", "WebSocket handshake failed: " + ec.message());
+    if (own_idle_watch()) {
+      idle_activity_ = false;
+      idle_pinged_ = false;
+      idle_timed_out_ = false;
+      watch_idle(connection_id_);
+    }
     do_read();
+  }
+
+  // --- the idle timeout of discard mode ----------------------------------------------------
+
+  bool own_idle_watch() const { return !options_.decode; }
+
+  // Beast's rule: after half the idle timeout without a byte (a read completed or a control
+  // frame), a ping; after another half, the connection is dropped as timed out. The timer
+  // holds the session weakly, so a finished session goes at once.
+  void watch_idle(uint32_t connection) {
+    idle_timer_.expires_after(options_.idle_timeout / 2);
+    idle_timer_.async_wait([weak = this->weak_from_this(), connection](beast::error_code ec) {
+      const auto self = weak.lock();
+      if (ec || !self || connection != self->connection_id_ || !self->ws_ || self->finished_) return;
+      self->on_idle_tick(connection);
+    });
+  }
+
+  void on_idle_tick(uint32_t connection) {
+    if (idle_activity_) {
+      idle_activity_ = false;
+      idle_pinged_ = false;
+      return watch_idle(connection);
+    }
+    if (!idle_pinged_) {
+      idle_pinged_ = true;
+      ws_->async_ping({}, [](beast::error_code) {});
+      return watch_idle(connection);
+    }
+    // Closing the socket ends the read in flight; on_read_error reports the timeout.
+    idle_timed_out_ = true;
+    close_quietly();
   }
 
   // --- reading ---------------------------------------------------------------------------
@@ -235,6 +281,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   }
 
   void on_read(beast::error_code ec, size_t bytes) {
+    idle_activity_ = true;
     if (ec) return on_read_error(ec);
     bool go_on = true;
     if (ws_->got_text()) {
@@ -410,6 +457,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   }
 
   void on_read_error(beast::error_code ec) {
+    if (idle_timed_out_) ec = beast::error::timeout;
     if (ec == websocket::error::closed) {
       const websocket::close_reason& reason = ws_->reason();
       const int code = int(reason.code);
@@ -521,6 +569,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   StreamDone done_;
   tcp::resolver resolver_;
   asio::steady_timer timer_;
+  asio::steady_timer idle_timer_;  // discard mode: idle timeout and keep-alive pings
   std::mt19937_64 rng_;
   std::optional<Ws> ws_;
   websocket::response_type response_;
@@ -535,6 +584,10 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   uint64_t drop_at_ = 0;  // stream byte at which to drop the connection (0: never)
   uint32_t reconnects_in_row_ = 0;
   uint32_t resume_batch_ = 0;
+  uint32_t connection_id_ = 0;  // counts connections, so a tick of an old one does nothing
+  bool idle_activity_ = false;  // a byte since the last idle tick
+  bool idle_pinged_ = false;    // the last tick sent a ping
+  bool idle_timed_out_ = false;
   bool resuming_ = false;
   bool hello_seen_ = false;
   bool end_seen_ = false;

@@ -11,13 +11,14 @@ namespace pm {
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 
-Listener::Listener(net::io_context& ioc, std::shared_ptr<ServerContext> ctx)
-    : ioc_(ioc), acceptor_(net::make_strand(ioc)), retry_(acceptor_.get_executor()),
-      ctx_(std::move(ctx)) {}
+Listener::Listener(std::vector<net::io_context*> iocs, std::shared_ptr<ServerContext> ctx)
+    : iocs_(std::move(iocs)), acceptor_(net::make_strand(*iocs_.front())),
+      retry_(acceptor_.get_executor()), ctx_(std::move(ctx)) {}
 
-Result<std::shared_ptr<Listener>> Listener::create(net::io_context& ioc, const tcp::endpoint& endpoint,
+Result<std::shared_ptr<Listener>> Listener::create(std::vector<net::io_context*> iocs,
+                                                   const tcp::endpoint& endpoint,
                                                    std::shared_ptr<ServerContext> ctx) {
-  std::shared_ptr<Listener> l(new Listener(ioc, std::move(ctx)));
+  std::shared_ptr<Listener> l(new Listener(std::move(iocs), std::move(ctx)));
   boost::system::error_code ec;
   const std::string where = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
   const auto failed = [&](const char* what) {
@@ -50,8 +51,11 @@ void Listener::stop() {
 
 void Listener::do_accept() {
   if (!acceptor_.is_open()) return;
-  // Each connection gets a strand of its own: its handlers never run concurrently.
-  acceptor_.async_accept(net::make_strand(ioc_),
+  // Each connection gets a strand of its own (its handlers never run concurrently), on the
+  // I/O threads' io_contexts in turn.
+  net::io_context& ioc = *iocs_[next_ioc_];
+  next_ioc_ = (next_ioc_ + 1) % iocs_.size();
+  acceptor_.async_accept(net::make_strand(ioc),
                          [self = shared_from_this()](boost::system::error_code ec, tcp::socket s) {
                            self->on_accept(ec, std::move(s));
                          });

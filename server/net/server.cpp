@@ -33,8 +33,12 @@ Result<std::unique_ptr<ssl::context>> make_tls_context(const ServerOptions& o) {
 
 }  // namespace
 
-Server::Server(std::shared_ptr<ServerContext> ctx)
-    : ctx_(std::move(ctx)), ioc_(int(ctx_->options.threads)) {}
+Server::Server(std::shared_ptr<ServerContext> ctx) : ctx_(std::move(ctx)) {
+  // Concurrency hint 1: each io_context is run by one thread (other threads still post to it).
+  for (unsigned i = 0; i < ctx_->options.threads; ++i) {
+    iocs_.push_back(std::make_unique<net::io_context>(1));
+  }
+}
 
 Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   auto ctx = std::make_shared<ServerContext>();
@@ -56,15 +60,16 @@ Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   if (ec) return Status::invalid_argument("--listen: '" + options.host + "' is not an IP address");
 
   std::unique_ptr<Server> server(new Server(ctx));
-  PM_ASSIGN_OR_RETURN(server->listener_,
-                      Listener::create(server->ioc_, {address, options.port}, ctx));
+  std::vector<net::io_context*> iocs;
+  for (const auto& ioc : server->iocs_) iocs.push_back(ioc.get());
+  PM_ASSIGN_OR_RETURN(server->listener_, Listener::create(iocs, {address, options.port}, ctx));
   return server;
 }
 
 Server::~Server() { stop(); }
 
 void Server::handle_signals() {
-  signals_.emplace(ioc_, SIGINT, SIGTERM);
+  signals_.emplace(*iocs_[0], SIGINT, SIGTERM);
   signals_->async_wait([this](boost::system::error_code ec, int signal) {
     if (ec) return;
     log_event(LogLevel::kInfo, "signal", "signal=" + std::to_string(signal));
@@ -73,18 +78,18 @@ void Server::handle_signals() {
 }
 
 void Server::start() {
-  work_.emplace(ioc_.get_executor());
+  for (const auto& ioc : iocs_) work_.push_back(net::make_work_guard(*ioc));
   listener_->run();
   log_event(LogLevel::kInfo, "listening",
             "address=" + ctx_->options.host + " port=" + std::to_string(port()) +
                 " threads=" + std::to_string(ctx_->options.threads) +
                 " tls=" + (ctx_->tls ? "on" : "off"));
-  for (unsigned i = 0; i < ctx_->options.threads; ++i) {
-    threads_.emplace_back([this] {
+  for (const auto& ioc : iocs_) {
+    threads_.emplace_back([ioc = ioc.get()] {
       // A handler that throws is a bug in one session: log it and keep serving the others.
       for (;;) {
         try {
-          ioc_.run();
+          ioc->run();
           return;
         } catch (const std::exception& e) {
           log_event(LogLevel::kError, "handler_exception", "error=" + log_value(e.what()));
@@ -103,7 +108,7 @@ void Server::request_stop() {
   ctx_->stopping.store(true);
   if (listener_) listener_->stop();  // null when create() failed to listen
   if (signals_) {
-    net::post(ioc_, [this] {
+    net::post(*iocs_[0], [this] {
       boost::system::error_code ec;
       signals_->cancel(ec);
     });
@@ -127,8 +132,8 @@ void Server::stop() {
                 "connections=" + std::to_string(ctx_->registry.connections()));
     }
   }
-  work_.reset();
-  ioc_.stop();
+  work_.clear();
+  for (const auto& ioc : iocs_) ioc->stop();
   for (std::thread& t : threads_) t.join();
   threads_.clear();
   log_event(LogLevel::kInfo, "stopped",

@@ -1,5 +1,7 @@
-// pmstream-server in process: one io_context run by N threads, the listener, the models, and
-// a graceful stop (stop accepting, close every stream with 1001, wait a little, end).
+// pmstream-server in process: N I/O threads, each running an io_context of its own (a
+// connection stays on the one it was accepted onto, as with nginx's workers: no handler of a
+// connection wakes another thread), the listener, the models, and a graceful stop (stop
+// accepting, close every stream with 1001, wait a little, end).
 #pragma once
 
 #include <boost/asio/io_context.hpp>
@@ -45,9 +47,9 @@ class Server {
  private:
   explicit Server(std::shared_ptr<ServerContext> ctx);
 
-  std::shared_ptr<ServerContext> ctx_;  // declared first: sessions still in ioc_ use it
-  boost::asio::io_context ioc_;
-  std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;
+  std::shared_ptr<ServerContext> ctx_;  // declared first: sessions still in iocs_ use it
+  std::vector<std::unique_ptr<boost::asio::io_context>> iocs_;  // one per I/O thread
+  std::vector<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;
   std::shared_ptr<Listener> listener_;
   std::optional<boost::asio::signal_set> signals_;
   std::vector<std::thread> threads_;

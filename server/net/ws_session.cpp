@@ -4,6 +4,10 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <boost/beast/websocket/ssl.hpp>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -107,6 +111,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   void write_text() {
+    cork(true);
     write_in_flight_ = true;
     ws_.text(true);
     ws_.async_write(net::buffer(text_),
@@ -126,8 +131,28 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     send_next();
   }
 
-  // Starts the next write if nothing stops it: one write in flight, pause, rate, limits.
+  // Starts the next write if nothing stops it, and pushes out what the socket holds back when
+  // nothing follows at once (see cork()).
   void send_next() {
+    start_next_write();
+    if (!write_in_flight_) cork(false);
+  }
+
+  // TCP_CORK while writes follow each other without a wait: the kernel then sends the frames
+  // of a burst in full segments instead of a segment (and, over loopback, a receive and an
+  // ACK) per frame; frames and their order are the same. Uncorked (the rest pushed out at
+  // once) after the base mesh and whenever the session stops writing: a rate wait, a pause,
+  // after `end`, before the close.
+  void cork(bool on) {
+    if (corked_ == on) return;
+    corked_ = on;
+    const int value = on ? 1 : 0;
+    ::setsockopt(beast::get_lowest_layer(ws_).socket().native_handle(), IPPROTO_TCP, TCP_CORK,
+                 &value, sizeof value);
+  }
+
+  // One write in flight, pause, rate, limits.
+  void start_next_write() {
     // Before on_accept (a shutdown can arrive while the 101 is still being written) nothing
     // may be written, not even the close: on_accept calls this again.
     if (!upgraded_) return;
@@ -154,6 +179,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     }
     bucket_.consume(frame.size, now);
     frame_ = frame;
+    cork(true);
     write_in_flight_ = true;
     ctx_->metrics.bytes_in_flight.fetch_add(int64_t(frame.size), std::memory_order_relaxed);
     ws_.binary(true);
@@ -178,6 +204,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
                                                std::memory_order_relaxed);
     if (frame_.first_unit <= 1 && frame_.end_unit > 1) {
       ctx_->metrics.base_latency_seconds.observe(seconds_since(stream_start_));
+      cork(false);  // the base mesh goes out now, the rest of the stream may group behind it
     }
     send_next();
   }
@@ -209,6 +236,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   void do_close() {
+    cork(false);
     closing_ = true;
     ws_.async_close(websocket::close_reason(*close_code_, close_reason_),
                     beast::bind_front_handler(&WsSession::on_close, this->shared_from_this()));
@@ -452,6 +480,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   bool upgraded_ = false;
   bool reading_ = false;
   bool write_in_flight_ = false;
+  bool corked_ = false;  // TCP_CORK is on (see cork())
   bool timer_pending_ = false;
   bool paused_ = false;
   bool stop_requested_ = false;

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
@@ -143,6 +144,89 @@ TEST(LostConnectionTest, SilentPeerIsAHandshakeTimeoutNotARefusal) {
   EXPECT_FALSE(result.status);
   EXPECT_EQ(result.http_status, 0);
   EXPECT_EQ(result.error_kind.rfind("http_", 0), std::string::npos) << result.error_kind;
+}
+
+// Discard mode keeps the idle timeout itself (stream_session.cpp, watch_idle): a peer that
+// sends nothing for longer than the idle timeout but answers the client's keep-alive ping keeps
+// the stream alive; one that answers nothing is a timeout.
+TEST(LostConnectionTest, DiscardModeIdleTimeoutPingsAndTimesOut) {
+  EncodeOptions small;
+  small.first_batch = 16;
+  small.max_batch = 64;
+  const test::EncodedModel m = test::sphere_model(10, 12, small);
+  DecodeInfo info;
+  ASSERT_TRUE(decode_pm(m.bytes.data(), m.bytes.size(), &info));
+  const std::string end = nlohmann::json{{"type", "end"},
+                                         {"reason", "complete"},
+                                         {"bytes_sent", m.bytes.size()},
+                                         {"batches_sent", info.header.batch_count},
+                                         {"next_batch", info.header.batch_count}}
+                              .dump();
+  for (const bool answers : {true, false}) {
+    asio::io_context server_ioc;
+    tcp::acceptor acceptor(server_ioc, {asio::ip::make_address("127.0.0.1"), 0});
+    const uint16_t port = acceptor.local_endpoint().port();
+    int pings = 0;
+    std::string server_error;
+    std::thread server([&] {
+      try {
+        websocket::stream<tcp::socket> ws(acceptor.accept());
+        ws.accept();
+        ws.text(true);
+        ws.write(asio::buffer(hello_text(m, info, 0)));
+        if (!answers) {
+          // Reads nothing (so answers no ping) and sends nothing, well past the idle timeout.
+          std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+          return;
+        }
+        // Silent for 1.75 idle timeouts, reading meanwhile (Beast answers pings), then the stream.
+        ws.control_callback([&](websocket::frame_type kind, beast::string_view) {
+          if (kind == websocket::frame_type::ping) ++pings;
+        });
+        beast::flat_buffer buffer;
+        ws.async_read(buffer, [](beast::error_code, size_t) {});
+        asio::steady_timer quiet(server_ioc, std::chrono::milliseconds(700));
+        quiet.async_wait([&](beast::error_code) {
+          ws.binary(true);
+          ws.async_write(asio::buffer(m.bytes), [&](beast::error_code ec, size_t) {
+            if (ec) return;
+            ws.text(true);
+            ws.async_write(asio::buffer(end), [&](beast::error_code e, size_t) {
+              if (!e) ws.async_close(websocket::close_code::normal, [](beast::error_code) {});
+            });
+          });
+        });
+        server_ioc.run();
+      } catch (const std::exception& e) {
+        server_error = e.what();
+      }
+    });
+    Result<StreamUrl> url =
+        parse_stream_url("ws://127.0.0.1:" + std::to_string(port) + "/v1/stream/sphere");
+    ASSERT_TRUE(url);
+    StreamRequest request;
+    request.url = *url;
+    SessionOptions options;
+    options.decode = false;
+    options.idle_timeout = std::chrono::milliseconds(400);
+    options.max_reconnects = 0;
+    StreamResult result;
+    asio::io_context ioc;
+    start_stream_session(ioc, nullptr, request, options, nullptr,
+                         [&](const StreamResult& r, const StreamReceiver*) { result = r; });
+    ioc.run();
+    server.join();
+    EXPECT_EQ(server_error, "") << answers;
+    if (answers) {
+      EXPECT_TRUE(result.status) << result.error_kind << ": " << result.status.message();
+      EXPECT_TRUE(result.complete);
+      EXPECT_EQ(result.bytes, m.bytes.size());
+      EXPECT_GE(pings, 1);
+    } else {
+      EXPECT_FALSE(result.status);
+      EXPECT_EQ(result.error_kind, "timeout") << result.status.message();
+    }
+  }
 }
 
 }  // namespace
