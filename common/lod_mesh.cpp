@@ -100,36 +100,57 @@ Status LodMesh::refused(const VertexSplit& s, const std::string& why) const {
                          ", vl " + idx(s.vl) + ", vr " + idx(s.vr) + "): " + why);
 }
 
-Status LodMesh::check_indices(const VertexSplit& s) const {
+const char* LodMesh::check_indices(const VertexSplit& s) const {
   const uint32_t nv = vertex_count();
   const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
   // Every test below at once, for the common case (vl == vr also covers both absent).
   if (vs < nv && (vl < nv || vl == kInvalidIndex) && (vr < nv || vr == kInvalidIndex) &&
       vl != vr && vl != vs && vr != vs && nv != kInvalidIndex - 1 &&
       corners_.size() <= size_t(UINT32_MAX) - 6) [[likely]] {
-    return Status::ok();
+    return nullptr;
   }
-  if (vs >= nv) return refused(s, "vs is not a vertex of the current mesh");
-  if (vl != kInvalidIndex && vl >= nv) return refused(s, "vl is not a vertex of the current mesh");
-  if (vr != kInvalidIndex && vr >= nv) return refused(s, "vr is not a vertex of the current mesh");
-  if (vl == kInvalidIndex && vr == kInvalidIndex) return refused(s, "both wings are absent");
-  if (vl == vr || vl == vs || vr == vs) return refused(s, "repeated vertex");
+  if (vs >= nv) return "vs is not a vertex of the current mesh";
+  if (vl != kInvalidIndex && vl >= nv) return "vl is not a vertex of the current mesh";
+  if (vr != kInvalidIndex && vr >= nv) return "vr is not a vertex of the current mesh";
+  if (vl == kInvalidIndex && vr == kInvalidIndex) return "both wings are absent";
+  if (vl == vr || vl == vs || vr == vs) return "repeated vertex";
   if (nv == kInvalidIndex - 1 || corners_.size() > size_t(UINT32_MAX) - 6) {
-    return refused(s, "mesh too large");
+    return "mesh too large";
   }
-  return Status::ok();
+  return nullptr;
+}
+
+bool LodMesh::plan_refine(const VertexSplit& s, SplitPlan* plan, Status* error) {
+  const char* why = check_indices(s);
+  if (why == nullptr) [[likely]] {
+    // The fan of vs, in turn_next order.
+    const bool closed =
+        collect_fan_once(opposite_.data(), vertex_corner_[s.vs], scratch_, face_count() + 1);
+    why = plan_fan<true>(s, closed, plan);
+    if (why == nullptr) [[likely]] return true;
+  }
+  *error = refused(s, why);
+  return false;
 }
 
 Status LodMesh::refine(const VertexSplit& s) {
-  PM_RETURN_IF_ERROR(check_indices(s));
-  // The fan of vs, in turn_next order.
-  const bool closed =
-      collect_fan_once(opposite_.data(), vertex_corner_[s.vs], scratch_, face_count() + 1);
-  return split_fan(s, closed);
+  // plan_refine() then commit_refine(), without the Status in between.
+  const char* why = check_indices(s);
+  if (why == nullptr) [[likely]] {
+    const bool closed =
+        collect_fan_once(opposite_.data(), vertex_corner_[s.vs], scratch_, face_count() + 1);
+    SplitPlan plan;
+    why = plan_fan<false>(s, closed, &plan);
+    if (why == nullptr) [[likely]] {
+      commit_refine(s, plan);
+      return Status::ok();
+    }
+  }
+  return refused(s, why);
 }
 
 Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of_vs) {
-  PM_RETURN_IF_ERROR(check_indices(s));
+  if (const char* why = check_indices(s)) return refused(s, why);
   assert([&] {
     std::vector<uint32_t> walked;
     corners_around(s.vs, walked);
@@ -139,29 +160,39 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
   scratch_.assign(fan_of_vs.begin(), fan_of_vs.end());
   // Closed: the face after the last one is the first (one load, of a face just read).
   const bool closed = turn_next(opposite_.data(), fan_of_vs.back()) == fan_of_vs.front();
-  return split_fan(s, closed);
+  SplitPlan plan;
+  if (const char* why = plan_fan<false>(s, closed, &plan)) return refused(s, why);
+  commit_refine(s, plan);
+  return Status::ok();
 }
 
-// The split itself, with scratch_ = the fan of vs (corners_around order) and the indices checked.
-Status LodMesh::split_fan(const VertexSplit& s, bool closed) {
-  const uint32_t nv = vertex_count();
-  const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
-  auto bad = [&](const char* why) { return refused(s, why); };
+// The checks on the fan, with scratch_ = the fan of vs (corners_around order) and the indices
+// checked; fills the plan, and fan_ab_ if kRing (plan_refine(); refine() does not need it).
+template <bool kRing>
+const char* LodMesh::plan_fan(const VertexSplit& s, bool closed, SplitPlan* plan) {
+  const uint32_t vl = s.vl, vr = s.vr;
   // The faces next to the wings.
-  const std::vector<uint32_t>& fan = scratch_;
-  const size_t n = fan.size();
+  const uint32_t* fan = scratch_.data();
+  const size_t n = scratch_.size();
+  if (kRing && fan_ab_.size() < 2 * n) [[unlikely]] fan_ab_.resize(std::max<size_t>(4 * n, 64));
+  uint32_t* ab = fan_ab_.data();
+  const uint32_t* ix = corners_.data();
   size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
   for (size_t i = 0; i < n; ++i) {
-    const uint32_t a = corners_[next_corner(fan[i])], b = corners_[prev_corner(fan[i])];
+    const uint32_t a = ix[next_corner(fan[i])], b = ix[prev_corner(fan[i])];
+    if (kRing) {
+      ab[2 * i] = a;
+      ab[2 * i + 1] = b;
+    }
     if (b == vl) i_prev_l = i;
     if (a == vl) i_next_l = i;
     if (a == vr) i_next_r = i;
     if (b == vr) i_prev_r = i;
   }
-  if (vl != kInvalidIndex && i_prev_l == n && i_next_l == n) return bad("vl is not next to vs");
-  if (vr != kInvalidIndex && i_prev_r == n && i_next_r == n) return bad("vr is not next to vs");
+  if (vl != kInvalidIndex && i_prev_l == n && i_next_l == n) return "vl is not next to vs";
+  if (vr != kInvalidIndex && i_prev_r == n && i_next_r == n) return "vr is not next to vs";
   if ((vl == kInvalidIndex || vr == kInvalidIndex) && closed) {
-    return bad("a split with one wing needs vs on a border");
+    return "a split with one wing needs vs on a border";
   }
 
   // The run of fan positions [first, first + t_count) (wrapping) that moves to vt. Its first
@@ -171,24 +202,45 @@ Status LodMesh::split_fan(const VertexSplit& s, bool closed) {
   const bool glued_r = vr != kInvalidIndex && i_next_r != n;
   size_t first = 0, t_count = 0;
   if (glued_l || glued_r) {
-    if ((!glued_l || !glued_r) && closed) return bad("wings do not bound a run of faces");
+    if ((!glued_l || !glued_r) && closed) return "wings do not bound a run of faces";
     first = glued_l ? i_prev_l : 0;
     const size_t last = glued_r ? i_next_r : n - 1;
     t_count = last >= first ? last - first + 1 : last + n - first + 1;
   }
-  // Fan position of the k-th corner of the run (k < t_count <= n), without a division.
-  auto run_at = [&](size_t k) { return first + k < n ? first + k : first + k - n; };
-  const uint32_t t_first = glued_l ? fan[first] : kInvalidIndex;
-  const uint32_t t_last = glued_r ? fan[run_at(t_count - 1)] : kInvalidIndex;
-  const uint32_t s_left = (vl != kInvalidIndex && i_next_l != n) ? fan[i_next_l] : kInvalidIndex;
-  const uint32_t s_right = (vr != kInvalidIndex && i_prev_r != n) ? fan[i_prev_r] : kInvalidIndex;
-  for (size_t k = 0; k < t_count; ++k) {
-    const uint32_t c = fan[run_at(k)];
-    if (c == s_left || c == s_right) return bad("the run of faces crosses a wing");
+  plan->first = uint32_t(first);
+  plan->moved = uint32_t(t_count);
+  // The fan's corners are distinct, so the run holds corner fan[p] iff it holds position p.
+  const bool has_left = vl != kInvalidIndex && i_next_l != n;
+  const bool has_right = vr != kInvalidIndex && i_prev_r != n;
+  if ((has_left && plan->moves(uint32_t(i_next_l), uint32_t(n))) ||
+      (has_right && plan->moves(uint32_t(i_prev_r), uint32_t(n)))) {
+    return "the run of faces crosses a wing";
   }
+  const size_t last_at = first + t_count - 1 < n ? first + t_count - 1 : first + t_count - 1 - n;
+  plan->t_first = glued_l ? fan[first] : kInvalidIndex;
+  plan->t_last = glued_r ? fan[last_at] : kInvalidIndex;
+  plan->s_left = has_left ? fan[i_next_l] : kInvalidIndex;
+  plan->s_right = has_right ? fan[i_prev_r] : kInvalidIndex;
+  return nullptr;
+}
 
+// The split itself, after plan_fan() (scratch_ = the fan of vs).
+void LodMesh::commit_refine(const VertexSplit& s, const SplitPlan& plan) {
+  const uint32_t nv = vertex_count();
+  const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
+  const uint32_t* fan = scratch_.data();
+  const size_t n = scratch_.size();
   const uint32_t vt = nv;
-  for (size_t k = 0; k < t_count; ++k) corners_[fan[run_at(k)]] = vt;
+  {
+    // The run, [first, first + moved) wrapping: at most two pieces.
+    uint32_t* ix = corners_.data();
+    const size_t first = plan.first, end = first + plan.moved;
+    const size_t end1 = end < n ? end : n;
+    for (size_t p = first; p < end1; ++p) ix[fan[p]] = vt;
+    for (size_t p = 0; p + n < end; ++p) ix[fan[p]] = vt;
+  }
+  const uint32_t t_first = plan.t_first, t_last = plan.t_last;
+  const uint32_t s_left = plan.s_left, s_right = plan.s_right;
   // push_back, not range insert: this runs millions of times a second.
   for (int a = 0; a < 3; ++a) positions_.push_back(s.vt_position[a]);
   const Int3 before{positions_[3 * vs], positions_[3 * vs + 1], positions_[3 * vs + 2]};
@@ -225,7 +277,6 @@ Status LodMesh::split_fan(const VertexSplit& s, bool closed) {
   if (fl != kInvalidIndex && fr != kInvalidIndex) link(fl + 2, fr + 2);
   vertex_corner_.push_back(fl != kInvalidIndex ? fl + 1 : fr + 0);
   vertex_corner_[vs] = fl != kInvalidIndex ? fl + 0 : fr + 1;
-  return Status::ok();
 }
 
 Status LodMesh::coarsen(const VertexSplit& s) {

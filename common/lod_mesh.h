@@ -28,6 +28,26 @@ class LodMesh {
   // (asserted in debug builds). Saves walking the fan again when the caller has just walked it.
   Status refine(const VertexSplit& split, const std::vector<uint32_t>& fan_of_vs);
 
+  // refine() in two steps, for a caller that updates its own data from the fan of vs
+  // (RenderMesh): plan_refine() makes every check refine() makes and walks the fan of vs,
+  // changing nothing in the mesh; on a refusal it returns false with *error set to the Status
+  // refine() would return. commit_refine(split, plan) then applies the split, as refine() does
+  // (nothing else may change the mesh in between). After plan_refine(), last_fan() is the fan
+  // of vs and fan_neighbours() gives, for its i-th corner, of face (vs, a, b), a at [2i] and b
+  // at [2i + 1]; fan position p moves to vt iff plan.moves(p, last_fan().size()).
+  struct SplitPlan {
+    uint32_t first = 0;  // the run of fan positions [first, first + moved), wrapping, goes to vt
+    uint32_t moved = 0;
+    uint32_t t_first = kInvalidIndex, t_last = kInvalidIndex;  // first and last corner of the run
+    uint32_t s_left = kInvalidIndex, s_right = kInvalidIndex;  // the faces beside it that stay
+    bool moves(uint32_t p, uint32_t n) const {
+      return (p >= first ? p - first : p + n - first) < moved;
+    }
+  };
+  bool plan_refine(const VertexSplit& split, SplitPlan* plan, Status* error);
+  void commit_refine(const VertexSplit& split, const SplitPlan& plan);
+  const uint32_t* fan_neighbours() const { return fan_ab_.data(); }
+
   // Undoes the last vertex split applied (the mesh must have been refined at least once).
   // `split` must be the record that was applied last.
   Status coarsen(const VertexSplit& split);
@@ -83,8 +103,10 @@ class LodMesh {
 
  private:
   Status refused(const VertexSplit& split, const std::string& why) const;
-  Status check_indices(const VertexSplit& split) const;
-  Status split_fan(const VertexSplit& split, bool closed);
+  // These return nullptr, or why the split is refused (see refused()).
+  const char* check_indices(const VertexSplit& split) const;
+  template <bool kRing>
+  const char* plan_fan(const VertexSplit& split, bool closed, SplitPlan* plan);
   void link(uint32_t a, uint32_t b);
 
   uint32_t base_vertices_ = 0;
@@ -93,6 +115,7 @@ class LodMesh {
   std::vector<uint32_t> opposite_;        // opposite corner, or kInvalidIndex on a border
   std::vector<uint32_t> vertex_corner_;   // one corner of each vertex
   std::vector<uint32_t> scratch_;         // corners moved by the last refine, reused
+  std::vector<uint32_t> fan_ab_;          // fan_neighbours(), room kept ahead (size >= 2 n)
   std::vector<Int3> vs_before_;           // vs positions before each applied split (for coarsen)
 };
 

@@ -96,8 +96,9 @@ uint32_t range_total(const std::vector<IndexRange>& ranges) {
 }
 
 bool RenderMesh::on_grid(const Int3& p) const {
-  const int32_t hi = quantizer_.max_value();
-  return p[0] >= 0 && p[0] <= hi && p[1] >= 0 && p[1] <= hi && p[2] >= 0 && p[2] <= hi;
+  // 0 <= p[k] <= hi, as one unsigned comparison each.
+  const uint32_t hi = uint32_t(quantizer_.max_value());
+  return uint32_t(p[0]) <= hi && uint32_t(p[1]) <= hi && uint32_t(p[2]) <= hi;
 }
 
 Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) {
@@ -138,10 +139,9 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
     face_cross(p + 3 * ix[3 * f], p + 3 * ix[3 * f + 1], p + 3 * ix[3 * f + 2], n);
     for (int k = 0; k < 3; ++k) add_face_normal(ix[3 * f + k], n);
   }
-  // Everything is new to the renderer.
+  // Everything is new to the renderer (render_vertices_ = render_faces_ = 0 below): the next
+  // take_changes() copies it all without marks.
   dirty_vertex_count_ = dirty_face_count_ = 0;
-  for (uint32_t v = 0; v < nv; ++v) mark_moved(v);
-  for (uint32_t f = 0; f < nf; ++f) mark_face(f);
   logging_ = false;
   log_.clear();
   positions_.clear();
@@ -208,15 +208,37 @@ inline void RenderMesh::sub_face_normal(uint32_t v, const int64_t* n) {
   s[2] -= uint64_t(n[2]);
 }
 
-Status RenderMesh::refine(const VertexSplit& s) {
-  if (!on_grid(s.vs_position) || !on_grid(s.vt_position)) {
-    return Status::corrupt("vsplit " + std::to_string(splits_applied()) + ": position off the " +
-                           std::to_string(quantizer_.bits) + "-bit grid");
+// Before a split changes anything: logs, in the order of first touch, the state of every
+// vertex the split changes (vs, the ring of vs, the wings; vt is never logged: it is past
+// log_vertices_, or was logged by the coarsen that removed it).
+void RenderMesh::log_split(const VertexSplit& s, const int32_t* old_vs) {
+  log_vertex(s.vs, old_vs);
+  const uint32_t* ab = lod_.fan_neighbours();
+  const size_t n = lod_.last_fan().size();
+  if (n > 0) log_vertex(ab[1], slots_[ab[1]].position);
+  for (size_t i = 0; i < n; ++i) log_vertex(ab[2 * i], slots_[ab[2 * i]].position);
+  for (const uint32_t w : {s.vl, s.vr}) {
+    if (w != kInvalidIndex) log_vertex(w, slots_[w].position);
   }
+}
+
+inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
+  if (!on_grid(s.vs_position) || !on_grid(s.vt_position)) [[unlikely]] {
+    *error = Status::corrupt("vsplit " + std::to_string(splits_applied()) + ": position off the " +
+                             std::to_string(quantizer_.bits) + "-bit grid");
+    return false;
+  }
+  LodMesh::SplitPlan plan;
+  if (!lod_.plan_refine(s, &plan, error)) [[unlikely]] return false;
+  // Checked: from here on the split applies. The fan of vs and its ring, from the walk.
   const uint32_t vs = s.vs;
-  int32_t old_vs[3] = {0, 0, 0};
-  if (vs < vertex_count()) std::memcpy(old_vs, &lod_.positions()[3 * size_t(vs)], sizeof old_vs);
-  PM_RETURN_IF_ERROR(lod_.refine(s));
+  const uint32_t* fan = lod_.last_fan().data();
+  const uint32_t n = uint32_t(lod_.last_fan().size());
+  const uint32_t* ab = lod_.fan_neighbours();
+  int32_t old_vs[3];
+  std::memcpy(old_vs, slots_[vs].position, sizeof old_vs);  // = lod_.positions() of vs
+  if (logging_) [[unlikely]] log_split(s, old_vs);
+  lod_.commit_refine(s, plan);
 
   const uint32_t vt = vertex_count() - 1, nf = face_count();
   // Slots of vertices and faces removed by coarsen() stay, so these only grow past the largest
@@ -229,76 +251,138 @@ Status RenderMesh::refine(const VertexSplit& s) {
   std::memcpy(slots_[vt].position, s.vt_position.data(), 12);
   std::memcpy(slots_[vs].position, s.vs_position.data(), 12);
   while (fflags_.size() < nf) fflags_.push_back(0);
+  // Room for every vertex (vs, vt, the ring, the wings) and face (the run, the new ones) this
+  // split can mark, so that marking needs no check.
+  VertexSlot* slots = slots_.data();
+  uint8_t* fflags = fflags_.data();
+  uint32_t* dv = room(dirty_vertices_, dirty_vertex_count_, size_t(n) + 5);
+  uint32_t* df = room(dirty_faces_, dirty_face_count_, size_t(plan.moved) + 2);
+  auto mark = [slots, &dv](uint32_t v) {
+    if (!(slots[v].flags & kDirty)) {
+      slots[v].flags |= kDirty;
+      *dv++ = v;
+    }
+  };
+  auto mark_f = [fflags, &df](uint32_t f) {
+    if (!(fflags[f] & kDirty)) {
+      fflags[f] |= kDirty;
+      *df++ = f;
+    }
+  };
+  auto add = [slots](uint32_t v, const int64_t* d) {
+    uint64_t* sum = slots[v].sum;
+    sum[0] += uint64_t(d[0]);
+    sum[1] += uint64_t(d[1]);
+    sum[2] += uint64_t(d[2]);
+  };
   // Positions from the slots (the same values as lod_.positions()): with the sums, one line.
-  const VertexSlot* slots = slots_.data();
   auto pos = [slots](uint32_t v) { return slots[v].position; };
-  const uint32_t* ix = lod_.indices().data();
-  log_vertex(vs, old_vs);
-  mark_moved(vs);
-  mark_moved(vt);
-  // Every face (vn, va, vb) that had vs changed: vs moved, and some of them now have vt. With
-  // n(p) = (pa - p) x (pb - p), n(p1) - n(p0) = (p1 - p0) x (pa - pb): one cross product per
-  // face gives the change for va and vb; the sums of vs and vt add up in registers.
-  const int32_t* pt = pos(vt);
-  const int64_t ds[3] = {int64_t(s.vs_position[0]) - old_vs[0], int64_t(s.vs_position[1]) - old_vs[1],
-                         int64_t(s.vs_position[2]) - old_vs[2]};
-  const int64_t dt[3] = {int64_t(pt[0]) - old_vs[0], int64_t(pt[1]) - old_vs[1],
-                         int64_t(pt[2]) - old_vs[2]};
-  const bool vs_moved = ds[0] != 0 || ds[1] != 0 || ds[2] != 0;
-  // The fan is in turn_next order, so face i's vb is face i-1's va: each neighbour is logged,
-  // marked and updated once, with the changes of its two faces added up.
-  int64_t acc_vs[3] = {0, 0, 0}, acc_vt[3] = {0, 0, 0}, n_old[3], n_new[3];
-  int64_t d[3], d_prev[3] = {0, 0, 0}, both[3];
-  const std::vector<uint32_t>& fan = lod_.last_fan();
-  uint32_t va = kInvalidIndex;
-  for (size_t i = 0; i < fan.size(); ++i) {
-    const uint32_t c = fan[i];
-    const uint32_t vb = ix[prev_corner(c)];
-    va = ix[next_corner(c)];
-    assert(i == 0 || vb == ix[next_corner(fan[i - 1])]);
-    const int32_t* pa = pos(va);
-    const int32_t* pb = pos(vb);
-    if (i == 0) {
-      log_vertex(vb, pb);
-      mark_vertex(vb);
-    }
-    log_vertex(va, pa);
-    mark_vertex(va);
-    const int64_t e[3] = {int64_t(pa[0]) - pb[0], int64_t(pa[1]) - pb[1], int64_t(pa[2]) - pb[2]};
-    if (ix[c] == vt) {
-      face_cross(old_vs, pa, pb, n_old);
-      cross(dt, e, d);
-      for (int k = 0; k < 3; ++k) {
-        acc_vs[k] -= n_old[k];
-        acc_vt[k] += n_old[k] + d[k];
-      }
-      mark_face(c / 3);
-    } else if (vs_moved) {
-      cross(ds, e, d);
-      for (int k = 0; k < 3; ++k) acc_vs[k] += d[k];
-    } else {
-      d[0] = d[1] = d[2] = 0;
-    }
-    for (int k = 0; k < 3; ++k) {
-      both[k] = d_prev[k] + d[k];
-      d_prev[k] = d[k];
-    }
-    add_face_normal(vb, both);
+  slots[vs].flags |= kMoved;
+  mark(vs);
+  // Vertices and faces at or past the counts of the last take_changes() are all new to the
+  // renderer: it copies them whole, so they need marking only below (after a coarsen).
+  if (vt < render_vertices_) {
+    slots[vt].flags |= kMoved;
+    mark(vt);
   }
-  if (va != kInvalidIndex) add_face_normal(va, d_prev);  // the last face's va
-  add_face_normal(vs, acc_vs);
-  add_face_normal(vt, acc_vt);
+  // Every face (vn, va, vb) that had vs changed: vs moved, and some of them now have vt. With
+  // e = pa - pb, n(p) = (pa - p) x (pb - p) = pa x pb + p x e, so a face whose vn goes from
+  // p0 to p1 changes by (p1 - p0) x e: one cross product per face gives the change for va and
+  // vb. The faces go in runs of one kind (moved to vt, or kept by vs), each in fan order, where
+  // face i's vb is face i-1's va: a neighbour inside a run is marked and updated once, with the
+  // changes of its two faces added up, one at an end of a run gets the change of the end face
+  // (the next run adds the other). The e of a run add up to pa(last) - pb(first), so the sums
+  // of vs and vt take one cross product per run (and pa x pb per moved face). Sums wrap
+  // (uint64_t), as in add_face_normal().
+  const int64_t o[3] = {old_vs[0], old_vs[1], old_vs[2]};
+  const int64_t pt[3] = {s.vt_position[0], s.vt_position[1], s.vt_position[2]};
+  const int64_t ds[3] = {int64_t(s.vs_position[0]) - o[0], int64_t(s.vs_position[1]) - o[1],
+                         int64_t(s.vs_position[2]) - o[2]};
+  const int64_t dt[3] = {pt[0] - o[0], pt[1] - o[1], pt[2] - o[2]};
+  const bool vs_moved = ds[0] != 0 || ds[1] != 0 || ds[2] != 0;
+  uint64_t acc_vs[3] = {0, 0, 0}, acc_vt[3] = {0, 0, 0};
+  // Faces [i0, i1) of the fan, moved to vt (to_vt) or kept by vs (which moved by ds).
+  auto run = [&](uint32_t i0, uint32_t i1, bool to_vt) __attribute__((always_inline)) {
+    if (i0 >= i1) return;
+    const int64_t* delta = to_vt ? dt : ds;
+    uint32_t vb = ab[2 * i0 + 1];
+    const int32_t* pb = pos(vb);
+    const int32_t* const pb_first = pb;
+    mark(vb);
+    int64_t d_prev[3] = {0, 0, 0};
+    uint64_t papb[3] = {0, 0, 0};
+    for (uint32_t i = i0; i < i1; ++i) {
+      const uint32_t va = ab[2 * i];
+      const int32_t* pa = pos(va);
+      mark(va);
+      const int64_t a[3] = {pa[0], pa[1], pa[2]}, b3[3] = {pb[0], pb[1], pb[2]};
+      const int64_t e[3] = {a[0] - b3[0], a[1] - b3[1], a[2] - b3[2]};
+      int64_t d[3];
+      cross(delta, e, d);
+      const int64_t both[3] = {d_prev[0] + d[0], d_prev[1] + d[1], d_prev[2] + d[2]};
+      add(vb, both);
+      if (to_vt) {
+        int64_t x[3];
+        cross(a, b3, x);
+        for (int k = 0; k < 3; ++k) papb[k] += uint64_t(x[k]);
+        mark_f(fan[i] / 3);
+      }
+      for (int k = 0; k < 3; ++k) d_prev[k] = d[k];
+      vb = va;
+      pb = pa;
+    }
+    add(vb, d_prev);  // the last face's va
+    const int64_t sum_e[3] = {int64_t(pb[0]) - pb_first[0], int64_t(pb[1]) - pb_first[1],
+                              int64_t(pb[2]) - pb_first[2]};
+    int64_t x[3];
+    if (to_vt) {
+      cross(o, sum_e, x);
+      for (int k = 0; k < 3; ++k) acc_vs[k] -= papb[k] + uint64_t(x[k]);
+      cross(pt, sum_e, x);
+      for (int k = 0; k < 3; ++k) acc_vt[k] += papb[k] + uint64_t(x[k]);
+    } else {
+      cross(ds, sum_e, x);
+      for (int k = 0; k < 3; ++k) acc_vs[k] += uint64_t(x[k]);
+    }
+  };
+  // Fan positions [lo, hi) and [0, hi - n) moved to vt. Faces kept by a vs that did not move
+  // do not change.
+  const uint32_t lo = plan.first, hi = plan.first + plan.moved;
+  if (hi <= n) {
+    run(lo, hi, true);
+    if (vs_moved) {
+      run(0, lo, false);
+      run(hi, n, false);
+    }
+  } else {
+    run(lo, n, true);
+    run(0, hi - n, true);
+    if (vs_moved) run(hi - n, lo, false);
+  }
+  for (int k = 0; k < 3; ++k) {
+    slots[vs].sum[k] += acc_vs[k];
+    slots[vt].sum[k] += acc_vt[k];
+  }
+  int64_t n_new[3];
   // The new faces, (vs, vt, vl) and/or (vt, vs, vr), at the end of the face array.
+  const uint32_t* ix = lod_.indices().data();
   for (uint32_t f = nf - s.face_count(); f < nf; ++f) {
     const uint32_t* t = ix + 3 * size_t(f);
     face_cross(pos(t[0]), pos(t[1]), pos(t[2]), n_new);
     for (int k = 0; k < 3; ++k) {
-      log_vertex(t[k], pos(t[k]));  // a wing with no face in the fan of vs
-      add_face_normal(t[k], n_new);
-      mark_vertex(t[k]);
+      add(t[k], n_new);
+      if (t[k] != vt) mark(t[k]);  // a wing with no face in the fan of vs
     }
-    mark_face(f);
+    if (f < render_faces_) mark_f(f);
   }
+  dirty_vertex_count_ = size_t(dv - dirty_vertices_.data());
+  dirty_face_count_ = size_t(df - dirty_faces_.data());
+  return true;
+}
+
+Status RenderMesh::refine(const VertexSplit& s) {
+  Status error;
+  if (!refine_one(s, &error)) return error;
   return Status::ok();
 }
 
@@ -335,8 +419,7 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
         if (v < vertex_count()) prefetch_vertex(v);
       }
     }
-    st = refine(splits[k]);
-    if (!st.is_ok()) break;
+    if (!refine_one(splits[k], &st)) break;
   }
   if (applied != nullptr) *applied = k;
   return st;
@@ -466,21 +549,26 @@ void RenderMesh::take_changes(ChangeSet* out) {
     const uint32_t v = dirty_vertices_[i];
     const bool moved = vflags(v) & kMoved;
     vflags(v) &= ~uint64_t(kDirty | kMoved);
-    if (v >= nv) continue;
-    // Most dirty vertices are neighbours of a split, whose positions did not change. (Every
-    // vertex at or past pv was created or reset since, so is marked moved.)
+    // Vertices at or past pv are all copied below.
+    if (v >= nv || v >= pv) continue;
+    // Most dirty vertices are neighbours of a split, whose positions did not change.
     if (moved) {
       const std::array<float, 3> pos = position_of(v);
       float* pd = &positions_[3 * size_t(v)];
-      if (v < pv && std::memcmp(pd, pos.data(), sizeof pos) != 0) changed_.push_back(v);
+      if (std::memcmp(pd, pos.data(), sizeof pos) != 0) changed_.push_back(v);
       std::memcpy(pd, pos.data(), sizeof pos);
     }
     const std::array<float, 3> nrm = normal_of(v);
     float* nd = &normals_[3 * size_t(v)];
-    if (v < pv && std::memcmp(nd, nrm.data(), sizeof nrm) != 0) {
-      dirty_vertices_[normal_changes++] = v;
-    }
+    if (std::memcmp(nd, nrm.data(), sizeof nrm) != 0) dirty_vertices_[normal_changes++] = v;
     std::memcpy(nd, nrm.data(), sizeof nrm);
+  }
+  // The vertices new to the renderer (refine() marks none of them), in order.
+  for (uint32_t v = pv; v < nv; ++v) {
+    const std::array<float, 3> pos = position_of(v);
+    const std::array<float, 3> nrm = normal_of(v);
+    std::memcpy(&positions_[3 * size_t(v)], pos.data(), sizeof pos);
+    std::memcpy(&normals_[3 * size_t(v)], nrm.data(), sizeof nrm);
   }
   sorted_ranges(changed_.data(), changed_.size(), pv, nv, out->positions);
   sorted_ranges(dirty_vertices_.data(), normal_changes, pv, nv, out->normals);
@@ -497,16 +585,15 @@ void RenderMesh::take_changes(ChangeSet* out) {
     }
     const uint32_t f = dirty_faces_[i];
     fflags_[f] &= uint8_t(~kDirty);
-    if (f >= nf) continue;
+    if (f >= nf || f >= pf) continue;  // faces at or past pf are all copied below
     uint32_t* fd = &faces_[3 * size_t(f)];
     const uint32_t* fs = ix + 3 * size_t(f);
-    if (f < pf) {
-      const uint32_t diff = (fd[0] != fs[0]) + (fd[1] != fs[1]) + (fd[2] != fs[2]);
-      if (diff) changed_.push_back(f);
-      out->corners_changed += diff;
-    }
+    const uint32_t diff = (fd[0] != fs[0]) + (fd[1] != fs[1]) + (fd[2] != fs[2]);
+    if (diff) changed_.push_back(f);
+    out->corners_changed += diff;
     std::copy_n(fs, 3, fd);
   }
+  if (nf > pf) std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), faces_.begin() + 3 * size_t(pf));
   dirty_face_count_ = 0;
   sorted_ranges(changed_.data(), changed_.size(), pf, nf, out->faces);
   render_vertices_ = nv;

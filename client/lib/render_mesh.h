@@ -117,6 +117,8 @@ class RenderMesh {
   enum : uint8_t { kDirty = 1, kLogged = 2, kMark = 4, kMoved = 8 };
 
   bool on_grid(const Int3& p) const;
+  bool refine_one(const VertexSplit& split, Status* error);  // refine(split), false if refused
+  void log_split(const VertexSplit& split, const int32_t* old_vs);
   void mark_vertex(uint32_t v);
   void mark_moved(uint32_t v);
   void mark_face(uint32_t f);

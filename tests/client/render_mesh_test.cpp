@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <random>
 #include <span>
 
@@ -297,6 +298,83 @@ TEST(RenderMeshTest, RejectsNonManifoldBaseAndStaysEmpty) {
   EXPECT_EQ(m.face_count(), 0u);
   EXPECT_FALSE(m.refine(p.pm.vsplits[0]).is_ok());
   EXPECT_TRUE(m.take_changes().empty());
+}
+
+// Mangled records (a wrong, swapped, missing or repeated wing, a wrong vs) through the three
+// ways of applying a split (RenderMesh::refine, LodMesh::refine, LodMesh::refine given the
+// fan): a refused one gets the same message from each and changes nothing; an accepted one
+// gives the same mesh and coarsens back exactly.
+TEST(RenderMeshTest, MangledSplitsAreRefusedAlikeAndChangeNothing) {
+  std::mt19937 rng(7);
+  size_t refused = 0, accepted = 0;
+  for (size_t pi = 0; pi < std::min<size_t>(4, test::test_pms().size()); ++pi) {
+    const test::NamedPm& p = test::test_pms()[pi];
+    RenderMesh m;
+    LodMesh a, b;
+    ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+    ASSERT_TRUE(a.reset(p.pm.base).is_ok());
+    ASSERT_TRUE(b.reset(p.pm.base).is_ok());
+    const size_t steps = std::min<size_t>(p.pm.vsplits.size(), 150);
+    std::vector<uint32_t> fan;
+    for (size_t i = 0; i < steps; ++i) {
+      const VertexSplit& real = p.pm.vsplits[i];
+      const uint32_t nv = m.vertex_count();
+      const QuantizedMesh before = a.to_mesh();
+      std::vector<std::array<uint64_t, 3>> sums(nv);
+      for (uint32_t v = 0; v < nv; ++v) sums[v] = m.normal_sum(v);
+      for (int k = 0; k < 8; ++k) {
+        VertexSplit s = real;
+        const uint32_t r = uint32_t(rng() % nv);
+        switch (k) {
+          case 0: s.vl = r; break;
+          case 1: s.vr = r; break;
+          case 2: std::swap(s.vl, s.vr); break;
+          case 3: s.vl = kInvalidIndex; break;
+          case 4: s.vr = kInvalidIndex; break;
+          case 5: s.vl = s.vr; break;
+          case 6: s.vs = r; break;
+          default: s.vl = s.vs; break;
+        }
+        const std::string where = p.name + " split " + std::to_string(i) + " variant " +
+                                  std::to_string(k);
+        const Status sm = m.refine(s);
+        const Status sa = a.refine(s);
+        b.corners_around(s.vs, fan);
+        const Status sb = b.refine(s, fan);
+        ASSERT_EQ(sm.is_ok(), sa.is_ok()) << where << ": " << sm.message() << " / " << sa.message();
+        ASSERT_EQ(sa.is_ok(), sb.is_ok()) << where << ": " << sa.message() << " / " << sb.message();
+        EXPECT_EQ(sm.message(), sa.message()) << where;
+        EXPECT_EQ(sa.message(), sb.message()) << where;
+        if (sa.is_ok()) {
+          ++accepted;
+          EXPECT_EQ(m.lod().indices(), a.indices()) << where;
+          EXPECT_EQ(a.indices(), b.indices()) << where;
+          ASSERT_TRUE(m.coarsen(s).is_ok()) << where;
+          ASSERT_TRUE(a.coarsen(s).is_ok()) << where;
+          ASSERT_TRUE(b.coarsen(s).is_ok()) << where;
+        } else {
+          ++refused;
+          EXPECT_EQ(sa.code(), StatusCode::kCorrupt) << where;
+        }
+        for (const LodMesh* l : {&m.lod(), static_cast<const LodMesh*>(&a), static_cast<const LodMesh*>(&b)}) {
+          ASSERT_EQ(l->indices(), before.indices) << where;
+          ASSERT_EQ(l->positions(), before.positions) << where;
+          ASSERT_TRUE(l->validate().is_ok()) << where;
+        }
+        ASSERT_EQ(m.vertex_count(), nv) << where;
+        for (uint32_t v = 0; v < nv; ++v) ASSERT_EQ(m.normal_sum(v), sums[v]) << where << " vertex " << v;
+      }
+      ASSERT_TRUE(m.refine(real).is_ok());
+      ASSERT_TRUE(a.refine(real).is_ok());
+      b.corners_around(real.vs, fan);
+      ASSERT_TRUE(b.refine(real, fan).is_ok());
+    }
+    m.take_changes();
+    expect_buffers_equal(m, reference(p.pm, steps), p.name);
+  }
+  EXPECT_GT(refused, 0u);
+  RecordProperty("mangled_refused", int(refused));
+  RecordProperty("mangled_accepted", int(accepted));
 }
 
 }  // namespace
