@@ -42,11 +42,16 @@ std::string hello_text(const test::EncodedModel& m, const DecodeInfo& info, uint
       .dump();
 }
 
-TEST(LostConnectionTest, ResumeAfterAConnectionLostInsideAMessage) {
+// A sphere in batches of 16 to 64 splits: many chunks for a few bytes.
+test::EncodedModel small_sphere() {
   EncodeOptions small;
   small.first_batch = 16;
   small.max_batch = 64;
-  const test::EncodedModel m = test::sphere_model(10, 12, small);
+  return test::sphere_model(10, 12, small);
+}
+
+TEST(LostConnectionTest, ResumeAfterAConnectionLostInsideAMessage) {
+  const test::EncodedModel m = small_sphere();
   DecodeInfo info;
   ASSERT_TRUE(decode_pm(m.bytes.data(), m.bytes.size(), &info));
   // Offsets of VSPL 1 and 2: the first connection sends everything before VSPL 1 whole, then
@@ -150,10 +155,7 @@ TEST(LostConnectionTest, SilentPeerIsAHandshakeTimeoutNotARefusal) {
 // sends nothing for longer than the idle timeout but answers the client's keep-alive ping keeps
 // the stream alive; one that answers nothing is a timeout.
 TEST(LostConnectionTest, DiscardModeIdleTimeoutPingsAndTimesOut) {
-  EncodeOptions small;
-  small.first_batch = 16;
-  small.max_batch = 64;
-  const test::EncodedModel m = test::sphere_model(10, 12, small);
+  const test::EncodedModel m = small_sphere();
   DecodeInfo info;
   ASSERT_TRUE(decode_pm(m.bytes.data(), m.bytes.size(), &info));
   const std::string end = nlohmann::json{{"type", "end"},
