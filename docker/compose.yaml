@@ -10,6 +10,9 @@ x-server: &server
     context: ..
     dockerfile: docker/Dockerfile
   image: pmstream-server
+  # Behind nginx the kernel's delivery rate is the hop to nginx, not the client's link: frames
+  # grow by doubling only, so a slow client still gets the first refinements in small frames.
+  command: ["--frame-time", "0"]
   restart: unless-stopped
   stop_grace_period: 10s
   volumes:

@@ -332,11 +332,13 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
       }
       result_.hello = *hello;
       if (result_.t_hello < 0) result_.t_hello = since_start();
-      // A forced drop happens once per stream, at a byte chosen now that the size is known.
-      if (options_.drop_probability > 0 && hello->bytes > 1 &&
+      // A forced drop happens once per stream, at a byte chosen now that the size is known
+      // (not again when a drop before the first batch starts the stream over).
+      if (!drop_chosen_ && options_.drop_probability > 0 && hello->bytes > 1 &&
           std::uniform_real_distribution<double>(0, 1)(rng_) < options_.drop_probability) {
         drop_at_ = std::uniform_int_distribution<uint64_t>(1, hello->bytes - 1)(rng_);
       }
+      drop_chosen_ = true;
       if (observer_) observer_->on_hello(*hello);
       return true;
     }
@@ -366,6 +368,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     counter_ = ChunkCounter();
     connection_bytes_ = 0;
     drop_at_ = 0;
+    drop_chosen_ = false;
     reconnects_in_row_ = 0;
     resuming_ = false;
     hello_seen_ = false;
@@ -582,6 +585,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   Clock::time_point t0_;
   uint64_t connection_bytes_ = 0;
   uint64_t drop_at_ = 0;  // stream byte at which to drop the connection (0: never)
+  bool drop_chosen_ = false;  // this stream's drop_at_ has been drawn
   uint32_t reconnects_in_row_ = 0;
   uint32_t resume_batch_ = 0;
   uint32_t connection_id_ = 0;  // counts connections, so a tick of an old one does nothing

@@ -119,6 +119,12 @@ Result<ServerOptions> parse_server_args(const std::vector<std::string>& args) {
       const auto n = parse_rate(v);
       if (!n || *n > (16u << 20)) return bad_value(a, "bytes in 0..16M, e.g. 65536 or 256k (0: one chunk a frame)", v);
       o.max_frame_bytes = uint32_t(*n);
+    } else if (a == "--frame-time") {
+      const auto d = v == "0" ? std::optional(std::chrono::milliseconds(0)) : parse_duration(v);
+      if (!d || *d > std::chrono::seconds(1)) {
+        return bad_value(a, "a duration up to 1s such as 4ms (0: frames only double)", v);
+      }
+      o.frame_time = *d;
     } else if (a == "--idle-timeout" || a == "--handshake-timeout") {
       const auto d = parse_duration(v);
       if (!d) return bad_value(a, "a duration such as 30, 2.5s or 500ms (1 ms .. 1 day)", v);
@@ -156,7 +162,10 @@ Models are the .pm files in DIR (model id = file name without .pm); mesh files t
   --rate-limit BYTES/S       cap per stream, e.g. 500000, 500k, 2M (default 0: none)
   --send-buffer BYTES        kernel send buffer per connection (default: the system's)
   --frame-bytes BYTES        group whole chunks into WebSocket frames of up to BYTES once the
-                             stream is under way (default 64k; 0: one chunk per frame)
+                             stream is under way (default 256k; 0: one chunk per frame)
+  --frame-time T             frames double with the bytes sent, or grow to what the link
+                             delivers in T by TCP's estimate (default 4ms; 0: doubling only,
+                             for a server behind a proxy)
   --idle-timeout T           close WebSocket sessions idle this long (default 60s)
   --handshake-timeout T      drop connections that do not finish the request (default 10s)
   --cache DIR                where built .pm files go (default DIR/.pmcache)

@@ -26,7 +26,11 @@ struct ServerOptions {
   uint32_t send_buffer = 0;           // SO_SNDBUF of each connection; 0: the system's
   // Whole chunks per WebSocket frame up to this many bytes (stream_cursor.h: frame_budget);
   // 0: one chunk per frame.
-  uint32_t max_frame_bytes = 64000;
+  uint32_t max_frame_bytes = 256000;
+  // Besides doubling with the bytes sent, a frame may grow to what the connection delivers in
+  // this time (TCP's delivery-rate estimate); 0: doubling only. Behind a proxy the estimate is
+  // the proxy's link, not the client's, so a proxied server should set 0.
+  std::chrono::microseconds frame_time{4000};
   std::chrono::milliseconds handshake_timeout{10000};  // HTTP request, TLS and WS handshakes
   std::chrono::milliseconds idle_timeout{60000};       // WebSocket session with no traffic
   std::chrono::milliseconds shutdown_grace{3000};      // stop(): wait this long for closes

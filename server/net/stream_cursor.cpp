@@ -18,9 +18,9 @@ bool StreamCursor::fits(uint64_t size) const {
 }
 
 uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent,
-                      uint64_t opening_bytes) {
+                      uint64_t opening_bytes, uint64_t link_bytes) {
   if (max_frame_bytes == 0) return 0;
-  uint64_t budget = std::min(max_frame_bytes, std::max(bytes_sent, opening_bytes));
+  uint64_t budget = std::min(max_frame_bytes, std::max({bytes_sent, opening_bytes, link_bytes}));
   if (rate > 0) budget = std::min(budget, rate / 10);
   return budget;
 }

@@ -26,13 +26,15 @@ struct StreamFrame {
 };
 
 // The frame budget of the next frame: 0 (one unit) when coalescing is off (max_frame_bytes 0);
-// otherwise at most max_frame_bytes and at most what the stream has sent so far, so that the
-// first frames stay small and a client that decodes whole frames never lags far behind the bytes
-// it holds; under a rate cap also at most a tenth of a second's worth, so pacing stays even.
+// otherwise at most max_frame_bytes and at most the larger of what the stream has sent so far
+// and `link_bytes`, what the connection carries in a few milliseconds (ws_session.cpp:
+// link_bytes). So on a slow link the first frames stay small and a client that decodes whole
+// frames never lags far behind the bytes it holds, while a fast link gets few large writes at
+// once. Under a rate cap also at most a tenth of a second's worth, so pacing stays even.
 // `opening_bytes` (signature, HEAD and BASE) counts as sent already: the first frame carries
 // them together, so the base mesh is on the wire after one write, not two.
 uint64_t frame_budget(uint64_t max_frame_bytes, uint64_t rate, uint64_t bytes_sent,
-                      uint64_t opening_bytes);
+                      uint64_t opening_bytes, uint64_t link_bytes = 0);
 
 class StreamCursor {
  public:

@@ -8,6 +8,7 @@
 #include <netinet/tcp.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -15,6 +16,7 @@
 #include "server/net/log.h"
 #include "server/net/rate_limiter.h"
 #include "server/net/stream_cursor.h"
+#include "server/net/tcp_rate.h"
 
 namespace pm {
 namespace {
@@ -151,6 +153,16 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
                  &value, sizeof value);
   }
 
+  // What the connection delivers in options.frame_time, by the kernel's delivery-rate estimate
+  // (the one BBR paces by, measured from the ACKs of the stream's own bytes): 0 while unknown,
+  // before any of this connection's bytes were acknowledged.
+  uint64_t link_bytes() {
+    if (ctx_->options.frame_time.count() == 0) return 0;
+    const double rate = double(tcp_delivery_rate(beast::get_lowest_layer(ws_).socket().native_handle()));
+    const double seconds = std::chrono::duration<double>(ctx_->options.frame_time).count();
+    return uint64_t(std::min(rate * seconds, 1e15));
+  }
+
   // One write in flight, pause, rate, limits.
   void start_next_write() {
     // Before on_accept (a shutdown can arrive while the 101 is still being written) nothing
@@ -161,13 +173,23 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     if (ending_ || paused_ || timer_pending_) return;
     if (stop_requested_) return send_end("stopped");
     StreamFrame frame;
-    const uint64_t budget =
-        frame_budget(ctx_->options.max_frame_bytes, bucket_.rate(), cursor_.bytes_sent(),
-                     model_->unit_begin[model_->batch_unit(0)]);
-    switch (cursor_.next(&frame, budget)) {
+    const uint64_t opening = model_->unit_begin[model_->batch_unit(0)];
+    const uint64_t max_frame = ctx_->options.max_frame_bytes;
+    uint64_t budget = frame_budget(max_frame, bucket_.rate(), cursor_.bytes_sent(), opening);
+    const StreamCursor::Next next = cursor_.next(&frame, budget);
+    switch (next) {
       case StreamCursor::Next::kComplete: return send_end("complete");
       case StreamCursor::Next::kLimit: return send_end("limit");
       case StreamCursor::Next::kFrame: break;
+    }
+    // A frame that doubling keeps short of the rest of the stream may grow to what the link
+    // delivers in frame_time (the opening frame is signature + HEAD + BASE whatever the budget).
+    if (frame.first_unit > 0 && frame.end_unit < model_->units() && budget < max_frame) {
+      const uint64_t link = link_bytes();
+      if (link > budget) {
+        budget = frame_budget(max_frame, bucket_.rate(), cursor_.bytes_sent(), opening, link);
+        cursor_.next(&frame, budget);  // still a frame: one at least as long as before
+      }
     }
     const Clock::time_point now = Clock::now();
     const Clock::duration wait = bucket_.delay(frame.size, now);

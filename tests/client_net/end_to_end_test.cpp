@@ -47,6 +47,11 @@ class EndToEndTest : public ::testing::Test {
     options.port = 0;
     options.threads = 1;
     options.log_level = LogLevel::kOff;
+    link_server_ = start(options);  // the default frames (they grow with the link's rate)
+    // Frames that only double from the base, as on a slow link: a forced drop then lands after
+    // some batches, so the drop tests resume (over loopback the default puts the whole stream
+    // after the base in one frame, and a drop inside it starts the stream over).
+    options.frame_time = std::chrono::microseconds(0);
     server_ = start(options);
     options.token = kToken;
     token_server_ = start(options);
@@ -59,6 +64,7 @@ class EndToEndTest : public ::testing::Test {
   }
   static void TearDownTestSuite() {
     delete server_;
+    delete link_server_;
     delete token_server_;
     delete tls_server_;
     delete bunny_;
@@ -114,6 +120,7 @@ class EndToEndTest : public ::testing::Test {
   static test::EncodedModel* bunny_;
   static test::EncodedModel* sphere_;
   static Server* server_;
+  static Server* link_server_;
   static Server* token_server_;
   static Server* tls_server_;
 };
@@ -121,6 +128,7 @@ test::ScratchDir* EndToEndTest::dir_ = nullptr;
 test::EncodedModel* EndToEndTest::bunny_ = nullptr;
 test::EncodedModel* EndToEndTest::sphere_ = nullptr;
 Server* EndToEndTest::server_ = nullptr;
+Server* EndToEndTest::link_server_ = nullptr;
 Server* EndToEndTest::token_server_ = nullptr;
 Server* EndToEndTest::tls_server_ = nullptr;
 
@@ -440,10 +448,34 @@ TEST_F(EndToEndTest, LoadReusesConnectionsAndResumesOnNewOnes) {
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["sessions_ok"], 12);
   EXPECT_EQ(j["sessions_complete"], 12);
-  // (A drop before the first batch starts the stream over, and picks a drop point again.)
+  // (A drop before the first batch starts the stream over, without a second drop.)
   const uint64_t drops = j["forced_drops"];
-  EXPECT_GE(drops, 12u);
+  EXPECT_EQ(drops, 12u);
   EXPECT_EQ(j["connections"], 3 + drops);
+}
+
+TEST_F(EndToEndTest, LinkSizedFramesDecodeExactlyAndRestartAfterADrop) {
+  // Decoded and verified streams, one after another on each connection.
+  test::RunResult r = client({"load", url("bunny", link_server_), "--clients", "2", "--streams", "6",
+                              "--reuse-connection", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 6);
+  EXPECT_EQ(j["sessions_complete"], 6);
+  EXPECT_EQ(j["bytes"], 6 * bunny_->bytes.size());
+  // A drop inside the one large frame after the base: the stream starts over once and ends
+  // with the exact mesh.
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    SessionOptions options;
+    options.drop_probability = 1;
+    options.seed = seed;
+    const Fetched f = fetch(url("bunny", link_server_), options);
+    ASSERT_TRUE(f.result.status) << "seed " << seed << ": " << f.result.status.message();
+    EXPECT_TRUE(f.result.complete) << "seed " << seed;
+    EXPECT_EQ(f.result.forced_drops, 1u) << "seed " << seed;
+    EXPECT_EQ(f.result.connections, 2u) << "seed " << seed;
+    EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum) << "seed " << seed;
+  }
 }
 
 TEST_F(EndToEndTest, LoadReportsFailuresByKind) {

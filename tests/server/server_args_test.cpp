@@ -9,7 +9,7 @@ TEST(ServerArgsTest, ParsesEveryOption) {
   Result<ServerOptions> o = parse_server_args(
       {"--models", "m", "--listen", "127.0.0.1:9000", "--threads", "4", "--tls-cert", "c.pem",
        "--tls-key", "k.pem", "--token", "t", "--max-sessions", "50", "--max-sessions-per-ip", "5",
-       "--rate-limit", "2M", "--send-buffer", "65536", "--frame-bytes", "64k", "--idle-timeout", "2.5s", "--handshake-timeout", "500ms", "--cache",
+       "--rate-limit", "2M", "--send-buffer", "65536", "--frame-bytes", "64k", "--frame-time", "10ms", "--idle-timeout", "2.5s", "--handshake-timeout", "500ms", "--cache",
        "cache", "--log-level", "warn"});
   ASSERT_TRUE(o) << o.status().message();
   EXPECT_EQ(o->models_dir, "m");
@@ -23,6 +23,7 @@ TEST(ServerArgsTest, ParsesEveryOption) {
   EXPECT_EQ(o->rate_limit, 2000000u);
   EXPECT_EQ(o->send_buffer, 65536u);
   EXPECT_EQ(o->max_frame_bytes, 64000u);
+  EXPECT_EQ(o->frame_time.count(), 10000);
   EXPECT_EQ(o->idle_timeout.count(), 2500);
   EXPECT_EQ(o->handshake_timeout.count(), 500);
   EXPECT_EQ(o->cache_dir, "cache");
@@ -37,6 +38,15 @@ TEST(ServerArgsTest, ListenForms) {
   o = parse_server_args({"--models", "m", "--listen", ":8081"});
   ASSERT_TRUE(o);
   EXPECT_EQ(o->host, "0.0.0.0");
+}
+
+TEST(ServerArgsTest, FrameTimeZeroMeansDoublingOnly) {
+  Result<ServerOptions> o = parse_server_args({"--models", "m", "--frame-time", "0"});
+  ASSERT_TRUE(o) << o.status().message();
+  EXPECT_EQ(o->frame_time.count(), 0);
+  o = parse_server_args({"--models", "m"});
+  ASSERT_TRUE(o);
+  EXPECT_GT(o->frame_time.count(), 0);  // on by default
 }
 
 TEST(ServerArgsTest, HelpWinsOverEverything) {
@@ -58,6 +68,8 @@ TEST(ServerArgsTest, UsageErrorsNameTheOption) {
       {"--models", "m", "--threads"},
       {"--models", "m", "--rate-limit", "fast"},
       {"--models", "m", "--frame-bytes", "17M"},
+      {"--models", "m", "--frame-time", "2s"},
+      {"--models", "m", "--frame-time", "soon"},
       {"--models", "m", "--idle-timeout", "-1"},
       {"--models", "m", "--handshake-timeout", "0"},
       {"--models", "m", "--log-level", "loud"},

@@ -26,13 +26,20 @@ TEST(FrameBudgetTest, GrowsWithTheStreamAndStaysUnderTheCaps) {
   EXPECT_EQ(frame_budget(256000, 0, 1u << 30, 300), 256000u); // at most the maximum
   EXPECT_EQ(frame_budget(256000, 0, 0, 1u << 20), 256000u);   // a huge base: in a frame of its own
   EXPECT_EQ(frame_budget(256000, 20000, 1u << 30, 300), 2000u);  // a tenth of a second at the cap
+  // What the link delivers in the frame time, when that is more than doubling allows.
+  EXPECT_EQ(frame_budget(256000, 0, 5000, 300, 40000), 40000u);
+  EXPECT_EQ(frame_budget(256000, 0, 50000, 300, 40000), 50000u);
+  EXPECT_EQ(frame_budget(256000, 0, 5000, 300, 1u << 30), 256000u);
+  EXPECT_EQ(frame_budget(256000, 20000, 5000, 300, 1u << 30), 2000u);
+  EXPECT_EQ(frame_budget(0, 0, 5000, 300, 1u << 30), 0u);
 }
 
 class WsFramesTest : public test::SuiteServerTest {
  protected:
   static void SetUpTestSuite() {
     ServerOptions o = test::test_options(ServerModels::get().dir());
-    o.max_frame_bytes = ServerOptions().max_frame_bytes;  // the default grouping
+    o.max_frame_bytes = ServerOptions().max_frame_bytes;  // the default grouping,
+    o.frame_time = std::chrono::microseconds(0);          // frames growing by doubling alone
     start(o);
   }
 
@@ -125,6 +132,38 @@ TEST_F(WsFramesTest, ResumeAndRateCapKeepTheirShape) {
   EXPECT_EQ(capped.bytes, m.bytes);
   const uint64_t opening = m.batch_offset(0);
   expect_whole_chunks(m, capped, [&](uint64_t before) { return std::min(std::max(before, opening), rate / 10); });
+}
+
+// The default server also lets a frame grow to what the link delivers in frame_time: over
+// loopback (gigabytes a second) the stream after the opening frame goes in frames of the
+// largest size, still whole chunks and the same bytes.
+class WsLinkFramesTest : public test::SuiteServerTest {
+ protected:
+  static void SetUpTestSuite() {
+    ServerOptions o = test::test_options(ServerModels::get().dir());
+    o.max_frame_bytes = ServerOptions().max_frame_bytes;
+    o.frame_time = ServerOptions().frame_time;
+    start(o);
+  }
+};
+
+TEST_F(WsLinkFramesTest, AFastLinkGetsLargeFramesAtOnce) {
+  for (const char* id : {"cube", "bunny"}) {
+    const test::TestModel& m = model(id);
+    const StreamResult r = test::stream(port(), std::string("/v1/stream/") + id);
+    test::expect_whole_model(r, m, id);
+    ASSERT_FALSE(r.frame_sizes.empty()) << id;
+    EXPECT_EQ(r.frame_sizes[0], m.batch_offset(0)) << id;  // the base mesh first, alone
+    // Doubling from the opening frame would need about log2(rest / opening) frames.
+    const uint64_t max_frame = ServerOptions().max_frame_bytes;
+    const uint64_t rest = m.bytes.size() - m.batch_offset(0);
+    EXPECT_LE(r.binary_frames, 2 + rest / max_frame + 1) << id;
+    size_t doubling_frames = 1;
+    for (uint64_t sent = m.batch_offset(0); sent < m.bytes.size(); sent *= 2) ++doubling_frames;
+    if (rest > 4 * m.batch_offset(0)) {
+      EXPECT_LT(r.binary_frames, doubling_frames) << id;
+    }
+  }
 }
 
 }  // namespace
