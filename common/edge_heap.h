@@ -1,11 +1,13 @@
-// A binary min-heap of edges keyed by collapse cost, with each entry's position tracked so a
+// A min-heap (4-ary) of edges keyed by collapse cost, with each entry's position tracked so a
 // cost can change or an entry leave in O(log n) (as in pmp's decimation heap). Costs live in
 // the heap entries themselves, so sifting compares without chasing ids.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
+#include "common/huge_pages.h"
 #include "common/mesh.h"
 
 namespace pm {
@@ -13,10 +15,22 @@ namespace pm {
 class EdgeHeap {
  public:
   // Ids are in [0, capacity).
-  explicit EdgeHeap(uint32_t capacity) : position_(capacity, kInvalidIndex) {}
+  explicit EdgeHeap(uint32_t capacity)
+      : storage_(new Entry[size_t(capacity) + kPad]) {
+    // Huge pages (common/huge_pages.h): sifts and position updates land all over both arrays.
+    advise_huge_pages(storage_.get(), (size_t(capacity) + kPad) * sizeof(Entry));
+    reserve_huge(position_, capacity);
+    position_.assign(capacity, kInvalidIndex);
+    // Entry 0 at an address of 24 mod 32 puts every group of kArity = 4 siblings (children
+    // 4 p + 1 .. 4 p + 4) on a 32-byte boundary, so a sift reads one cache line a level.
+    // Left uninitialised: only the entries in use are ever touched.
+    Entry* p = storage_.get();
+    while (reinterpret_cast<uintptr_t>(p) % 32 != 24) ++p;
+    heap_ = p;
+  }
 
-  bool empty() const { return heap_.empty(); }
-  uint32_t size() const { return uint32_t(heap_.size()); }
+  bool empty() const { return size_ == 0; }
+  uint32_t size() const { return size_; }
   bool contains(uint32_t id) const { return position_[id] != kInvalidIndex; }
   uint32_t top() const { return heap_[0].id; }
   float top_cost() const { return heap_[0].cost; }
@@ -32,29 +46,31 @@ class EdgeHeap {
     const uint32_t pos = position_[id];
     if (pos == kInvalidIndex) return;
     __builtin_prefetch(&heap_[pos]);
-    if (2 * size_t(pos) + 1 < heap_.size()) __builtin_prefetch(&heap_[2 * pos + 1]);
+    if (kArity * size_t(pos) + 1 < size_) __builtin_prefetch(&heap_[kArity * pos + 1]);
   }
-  // The id at heap position pos < size(): position 0 is the top, 1 and 2 are the next
+  // The id at heap position pos < size(): position 0 is the top, 1 .. 4 are the next
   // candidates for it (for prefetching what the next pops will need).
   uint32_t id_at(uint32_t pos) const { return heap_[pos].id; }
 
   // Replaces the contents with (id, cost) pairs in O(n) (Floyd's heap construction).
   void build(const std::vector<uint32_t>& ids, const std::vector<float>& costs) {
-    for (const Entry& e : heap_) position_[e.id] = kInvalidIndex;
-    heap_.resize(ids.size());
+    for (uint32_t i = 0; i < size_; ++i) position_[heap_[i].id] = kInvalidIndex;
+    size_ = uint32_t(ids.size());
     for (size_t i = 0; i < ids.size(); ++i) {
       heap_[i] = {costs[i], ids[i]};
       position_[ids[i]] = uint32_t(i);
     }
-    for (size_t i = heap_.size() / 2; i-- > 0;) sift_down(uint32_t(i));
+    if (size_ > 1) {
+      for (uint32_t i = (size_ - 2) / kArity + 1; i-- > 0;) sift_down(i);
+    }
   }
 
   // Inserts id, or moves it to its new cost if present.
   void update(uint32_t id, float cost) {
     uint32_t pos = position_[id];
     if (pos == kInvalidIndex) {
-      pos = uint32_t(heap_.size());
-      heap_.push_back({cost, id});
+      pos = size_++;
+      heap_[pos] = {cost, id};
       sift_up(pos);
       return;
     }
@@ -71,8 +87,7 @@ class EdgeHeap {
     const uint32_t pos = position_[id];
     if (pos == kInvalidIndex) return;
     position_[id] = kInvalidIndex;
-    const Entry last = heap_.back();
-    heap_.pop_back();
+    const Entry last = heap_[--size_];
     if (last.id == id) return;
     heap_[pos] = last;
     position_[last.id] = pos;
@@ -81,6 +96,12 @@ class EdgeHeap {
   }
 
  private:
+  // A 4-ary heap: half the levels of a binary one, and a node's children share a cache line,
+  // so a sift down through the (far from cached) lower levels misses half as often. The order
+  // is total (cost, then id), so the entries come to the top in the same order whatever the
+  // arity or layout.
+  static constexpr uint32_t kArity = 4;
+  static constexpr size_t kPad = 8;  // room to align heap_ (see the constructor)
   struct Entry {
     float cost;
     uint32_t id;
@@ -96,7 +117,7 @@ class EdgeHeap {
   void sift_up(uint32_t pos) {
     const Entry e = heap_[pos];
     while (pos > 0) {
-      const uint32_t parent = (pos - 1) / 2;
+      const uint32_t parent = (pos - 1) / kArity;
       if (!less(e, heap_[parent])) break;
       place(pos, heap_[parent]);
       pos = parent;
@@ -105,11 +126,15 @@ class EdgeHeap {
   }
   void sift_down(uint32_t pos) {
     const Entry e = heap_[pos];
-    const uint32_t n = uint32_t(heap_.size());
+    const uint32_t n = size_;
     for (;;) {
-      uint32_t child = 2 * pos + 1;
-      if (child >= n) break;
-      if (child + 1 < n && less(heap_[child + 1], heap_[child])) ++child;
+      const uint32_t first = kArity * pos + 1;
+      if (first >= n) break;
+      uint32_t child = first;
+      const uint32_t end = n - first < kArity ? n : first + kArity;
+      for (uint32_t k = first + 1; k < end; ++k) {
+        if (less(heap_[k], heap_[child])) child = k;
+      }
       if (!less(heap_[child], e)) break;
       place(pos, heap_[child]);
       pos = child;
@@ -117,7 +142,9 @@ class EdgeHeap {
     place(pos, e);
   }
 
-  std::vector<Entry> heap_;
+  std::unique_ptr<Entry[]> storage_;
+  Entry* heap_ = nullptr;  // heap_[0 .. size_), inside storage_
+  uint32_t size_ = 0;
   std::vector<uint32_t> position_;
 };
 

@@ -15,7 +15,9 @@
 // walks no fans: the placement's star terms (memoryless quadric, volume constraint) come from
 // per-vertex sums over each star (StarSum), kept up to date by each collapse, less the edge's
 // wing faces. The re-costing after a collapse fetches what all its edges need at once
-// (quadrics, star sums, positions and heap slots prefetched), so the misses overlap.
+// (quadrics, star sums, positions and heap slots prefetched), so the misses overlap. The
+// arrays read at random sit on transparent huge pages (fewer TLB misses), and the heap is
+// 4-ary with cache-line-aligned sibling groups (half the levels of a binary heap).
 #include "common/pm_builder.h"
 
 #include <algorithm>
@@ -24,6 +26,7 @@
 
 #include "common/corner_table.h"
 #include "common/edge_heap.h"
+#include "common/huge_pages.h"
 #include "common/quadric.h"
 
 namespace pm {
@@ -93,12 +96,18 @@ class Builder {
         quantizer_(q),
         nv_(mesh.vertex_count()),
         nf_(mesh.face_count()),
-        pos_(mesh.positions),
-        corners_(mesh.indices),
-        heap_(3 * mesh.face_count()),
-        forced_(3 * size_t(mesh.face_count()), kFree),
-        stamp_(mesh.vertex_count(), 0) {
+        heap_(3 * mesh.face_count()) {
     center_ = double(int64_t(1) << (q.bits - 1));
+    // Transparent huge pages (common/huge_pages.h) for every array the collapses read at
+    // random: with 4 KiB pages nearly each access of a big mesh also misses the TLB.
+    reserve_huge(pos_, mesh.positions.size());
+    pos_.assign(mesh.positions.begin(), mesh.positions.end());
+    reserve_huge(corners_, mesh.indices.size());
+    corners_.assign(mesh.indices.begin(), mesh.indices.end());
+    reserve_huge(forced_, 3 * size_t(nf_));
+    forced_.assign(3 * size_t(nf_), kFree);
+    reserve_huge(stamp_, nv_);
+    stamp_.assign(nv_, 0);
   }
 
   Status init();
@@ -126,6 +135,11 @@ class Builder {
   // b = vertex(prev(c)).
   Candidate best_candidate(uint32_t c) const;
   double cost_of(const Quadric& q, const Int3& target) const;
+  // The cost of a collapse whose quadric error q.evaluate(...) is e.
+  double cost_from_error(const Quadric& q, double e) const {
+    if (opt_.metric == QuadricMetric::kAreaAverage) return q.weight > 0 ? e / q.weight : e;
+    return e;
+  }
   // Whether the placement looks at the faces around an edge as they are now (star_terms).
   bool uses_stars() const {
     return opt_.mode != CollapseMode::kHalfEdge &&
@@ -237,9 +251,11 @@ Status Builder::init() {
       return Status::invalid_argument("face " + std::to_string(c / 3) + " repeats a vertex");
     }
   }
+  reserve_huge(opposite_, 3 * size_t(nf_));
   if (!build_opposites(corners_, nv_, opposite_)) {
     return Status::invalid_argument("mesh is not an oriented manifold (clean it first)");
   }
+  reserve_huge(vertex_corner_, nv_);
   vertex_corner_.assign(nv_, kInvalidIndex);
   std::vector<uint32_t> count(nv_, 0);
   for (uint32_t c = 0; c < 3 * nf_; ++c) {
@@ -258,6 +274,7 @@ Status Builder::init() {
   live_faces_ = nf_;
 
   // Plane quadrics of the faces, and perpendicular planes along borders.
+  reserve_huge(quadric_, nv_);
   quadric_.assign(nv_, Quadric{});
   for (uint32_t f = 0; f < nf_; ++f) {
     const uint32_t* v = &corners_[3 * f];
@@ -281,6 +298,7 @@ Status Builder::init() {
     }
   }
   if (uses_stars()) {
+    reserve_huge(star_, nv_);
     star_.assign(nv_, StarSum{});
     for (uint32_t f = 0; f < nf_; ++f) {
       const StarSum t = face_term_of(f);
@@ -293,9 +311,7 @@ Status Builder::init() {
 }
 
 double Builder::cost_of(const Quadric& q, const Int3& target) const {
-  const double e = q.evaluate(point(target));
-  if (opt_.metric == QuadricMetric::kAreaAverage) return q.weight > 0 ? e / q.weight : e;
-  return e;
+  return cost_from_error(q, q.evaluate(point(target)));
 }
 
 Candidate Builder::best_candidate(uint32_t c) const {
@@ -368,10 +384,25 @@ Candidate Builder::best_candidate(uint32_t c) const {
   for (int k = 0; k < 3; ++k) {
     low[k] = int32_t(std::clamp(opt[k] + center_, 0.0, double(top)));  // floor: non-negative
   }
+  // The 8 errors at once (evaluate_box: the same values as cost_of's, fewer products), then
+  // taken in corner order as consider would.
+  int32_t grid[3][2];
+  double x[3][2];
+  for (int k = 0; k < 3; ++k) {
+    for (int bit = 0; bit < 2; ++bit) {
+      grid[k][bit] = std::min(low[k] + bit, top);
+      x[k][bit] = grid[k][bit] - center_;  // as point()
+    }
+  }
+  double errors[8];
+  q.evaluate_box(x, errors);
   for (int corner = 0; corner < 8; ++corner) {
-    Int3 t;
-    for (int k = 0; k < 3; ++k) t[k] = std::min(low[k] + ((corner >> k) & 1), top);
-    consider(t, true);
+    const double cost = cost_from_error(q, errors[corner]);
+    if (cost < best.cost) {
+      best.cost = cost;
+      best.target = {grid[0][corner & 1], grid[1][(corner >> 1) & 1], grid[2][corner >> 2]};
+      best.keep_a = true;
+    }
   }
   return best;
 }
@@ -771,7 +802,10 @@ void Builder::run(BuildStats* stats) {
   const double total = double(nf_);
   double next_report = 0.01;
   const bool rounds = opt_.independent_rounds;
-  if (rounds) locked_.assign(nv_, 0);
+  if (rounds) {
+    reserve_huge(locked_, nv_);
+    locked_.assign(nv_, 0);
+  }
   for (;;) {
     uint32_t sweep_collapses = 0;
     while (live_faces_ > opt_.base_faces) {
@@ -781,8 +815,9 @@ void Builder::run(BuildStats* stats) {
         continue;
       }
       const uint32_t c = heap_.top();
-      // The next top is most likely one of this one's children: start fetching their faces.
-      for (uint32_t pos = 1; pos < 3 && pos < heap_.size(); ++pos) {
+      // The next top is most likely one of this one's children (positions 1 .. 4 of the 4-ary
+      // heap): start fetching their faces.
+      for (uint32_t pos = 1; pos < 5 && pos < heap_.size(); ++pos) {
         const uint32_t next = heap_.id_at(pos);
         __builtin_prefetch(&corners_[next]);
         __builtin_prefetch(&opposite_[next]);
@@ -807,12 +842,17 @@ void Builder::run(BuildStats* stats) {
       // What the legality checks, the collapse and the re-costing will read of the ring,
       // fetched while the plan is computed: positions, quadrics and star sums, and the heap
       // slots and plan pins of the fan faces' corners (a line per face), since the edges at
-      // vs after the collapse are edges of these faces.
+      // vs after the collapse are edges of these faces. Also the ring's link stamps and the
+      // wings' first corners, where is_legal starts its walks round them.
+      const uint32_t o = opposite_[c];
+      const uint32_t wings[2] = {corners_[c], o != kInvalidIndex ? corners_[o] : corners_[c]};
+      for (uint32_t w : wings) __builtin_prefetch(&vertex_corner_[w]);
       for (int e = 0; e < 2; ++e) {
         for (uint32_t k : ring_fans_[e]) {
           heap_.prefetch_position(k - k % 3);
           __builtin_prefetch(&forced_[k]);
           const uint32_t y = corners_[next_corner(k)];
+          __builtin_prefetch(&stamp_[y]);
           __builtin_prefetch(&pos_[3 * y]);
           const char* q = reinterpret_cast<const char*>(&quadric_[y]);
           __builtin_prefetch(q);
@@ -823,6 +863,20 @@ void Builder::run(BuildStats* stats) {
             __builtin_prefetch(t + 64);
           }
         }
+      }
+      // The children's faces have arrived during the fan walks: fetch what their pop reads
+      // next, their ends' locks and first corners (where their fan walks start).
+      for (uint32_t pos = 1; pos < 5 && pos < heap_.size(); ++pos) {
+        const uint32_t next = heap_.id_at(pos);
+        for (uint32_t v : {corners_[next_corner(next)], corners_[prev_corner(next)]}) {
+          if (rounds) __builtin_prefetch(&locked_[v]);
+          __builtin_prefetch(&vertex_corner_[v]);
+        }
+      }
+      // The wings' first faces (their corners have arrived).
+      for (uint32_t w : wings) {
+        const uint32_t k = vertex_corner_[w];
+        __builtin_prefetch(&opposite_[k - k % 3]);
       }
       const Candidate plan = best_candidate(c);
       std::swap(fan_a_, ring_fans_[plan.keep_a ? 0 : 1]);

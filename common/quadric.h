@@ -58,6 +58,33 @@ struct Quadric {
     return v > 0 ? v : 0;
   }
 
+  // evaluate() at the 8 corners (x[0][i], x[1][j], x[2][k]) of a box, into out[i + 2 j + 4 k]:
+  // the same operations in the same order as evaluate() (so the same doubles, bit for bit),
+  // with each product and partial sum that corners share computed once.
+  void evaluate_box(const double (&x)[3][2], double (&out)[8]) const {
+    double p00[2], p01x[2], p02x[2], pb0[2], p01y[2], p11[2], p12y[2], pb1[2];
+    double p02z[2], p12z[2], p22[2], pb2[2];
+    for (int i = 0; i < 2; ++i) {
+      p00[i] = a00 * x[0][i], p01x[i] = a01 * x[0][i], p02x[i] = a02 * x[0][i];
+      pb0[i] = b0 * x[0][i];
+      p01y[i] = a01 * x[1][i], p11[i] = a11 * x[1][i], p12y[i] = a12 * x[1][i];
+      pb1[i] = b1 * x[1][i];
+      p02z[i] = a02 * x[2][i], p12z[i] = a12 * x[2][i], p22[i] = a22 * x[2][i];
+      pb2[i] = b2 * x[2][i];
+    }
+    for (int j = 0; j < 2; ++j) {
+      for (int i = 0; i < 2; ++i) {
+        const double sx = p00[i] + p01y[j], sy = p01x[i] + p11[j], sz = p02x[i] + p12y[j];
+        const double sb = pb0[i] + pb1[j];
+        for (int k = 0; k < 2; ++k) {
+          const double ax = sx + p02z[k], ay = sy + p12z[k], az = sz + p22[k];
+          const double v = x[0][i] * ax + x[1][j] * ay + x[2][k] * az + 2 * (sb + pb2[k]) + c;
+          out[i + 2 * j + 4 * k] = v > 0 ? v : 0;
+        }
+      }
+    }
+  }
+
   // The minimiser of Q(x) + r |x - center|^2, i.e. the solution of (A + r I) x = r center - b.
   // A small r keeps the system solvable where A is rank-deficient (flat or straight regions)
   // and picks, among the near-optimal points, the one closest to `center`. Returns false if

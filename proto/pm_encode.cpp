@@ -112,9 +112,15 @@ Status draco_round_trip(const ProgressiveMesh& pm, const EncodeOptions& options,
 }
 
 // encode_pm with the BASE chunk given: Draco bytes that decode to pm.base, or empty for raw.
+// With `own_checksum`, finest_checksum is ignored: the header gets the finest LOD's checksum
+// taken from the coded encoder's mesh once every split went through it (the same LodMesh
+// refinements from the same base as finest_lod_checksum's, so the same mesh), or else from
+// finest_lod_checksum; *own_checksum is that result (the bytes are only valid if it is ok).
+// `measure`: the report's ideal field sizes (a log2 per coded symbol).
 std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_checksum,
                                   const EncodeOptions& options, const std::vector<uint8_t>& draco,
-                                  EncodeReport* report) {
+                                  EncodeReport* report, bool measure,
+                                  Result<uint32_t>* own_checksum = nullptr) {
   assert(validate_pm(pm).is_ok());
 #ifndef NDEBUG
   if (!draco.empty()) {
@@ -125,7 +131,7 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
   }
 #endif
   const std::vector<uint32_t> batches = plan_batches(uint32_t(pm.vsplits.size()), options);
-  const PmHeader header = make_header(pm, finest_checksum, uint32_t(batches.size()));
+  PmHeader header = make_header(pm, finest_checksum, uint32_t(batches.size()));
 
   const size_t base_bytes =
       draco.empty() ? pm.base.positions.size() * 4 + pm.base.indices.size() * 4 : draco.size();
@@ -151,7 +157,12 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
   // Coded batches track the mesh; a PM whose splits do not apply is written raw from there on.
   VsplitEncoder coder;
   bool coding = options.vsplit_encoding == VsplitEncoding::kCoded && coder.reset(pm.base).is_ok();
-  coder.measure_field_bits(report != nullptr);
+  if (coding) {
+    uint64_t full_faces = pm.base_faces();
+    for (const VertexSplit& s : pm.vsplits) full_faces += s.face_count();
+    if (full_faces <= UINT32_MAX) coder.reserve(pm.full_vertices(), uint32_t(full_faces));
+  }
+  coder.measure_field_bits(report != nullptr && measure);
   std::vector<uint8_t> coded;
   uint32_t first = 0;
   uint32_t faces = pm.base_faces();
@@ -180,6 +191,18 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
   // DONE has an empty payload in 1.0.
   end_chunk(w, begin_chunk(w, kChunkDone));
   if (report != nullptr) report->total_bytes = out.size();
+  if (own_checksum != nullptr) {
+    *own_checksum = coding ? Result<uint32_t>(mesh_checksum(coder.mesh().to_mesh()))
+                           : finest_lod_checksum(pm);
+    if (own_checksum->is_ok()) {
+      // HEAD has a fixed size: write it again with the checksum, over the first one.
+      header.finest_checksum = **own_checksum;
+      std::vector<uint8_t> head;
+      ByteWriter hw(&head);
+      write_head(hw, header);
+      std::copy(head.begin(), head.end(), out.begin() + kPmSignature.size());
+    }
+  }
   return out;
 }
 
@@ -245,7 +268,7 @@ Result<EncodedBase> prepare_for_encoding(ProgressiveMesh& pm, const EncodeOption
 
 std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
                                const EncodeOptions& options, EncodeReport* report) {
-  return write_stream(pm, finest_checksum, options, {}, report);
+  return write_stream(pm, finest_checksum, options, {}, report, true);
 }
 
 std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
@@ -254,7 +277,23 @@ std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checks
   assert(base.encoding == BaseEncoding::kRaw || !base.bytes.empty());
   return write_stream(pm, finest_checksum, options,
                       base.encoding == BaseEncoding::kDraco ? base.bytes : std::vector<uint8_t>{},
-                      report);
+                      report, true);
+}
+
+Result<std::vector<uint8_t>> encode_pm_with_checksum(const ProgressiveMesh& pm,
+                                                     const EncodeOptions& options,
+                                                     const EncodedBase& base,
+                                                     uint32_t* finest_checksum,
+                                                     EncodeReport* report) {
+  assert(base.encoding == BaseEncoding::kRaw || !base.bytes.empty());
+  Result<uint32_t> checksum = Status::internal("not computed");
+  std::vector<uint8_t> bytes = write_stream(
+      pm, 0, options,
+      base.encoding == BaseEncoding::kDraco ? base.bytes : std::vector<uint8_t>{}, report,
+      false, &checksum);
+  if (!checksum.is_ok()) return checksum.status();
+  if (finest_checksum != nullptr) *finest_checksum = *checksum;
+  return bytes;
 }
 
 Result<std::vector<uint8_t>> encode_pm_file(ProgressiveMesh pm, const EncodeOptions& options,

@@ -109,6 +109,17 @@ std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checks
 std::vector<uint8_t> encode_pm(const ProgressiveMesh& pm, uint32_t finest_checksum,
                                const EncodeOptions& options, const EncodedBase& base,
                                EncodeReport* report = nullptr);
+// The same bytes as encode_pm(pm, *finest_lod_checksum(pm), options, base, report), without
+// a rebuild of its own when the splits are coded: the coded encoder applies every split to the
+// base anyway, so the checksum is taken from its mesh and HEAD is written again with it (raw
+// splits: finest_lod_checksum). *finest_checksum (may be null) receives it. Fails as
+// finest_lod_checksum does if the PM does not reconstruct. The report's ideal field sizes
+// (vs_bits ...) are not measured (0). Preconditions as encode_pm's.
+Result<std::vector<uint8_t>> encode_pm_with_checksum(const ProgressiveMesh& pm,
+                                                     const EncodeOptions& options,
+                                                     const EncodedBase& base,
+                                                     uint32_t* finest_checksum,
+                                                     EncodeReport* report = nullptr);
 
 // The whole server flow in one call: prepare_for_encoding, finest_lod_checksum (after the
 // renumbering), validate_pm, encode_pm. `pm` is taken by value because it is renumbered;

@@ -77,6 +77,25 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   uint64_t prev_m = std::bit_cast<uint32_t>(prev_error_model) >> model_shift;
 
   // Pass 1: rounds, symbols and predictions, applying each split.
+  // Memory hints, as RenderMesh::refine gives them (common/fan_prefetch.h): vs's corner and
+  // position kFar splits ahead, then its fan kNear splits ahead, a face per split, with the
+  // position and face count of each ring vertex the walk reaches. Only on a mesh too big for
+  // the cache; they change nothing else.
+  constexpr uint32_t kFar = 16, kNear = 10;
+  const size_t total = splits.size();
+  const bool walk = mesh_.face_count() >= kPrefetchFaces;
+  const auto prefetch_vertex = [&](uint32_t v) {
+    if (v < faces_.size()) {
+      __builtin_prefetch(&mesh_.positions()[3 * size_t(v)]);
+      __builtin_prefetch(&faces_[v]);
+    }
+  };
+  prefetch_.clear();
+  if (walk) {
+    for (size_t i = first; i < total && i < size_t(first) + kNear; ++i) {
+      prefetch_.start(mesh_, splits[i].vs);
+    }
+  }
   records_.assign(count, Record{});
   flag_context_.clear();
   double edge_xy = 0, edge_yy = 0;
@@ -84,6 +103,12 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   for (uint32_t k = 0; k < count; ++k) {
     const VertexSplit& s = splits[first + k];
     Record& rec = records_[k];
+    if (walk) {
+      const size_t i = size_t(first) + k;
+      if (i + kFar < total) mesh_.prefetch_vertex(splits[i + kFar].vs);
+      if (i + kNear < total) prefetch_.start(mesh_, splits[i + kNear].vs);
+      prefetch_.step(mesh_, prefetch_vertex);
+    }
     // A split joins the open round if the decoder's gap scan can reach it: above the previous
     // vs, within the scan bound, an existing vertex at the round's start and not next to an
     // earlier vs of the round.

@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "common/fan_prefetch.h"
 #include "common/lod_mesh.h"
 #include "common/pm.h"
 #include "common/status.h"
@@ -37,6 +38,13 @@ class VsplitEncoder {
 
   bool usable() const { return broken_.is_ok(); }
 
+  // The tracked mesh: the base with every split applied so far (by encode_batch or apply_raw),
+  // rebuilt with LodMesh::refine as extract_lod does.
+  const LodMesh& mesh() const { return mesh_; }
+  // Room for the mesh to grow to (LodMesh::reserve: no reallocation, and huge pages for a big
+  // mesh). A hint; call after reset().
+  void reserve(uint32_t vertices, uint32_t faces) { mesh_.reserve(vertices, faces); }
+
   // The coded encoding to write: kVsplitEncodingFrame (2, the default) or kVsplitEncodingCoded
   // (1, kept for tests of older streams). Set before the first batch.
   void set_encoding(uint8_t encoding) { encoding_ = encoding; }
@@ -65,6 +73,9 @@ class VsplitEncoder {
   bool measure_ = false;
   uint8_t encoding_ = kVsplitEncodingFrame;
   std::vector<uint32_t> corners_, nb_;
+  // Pass 1 prefetches the fans of coming splits once the mesh has this many faces.
+  static constexpr uint32_t kPrefetchFaces = 32768;
+  FanPrefetcher prefetch_;
 };
 
 }  // namespace pm

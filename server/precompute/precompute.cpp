@@ -76,29 +76,31 @@ Status run_precompute(const PrecomputeOptions& options, PrecomputeReport* report
   if (!base) return base.status().with_context(options.input + ": base mesh encoding");
   r.seconds.base = seconds_since(t);
 
-  // The header carries the checksum of the finest LOD as a client rebuilds it, so rebuild it
-  // here exactly as a client would (this also proves every split applies).
+  // The header carries the checksum of the finest LOD as a client rebuilds it. The coded
+  // encoder applies every split to the base, as a client does (which also proves every split
+  // applies), so the checksum comes from its mesh (encode_pm_with_checksum): no rebuild of its
+  // own. The "checksum" stage is kept for the progress and the report (its time is in encode).
   tick("checksum", 0);
-  t = Clock::now();
-  Result<uint32_t> checksum = finest_lod_checksum(*pm);
-  if (!checksum) {
-    return Status::internal("the built PM does not reconstruct: " + checksum.status().message())
-        .with_context(options.input);
-  }
-  r.finest_checksum = *checksum;
-  r.seconds.checksum = seconds_since(t);
-
   tick("encode", 0);
   t = Clock::now();
+  const auto not_reconstructed = [&](const Status& s) {
+    return Status::internal("the built PM does not reconstruct: " + s.message())
+        .with_context(options.input);
+  };
   // encode_pm asserts validity only in debug builds; check here so release builds fail cleanly.
   Status valid = validate_pm(*pm);
   if (!valid) {
+    // As before: a PM that does not reconstruct says so first.
+    Result<uint32_t> checksum = finest_lod_checksum(*pm);
+    if (!checksum) return not_reconstructed(checksum.status());
     return Status::internal("the built PM is invalid: " + valid.message())
         .with_context(options.input);
   }
   EncodeReport encoded;
-  const std::vector<uint8_t> bytes =
-      encode_pm(*pm, r.finest_checksum, options.encode, *base, &encoded);
+  Result<std::vector<uint8_t>> written =
+      encode_pm_with_checksum(*pm, options.encode, *base, &r.finest_checksum, &encoded);
+  if (!written) return not_reconstructed(written.status());
+  const std::vector<uint8_t>& bytes = *written;
   r.base_encoding = encoded.base_encoding;
   r.base_chunk_bytes = encoded.base_chunk_bytes;
   r.batches = uint32_t(plan_batches(r.vsplits, options.encode).size());

@@ -29,7 +29,7 @@ struct StageSeconds {
   double quantize = 0;
   double build = 0;
   double base = 0;  // prepare_for_encoding: Draco-encode the base, renumber the PM to match
-  double checksum = 0;
+  double checksum = 0;  // 0: the encoder takes the checksum from its own rebuild (in encode)
   double encode = 0;
   double write = 0;
   double total() const {

@@ -192,6 +192,29 @@ TEST_F(VsplCodecTest, RoundsAreSortedAndRebuildTheSameMesh) {
   EXPECT_LT(rounds_report.vsplit_chunk_bytes, strict_report.vsplit_chunk_bytes);
 }
 
+// The checksum taken from the coded encoder's own rebuild: the same bytes as encode_pm with
+// finest_lod_checksum's value, coded or raw.
+TEST_F(VsplCodecTest, EncodeWithChecksumWritesTheSameBytes) {
+  for (const Case& c : *cases_) {
+    SCOPED_TRACE(c.name);
+    for (VsplitEncoding encoding : {VsplitEncoding::kCoded, VsplitEncoding::kRaw}) {
+      EncodeOptions options;
+      options.vsplit_encoding = encoding;
+      ProgressiveMesh pm = c.pm;
+      Result<EncodedBase> base = prepare_for_encoding(pm, options);
+      ASSERT_TRUE(base.is_ok()) << base.status().message();
+      Result<uint32_t> checksum = finest_lod_checksum(pm);
+      ASSERT_TRUE(checksum.is_ok());
+      const std::vector<uint8_t> expected = encode_pm(pm, *checksum, options, *base);
+      uint32_t taken = ~*checksum;
+      Result<std::vector<uint8_t>> bytes = encode_pm_with_checksum(pm, options, *base, &taken);
+      ASSERT_TRUE(bytes.is_ok()) << bytes.status().message();
+      EXPECT_EQ(taken, *checksum);
+      EXPECT_TRUE(*bytes == expected);
+    }
+  }
+}
+
 // A PM whose splits do not apply to its base cannot be coded: encode_pm writes it raw.
 TEST(VsplCodecFallbackTest, SplitsThatDoNotApplyAreWrittenRaw) {
   const ProgressiveMesh pm = test::format_valid_pm(40);
