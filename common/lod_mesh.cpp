@@ -166,29 +166,37 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
   return Status::ok();
 }
 
-// The checks on the fan, with scratch_ = the fan of vs (corners_around order) and the indices
-// checked; fills the plan, and fan_ab_ if kRing (plan_refine(); refine() does not need it).
+// The checks on the fan, with scratch_ = the fan of vs (corners_around order, not empty) and
+// the indices checked; fills the plan, and fan_ring_ if kRing (plan_refine(); refine() does not
+// need it).
 template <bool kRing>
 const char* LodMesh::plan_fan(const VertexSplit& s, bool closed, SplitPlan* plan) {
   const uint32_t vl = s.vl, vr = s.vr;
   // The faces next to the wings.
   const uint32_t* fan = scratch_.data();
   const size_t n = scratch_.size();
-  if (kRing && fan_ab_.size() < 2 * n) [[unlikely]] fan_ab_.resize(std::max<size_t>(4 * n, 64));
-  uint32_t* ab = fan_ab_.data();
+  assert(n > 0);
+  if (kRing && fan_ring_.size() < n + 1) [[unlikely]] {
+    fan_ring_.resize(std::max<size_t>(2 * n + 2, 64));
+  }
+  uint32_t* ring = fan_ring_.data();
   const uint32_t* ix = corners_.data();
+  // Fan face i is (vs, a, b) with a = b of face i + 1 (the two share edge vs-a: fan[i + 1] is
+  // turn_next(fan[i])), so one vertex is read a face, and a of the last face: b of the first
+  // for a closed fan, else its own.
+  const uint32_t a_last = closed ? ix[prev_corner(fan[0])] : ix[next_corner(fan[n - 1])];
   size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
+  uint32_t b = ix[prev_corner(fan[0])];
   for (size_t i = 0; i < n; ++i) {
-    const uint32_t a = ix[next_corner(fan[i])], b = ix[prev_corner(fan[i])];
-    if (kRing) {
-      ab[2 * i] = a;
-      ab[2 * i + 1] = b;
-    }
+    const uint32_t a = i + 1 < n ? ix[prev_corner(fan[i + 1])] : a_last;
+    if (kRing) ring[i] = b;
     if (b == vl) i_prev_l = i;
     if (a == vl) i_next_l = i;
     if (a == vr) i_next_r = i;
     if (b == vr) i_prev_r = i;
+    b = a;
   }
+  if (kRing) ring[n] = a_last;
   if (vl != kInvalidIndex && i_prev_l == n && i_next_l == n) return "vl is not next to vs";
   if (vr != kInvalidIndex && i_prev_r == n && i_next_r == n) return "vr is not next to vs";
   if ((vl == kInvalidIndex || vr == kInvalidIndex) && closed) {
@@ -245,36 +253,45 @@ void LodMesh::commit_refine(const VertexSplit& s, const SplitPlan& plan) {
   for (int a = 0; a < 3; ++a) positions_.push_back(s.vt_position[a]);
   const Int3 before{positions_[3 * vs], positions_[3 * vs + 1], positions_[3 * vs + 2]};
   vs_before_.push_back(before);
-  std::copy(s.vs_position.begin(), s.vs_position.end(), positions_.begin() + 3 * vs);
+  int32_t* pvs = positions_.data() + 3 * size_t(vs);  // (std::copy of 3 is a call to memmove)
+  pvs[0] = s.vs_position[0];
+  pvs[1] = s.vs_position[1];
+  pvs[2] = s.vs_position[2];
 
-  uint32_t fl = kInvalidIndex, fr = kInvalidIndex;
-  if (vl != kInvalidIndex) {
-    fl = uint32_t(corners_.size());
+  // fl = (vs, vt, vl): edge vt-vl meets the first moved face, edge vl-vs the face left of it.
+  // fr = (vt, vs, vr): edge vs-vr meets the face right of the run, edge vr-vt the last moved.
+  // The corners across (kInvalidIndex on a border) are distinct: they are in distinct faces,
+  // or in the one face (vs, vl, vr) for s_left = s_right.
+  const uint32_t none = kInvalidIndex;
+  const uint32_t l0 = t_first != none ? next_corner(t_first) : none;
+  const uint32_t l1 = s_left != none ? prev_corner(s_left) : none;
+  const uint32_t r0 = s_right != none ? next_corner(s_right) : none;
+  const uint32_t r1 = t_last != none ? prev_corner(t_last) : none;
+  const uint32_t nc = uint32_t(corners_.size());
+  const uint32_t fl = vl != none ? nc : none;
+  const uint32_t fr = vr != none ? nc + (vl != none ? 3 : 0) : none;
+  if (fl != none) {
     corners_.push_back(vs);
     corners_.push_back(vt);
     corners_.push_back(vl);
-    for (int k = 0; k < 3; ++k) opposite_.push_back(kInvalidIndex);
+    opposite_.push_back(l0);
+    opposite_.push_back(l1);
+    opposite_.push_back(fr != none ? fr + 2 : none);
+    if (l0 != none) opposite_[l0] = fl + 0;
+    if (l1 != none) opposite_[l1] = fl + 1;
+    vertex_corner_[vl] = fl + 2;
   }
-  if (vr != kInvalidIndex) {
-    fr = uint32_t(corners_.size());
+  if (fr != none) {
     corners_.push_back(vt);
     corners_.push_back(vs);
     corners_.push_back(vr);
-    for (int k = 0; k < 3; ++k) opposite_.push_back(kInvalidIndex);
-  }
-  if (fl != kInvalidIndex) {
-    // fl = (vs, vt, vl): edge vt-vl meets the first moved face, edge vl-vs the face left of it.
-    link(fl + 0, t_first != kInvalidIndex ? next_corner(t_first) : kInvalidIndex);
-    link(fl + 1, s_left != kInvalidIndex ? prev_corner(s_left) : kInvalidIndex);
-    vertex_corner_[vl] = fl + 2;
-  }
-  if (fr != kInvalidIndex) {
-    // fr = (vt, vs, vr): edge vs-vr meets the face right of the run, edge vr-vt the last moved.
-    link(fr + 0, s_right != kInvalidIndex ? next_corner(s_right) : kInvalidIndex);
-    link(fr + 1, t_last != kInvalidIndex ? prev_corner(t_last) : kInvalidIndex);
+    opposite_.push_back(r0);
+    opposite_.push_back(r1);
+    opposite_.push_back(fl != none ? fl + 2 : none);
+    if (r0 != none) opposite_[r0] = fr + 0;
+    if (r1 != none) opposite_[r1] = fr + 1;
     vertex_corner_[vr] = fr + 2;
   }
-  if (fl != kInvalidIndex && fr != kInvalidIndex) link(fl + 2, fr + 2);
   vertex_corner_.push_back(fl != kInvalidIndex ? fl + 1 : fr + 0);
   vertex_corner_[vs] = fl != kInvalidIndex ? fl + 0 : fr + 1;
 }

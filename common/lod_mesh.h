@@ -33,8 +33,9 @@ class LodMesh {
   // changing nothing in the mesh; on a refusal it returns false with *error set to the Status
   // refine() would return. commit_refine(split, plan) then applies the split, as refine() does
   // (nothing else may change the mesh in between). After plan_refine(), last_fan() is the fan
-  // of vs and fan_neighbours() gives, for its i-th corner, of face (vs, a, b), a at [2i] and b
-  // at [2i + 1]; fan position p moves to vt iff plan.moves(p, last_fan().size()).
+  // of vs (n corners) and fan_ring() its ring, n + 1 vertices: the i-th corner is of face
+  // (vs, ring[i + 1], ring[i]) (ring[n] = ring[0] for a closed fan); fan position p moves to
+  // vt iff plan.moves(p, n).
   struct SplitPlan {
     uint32_t first = 0;  // the run of fan positions [first, first + moved), wrapping, goes to vt
     uint32_t moved = 0;
@@ -46,7 +47,7 @@ class LodMesh {
   };
   bool plan_refine(const VertexSplit& split, SplitPlan* plan, Status* error);
   void commit_refine(const VertexSplit& split, const SplitPlan& plan);
-  const uint32_t* fan_neighbours() const { return fan_ab_.data(); }
+  const uint32_t* fan_ring() const { return fan_ring_.data(); }
 
   // Undoes the last vertex split applied (the mesh must have been refined at least once).
   // `split` must be the record that was applied last.
@@ -115,7 +116,7 @@ class LodMesh {
   std::vector<uint32_t> opposite_;        // opposite corner, or kInvalidIndex on a border
   std::vector<uint32_t> vertex_corner_;   // one corner of each vertex
   std::vector<uint32_t> scratch_;         // corners moved by the last refine, reused
-  std::vector<uint32_t> fan_ab_;          // fan_neighbours(), room kept ahead (size >= 2 n)
+  std::vector<uint32_t> fan_ring_;        // fan_ring(), room kept ahead (size >= n + 1)
   std::vector<Int3> vs_before_;           // vs positions before each applied split (for coarsen)
 };
 

@@ -61,13 +61,31 @@ void sort_ids(uint32_t* ids, size_t count, uint32_t limit, std::vector<uint64_t>
   assert(out == ids + count);
 }
 
-// Appends ids (sorted, distinct, all < prev) as merged ranges, then [prev, cur) when the count
-// grew.
-void sorted_ranges(const uint32_t* ids, size_t count, uint32_t prev, uint32_t cur,
-                   std::vector<IndexRange>& out) {
-  for (size_t i = 0; i < count; ++i) push_run(out, ids[i], ids[i] + 1);
-  if (cur > prev) push_run(out, prev, cur);
-}
+// Appends ids, given in increasing order, to `out` as merged ranges (then the caller adds
+// [prev, cur) with push_run): the current run is kept here, not read back from `out`.
+class RangeWriter {
+ public:
+  explicit RangeWriter(std::vector<IndexRange>& out) : out_(out) {}
+  void add(uint32_t id) {
+    if (id != end_) {
+      flush();
+      begin_ = id;
+    }
+    end_ = id + 1;
+  }
+  void flush() {
+    if (end_ > begin_) out_.push_back({begin_, end_});  // (ids increase: never adjacent)
+    begin_ = end_;
+  }
+
+ private:
+  std::vector<IndexRange>& out_;
+  uint32_t begin_ = 0, end_ = 0;  // [begin_, end_) not written yet
+};
+
+// From this many faces on, the mesh is taken to be out of cache: refine(span) walks the fans
+// ahead and take_changes() prefetches the dirty vertices and faces (see refine(span)).
+constexpr uint32_t kWalkFaces = 32768;
 
 // Room for `more` ids after the first `count` of `list` (whose size is its room, not its
 // count), growing it geometrically: the refine loop then writes ids without a check each.
@@ -77,6 +95,13 @@ void sorted_ranges(const uint32_t* ids, size_t count, uint32_t prev, uint32_t cu
     list.resize(std::max(2 * list.size(), count + more));
   }
   return list.data() + count;
+}
+
+// Resizes v to at least `need` elements (new ones zero), by up to 1024 at a time within its
+// capacity, so that a vector growing by one or two elements a split is not resized every split.
+template <class T>
+void grow(std::vector<T>& v, size_t need) {
+  v.resize(std::max(need, std::min(v.capacity(), v.size() + 1024)));
 }
 
 }  // namespace
@@ -213,10 +238,9 @@ inline void RenderMesh::sub_face_normal(uint32_t v, const int64_t* n) {
 // log_vertices_, or was logged by the coarsen that removed it).
 void RenderMesh::log_split(const VertexSplit& s, const int32_t* old_vs) {
   log_vertex(s.vs, old_vs);
-  const uint32_t* ab = lod_.fan_neighbours();
+  const uint32_t* ring = lod_.fan_ring();
   const size_t n = lod_.last_fan().size();
-  if (n > 0) log_vertex(ab[1], slots_[ab[1]].position);
-  for (size_t i = 0; i < n; ++i) log_vertex(ab[2 * i], slots_[ab[2 * i]].position);
+  for (size_t i = 0; i <= n; ++i) log_vertex(ring[i], slots_[ring[i]].position);
   for (const uint32_t w : {s.vl, s.vr}) {
     if (w != kInvalidIndex) log_vertex(w, slots_[w].position);
   }
@@ -234,7 +258,7 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   const uint32_t vs = s.vs;
   const uint32_t* fan = lod_.last_fan().data();
   const uint32_t n = uint32_t(lod_.last_fan().size());
-  const uint32_t* ab = lod_.fan_neighbours();
+  const uint32_t* ring = lod_.fan_ring();
   int32_t old_vs[3];
   std::memcpy(old_vs, slots_[vs].position, sizeof old_vs);  // = lod_.positions() of vs
   if (logging_) [[unlikely]] log_split(s, old_vs);
@@ -250,7 +274,7 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   }
   std::memcpy(slots_[vt].position, s.vt_position.data(), 12);
   std::memcpy(slots_[vs].position, s.vs_position.data(), 12);
-  while (fflags_.size() < nf) fflags_.push_back(0);
+  if (fflags_.size() < nf) [[unlikely]] grow(fflags_, nf);
   // Room for every vertex (vs, vt, the ring, the wings) and face (the run, the new ones) this
   // split can mark, so that marking needs no check.
   VertexSlot* slots = slots_.data();
@@ -287,13 +311,13 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   }
   // Every face (vn, va, vb) that had vs changed: vs moved, and some of them now have vt. With
   // e = pa - pb, n(p) = (pa - p) x (pb - p) = pa x pb + p x e, so a face whose vn goes from
-  // p0 to p1 changes by (p1 - p0) x e: one cross product per face gives the change for va and
-  // vb. The faces go in runs of one kind (moved to vt, or kept by vs), each in fan order, where
-  // face i's vb is face i-1's va: a neighbour inside a run is marked and updated once, with the
-  // changes of its two faces added up, one at an end of a run gets the change of the end face
-  // (the next run adds the other). The e of a run add up to pa(last) - pb(first), so the sums
-  // of vs and vt take one cross product per run (and pa x pb per moved face). Sums wrap
-  // (uint64_t), as in add_face_normal().
+  // p0 to p1 changes by (p1 - p0) x e. The faces go in runs of one kind (moved to vt, or kept
+  // by vs), each in fan order: fan face i is (vs, ring[i + 1], ring[i]), so a ring vertex inside
+  // a run, in faces i - 1 and i, changes by delta x (e(i - 1) + e(i)) = delta x (p(ring[i + 1])
+  // - p(ring[i - 1])), one cross product, and one at an end of a run by that of its end face
+  // (the next run adds the other). The e of a run add up to p(last) - p(first), so the sums of
+  // vs and vt take one cross product per run (and pa x pb per moved face). The sums are exact
+  // integers (wrapping uint64_t, as in add_face_normal()), so the grouping does not matter.
   const int64_t o[3] = {old_vs[0], old_vs[1], old_vs[2]};
   const int64_t pt[3] = {s.vt_position[0], s.vt_position[1], s.vt_position[2]};
   const int64_t ds[3] = {int64_t(s.vs_position[0]) - o[0], int64_t(s.vs_position[1]) - o[1],
@@ -301,39 +325,43 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   const int64_t dt[3] = {pt[0] - o[0], pt[1] - o[1], pt[2] - o[2]};
   const bool vs_moved = ds[0] != 0 || ds[1] != 0 || ds[2] != 0;
   uint64_t acc_vs[3] = {0, 0, 0}, acc_vt[3] = {0, 0, 0};
-  // Faces [i0, i1) of the fan, moved to vt (to_vt) or kept by vs (which moved by ds).
+  // Faces [i0, i1) of the fan, moved to vt (to_vt) or kept by vs (which moved by ds): ring
+  // vertices i0 .. i1.
   auto run = [&](uint32_t i0, uint32_t i1, bool to_vt) __attribute__((always_inline)) {
     if (i0 >= i1) return;
     const int64_t* delta = to_vt ? dt : ds;
-    uint32_t vb = ab[2 * i0 + 1];
-    const int32_t* pb = pos(vb);
-    const int32_t* const pb_first = pb;
-    mark(vb);
-    int64_t d_prev[3] = {0, 0, 0};
-    uint64_t papb[3] = {0, 0, 0};
-    for (uint32_t i = i0; i < i1; ++i) {
-      const uint32_t va = ab[2 * i];
-      const int32_t* pa = pos(va);
-      mark(va);
-      const int64_t a[3] = {pa[0], pa[1], pa[2]}, b3[3] = {pb[0], pb[1], pb[2]};
-      const int64_t e[3] = {a[0] - b3[0], a[1] - b3[1], a[2] - b3[2]};
+    // delta x (pn - pp) into the sum of v.
+    auto add_cross = [&](uint32_t v, const int32_t* pn, const int32_t* pp) {
+      const int64_t e[3] = {int64_t(pn[0]) - pp[0], int64_t(pn[1]) - pp[1],
+                            int64_t(pn[2]) - pp[2]};
       int64_t d[3];
       cross(delta, e, d);
-      const int64_t both[3] = {d_prev[0] + d[0], d_prev[1] + d[1], d_prev[2] + d[2]};
-      add(vb, both);
+      add(v, d);
+    };
+    const int32_t* const p_first = pos(ring[i0]);
+    const int32_t* pp = p_first;  // p(ring[i - 1]), or p(ring[i0]) at the first
+    const int32_t* pc = p_first;  // p(ring[i])
+    uint64_t papb[3] = {0, 0, 0};
+    for (uint32_t i = i0; i < i1; ++i) {
+      const uint32_t v = ring[i];
+      const int32_t* pn = pos(ring[i + 1]);
+      mark(v);
+      add_cross(v, pn, pp);
       if (to_vt) {
+        // Face i: pa x pb.
+        const int64_t a[3] = {pn[0], pn[1], pn[2]}, b3[3] = {pc[0], pc[1], pc[2]};
         int64_t x[3];
         cross(a, b3, x);
         for (int k = 0; k < 3; ++k) papb[k] += uint64_t(x[k]);
         mark_f(fan[i] / 3);
       }
-      for (int k = 0; k < 3; ++k) d_prev[k] = d[k];
-      vb = va;
-      pb = pa;
+      pp = pc;
+      pc = pn;
     }
-    add(vb, d_prev);  // the last face's va
-    const int64_t sum_e[3] = {int64_t(pb[0]) - pb_first[0], int64_t(pb[1]) - pb_first[1],
-                              int64_t(pb[2]) - pb_first[2]};
+    mark(ring[i1]);
+    add_cross(ring[i1], pc, pp);  // the last face's va: only that face
+    const int64_t sum_e[3] = {int64_t(pc[0]) - p_first[0], int64_t(pc[1]) - p_first[1],
+                              int64_t(pc[2]) - p_first[2]};
     int64_t x[3];
     if (to_vt) {
       cross(o, sum_e, x);
@@ -359,21 +387,30 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
     run(0, hi - n, true);
     if (vs_moved) run(hi - n, lo, false);
   }
+  // The new faces at the end of the face array, fl = (vs, vt, vl) and/or fr = (vt, vs, vr):
+  // with u = pt - ps, n(fl) = u x (pl - ps) and n(fr) = (ps - pt) x (pr - pt) = u x (ps - pr),
+  // each added to its wing, and both to vs and vt. (A wing may have no face in the fan of vs.)
+  const int32_t* ps = pos(vs);
+  const int64_t u[3] = {pt[0] - ps[0], pt[1] - ps[1], pt[2] - ps[2]};
+  uint32_t f_new = nf - s.face_count();
+  auto new_face = [&](uint32_t wing, const int32_t* p, const int32_t* q) {
+    const int64_t e[3] = {int64_t(p[0]) - q[0], int64_t(p[1]) - q[1], int64_t(p[2]) - q[2]};
+    int64_t x[3];
+    cross(u, e, x);
+    add(wing, x);
+    mark(wing);
+    for (int k = 0; k < 3; ++k) {
+      acc_vs[k] += uint64_t(x[k]);
+      acc_vt[k] += uint64_t(x[k]);
+    }
+    if (f_new < render_faces_) mark_f(f_new);
+    ++f_new;
+  };
+  if (s.vl != kInvalidIndex) new_face(s.vl, pos(s.vl), ps);
+  if (s.vr != kInvalidIndex) new_face(s.vr, ps, pos(s.vr));
   for (int k = 0; k < 3; ++k) {
     slots[vs].sum[k] += acc_vs[k];
     slots[vt].sum[k] += acc_vt[k];
-  }
-  int64_t n_new[3];
-  // The new faces, (vs, vt, vl) and/or (vt, vs, vr), at the end of the face array.
-  const uint32_t* ix = lod_.indices().data();
-  for (uint32_t f = nf - s.face_count(); f < nf; ++f) {
-    const uint32_t* t = ix + 3 * size_t(f);
-    face_cross(pos(t[0]), pos(t[1]), pos(t[2]), n_new);
-    for (int k = 0; k < 3; ++k) {
-      add(t[k], n_new);
-      if (t[k] != vt) mark(t[k]);  // a wing with no face in the fan of vs
-    }
-    if (f < render_faces_) mark_f(f);
   }
   dirty_vertex_count_ = size_t(dv - dirty_vertices_.data());
   dirty_face_count_ = size_t(df - dirty_faces_.data());
@@ -395,7 +432,6 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
   // against 20.5, fandisk 2.65 against 2.03); below kWalkFaces faces, only vs's first face
   // and the wings are prefetched.
   constexpr size_t kFar = 16, kNear = 10, kWalkAhead = 4;
-  constexpr uint32_t kWalkFaces = 32768;
   const size_t n = splits.size();
   auto prefetch_vertex = [this](uint32_t v) {
     __builtin_prefetch(slots_.data() + v);  // sum, flags and position: one line
@@ -405,7 +441,8 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
   size_t k = 0;
   Status st;
   for (; k < n; ++k) {
-    if (k + kFar < n && splits[k + kFar].vs < vertex_count()) {
+    const uint32_t nv = vertex_count();
+    if (k + kFar < n && splits[k + kFar].vs < nv) {
       lod_.prefetch_vertex(splits[k + kFar].vs);
       prefetch_vertex(splits[k + kFar].vs);
     }
@@ -416,7 +453,7 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
       const VertexSplit& a = splits[k + kWalkAhead];
       lod_.prefetch_fan(a.vs);
       for (const uint32_t v : {a.vs, a.vl, a.vr}) {
-        if (v < vertex_count()) prefetch_vertex(v);
+        if (v < nv) prefetch_vertex(v);
       }
     }
     if (!refine_one(splits[k], &st)) break;
@@ -528,16 +565,16 @@ void RenderMesh::take_changes(ChangeSet* out) {
   normals_.resize(size_t(nv) * 3);
   faces_.resize(size_t(nf) * 3);
 
-  // Vertices: positions first, remembering which normals differ in dirty_vertices_' front.
+  // Vertices, listed as they are found to differ.
   // In index order: the dirty vertices are scattered over arrays of up to tens of MB, and an
   // increasing walk shares pages and lines between neighbours (and lists the changes sorted).
   const size_t dirty = dirty_vertex_count_;
+  const bool prefetch = nf >= kWalkFaces;  // else the mesh is in cache
   sort_ids(dirty_vertices_.data(), dirty, uint32_t(slots_.size()), bits_);
-  changed_.clear();
-  size_t normal_changes = 0;
+  RangeWriter positions(out->positions), normals(out->normals);
   for (size_t i = 0; i < dirty; ++i) {
     // Dirty vertices are scattered: load the ones a few places ahead while this one is done.
-    if (i + 8 < dirty) {
+    if (prefetch && i + 8 < dirty) {
       // (The slot of a removed vertex too: its flags are cleared.)
       __builtin_prefetch(&slots_[dirty_vertices_[i + 8]]);
       if (dirty_vertices_[i + 8] < nv) {
@@ -555,12 +592,12 @@ void RenderMesh::take_changes(ChangeSet* out) {
     if (moved) {
       const std::array<float, 3> pos = position_of(v);
       float* pd = &positions_[3 * size_t(v)];
-      if (std::memcmp(pd, pos.data(), sizeof pos) != 0) changed_.push_back(v);
+      if (std::memcmp(pd, pos.data(), sizeof pos) != 0) positions.add(v);
       std::memcpy(pd, pos.data(), sizeof pos);
     }
     const std::array<float, 3> nrm = normal_of(v);
     float* nd = &normals_[3 * size_t(v)];
-    if (std::memcmp(nd, nrm.data(), sizeof nrm) != 0) dirty_vertices_[normal_changes++] = v;
+    if (std::memcmp(nd, nrm.data(), sizeof nrm) != 0) normals.add(v);
     std::memcpy(nd, nrm.data(), sizeof nrm);
   }
   // The vertices new to the renderer (refine() marks none of them), in order.
@@ -570,16 +607,20 @@ void RenderMesh::take_changes(ChangeSet* out) {
     std::memcpy(&positions_[3 * size_t(v)], pos.data(), sizeof pos);
     std::memcpy(&normals_[3 * size_t(v)], nrm.data(), sizeof nrm);
   }
-  sorted_ranges(changed_.data(), changed_.size(), pv, nv, out->positions);
-  sorted_ranges(dirty_vertices_.data(), normal_changes, pv, nv, out->normals);
+  positions.flush();
+  normals.flush();
+  if (nv > pv) {
+    push_run(out->positions, pv, nv);
+    push_run(out->normals, pv, nv);
+  }
   dirty_vertex_count_ = 0;
 
   const size_t dirty_faces = dirty_face_count_;
   sort_ids(dirty_faces_.data(), dirty_faces, uint32_t(fflags_.size()), bits_);
-  changed_.clear();
+  RangeWriter faces(out->faces);
   const uint32_t* ix = lod_.indices().data();
   for (size_t i = 0; i < dirty_faces; ++i) {
-    if (i + 8 < dirty_faces && dirty_faces_[i + 8] < nf) {
+    if (prefetch && i + 8 < dirty_faces && dirty_faces_[i + 8] < nf) {
       __builtin_prefetch(&faces_[3 * size_t(dirty_faces_[i + 8])]);
       __builtin_prefetch(&ix[3 * size_t(dirty_faces_[i + 8])]);
     }
@@ -589,13 +630,16 @@ void RenderMesh::take_changes(ChangeSet* out) {
     uint32_t* fd = &faces_[3 * size_t(f)];
     const uint32_t* fs = ix + 3 * size_t(f);
     const uint32_t diff = (fd[0] != fs[0]) + (fd[1] != fs[1]) + (fd[2] != fs[2]);
-    if (diff) changed_.push_back(f);
+    if (diff) faces.add(f);
     out->corners_changed += diff;
-    std::copy_n(fs, 3, fd);
+    fd[0] = fs[0];  // (std::copy_n of 3 is a call to memmove)
+    fd[1] = fs[1];
+    fd[2] = fs[2];
   }
   if (nf > pf) std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), faces_.begin() + 3 * size_t(pf));
   dirty_face_count_ = 0;
-  sorted_ranges(changed_.data(), changed_.size(), pf, nf, out->faces);
+  faces.flush();
+  if (nf > pf) push_run(out->faces, pf, nf);
   render_vertices_ = nv;
   render_faces_ = nf;
 }

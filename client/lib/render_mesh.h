@@ -149,7 +149,6 @@ class RenderMesh {
   size_t dirty_face_count_ = 0;
   std::vector<uint32_t> fan_;      // scratch for coarsen
   FanPrefetcher prefetch_;         // for refine(span)
-  std::vector<uint32_t> changed_;  // scratch for take_changes
   std::vector<uint64_t> bits_;     // scratch for take_changes, all zero between calls
   bool logging_ = false;
   uint32_t log_vertices_ = 0;  // vertex count at begin_touch_log()
