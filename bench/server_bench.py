@@ -17,7 +17,7 @@ message -> base mesh written) from the server's pmstream_base_latency_seconds hi
 buckets are read before and after each WebSocket run.
 
   bench/server_bench.py --build build --pm out/bunny.pm [--clients 1,100,1000] [--seconds 10]
-                        [--skip-decode] [--skip-reuse]
+                        [--skip-decode] [--skip-reuse] [--server-args "..."]
 
 Only the Python standard library; nginx and wrk come from Debian (scripts/setup.sh --bench).
 The load generators share the two cores with the server, as in any single-machine run: the
@@ -235,6 +235,8 @@ def main():
     ap.add_argument("--threads", type=int, default=2, help="server threads and nginx workers")
     ap.add_argument("--idle-sessions", type=int, default=1000)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--server-args", default="",
+                    help="more pmstream-server options, e.g. \"--frame-time 0 --frame-bytes 64k\"")
     ap.add_argument("--skip-decode", action="store_true",
                     help="leave out the decode+verify rows (client-CPU bound on large models)")
     ap.add_argument("--skip-reuse", action="store_true",
@@ -268,7 +270,7 @@ def main():
         NGINX_CONF.format(tmp=tmp, port=nport, root=models))
     server = subprocess.Popen([server_exe, "--models", models, "--listen", f"127.0.0.1:{sport}",
                                "--threads", str(args.threads), "--max-sessions", "100000",
-                               "--max-sessions-per-ip", "100000"],
+                               "--max-sessions-per-ip", "100000"] + args.server_args.split(),
                               stdout=subprocess.DEVNULL, stderr=open(os.path.join(tmp, "server.log"), "w"))
     nginx = subprocess.Popen([nginx_exe, "-c", os.path.join(tmp, "nginx.conf"), "-p", tmp],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
