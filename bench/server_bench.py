@@ -2,7 +2,10 @@
 """Streaming-server benchmark: pmstream-server against nginx on the same .pm bytes.
 
 For each K in --clients (default 1,100,1000) it runs, in the same run on the same machine:
-  nginx  + wrk                     : the .pm file as a static file over HTTP (the peer)
+  nginx  + wrk                     : the .pm file as a static file over HTTP (the peer),
+                                   with keep-alive and with a new connection per request
+                                   ("Connection: close"), the peers of the WebSocket runs
+                                   that reuse connections and that connect per stream
   pmstream-server + wrk            : the same file from GET /v1/models/{id}.pm
   pmstream-server + pmstream-client load --discard : WebSocket streams (the product path)
   pmstream-server + pmstream-client load --discard --reuse-connection : the same streams one
@@ -131,10 +134,10 @@ def run_measured(cmd, server_pid, seconds_hint):
     return out, tree_cpu(server_pid) - cpu0, sampler.peak, gen_cpu
 
 
-def wrk(url, clients, seconds, server_pid, lua_path):
+def wrk(url, clients, seconds, server_pid, lua_path, new_connection=False):
     threads = min(2, clients)
     cmd = ["wrk", "-t", str(threads), "-c", str(clients), "-d", f"{seconds}s", "--latency",
-           "-s", lua_path, url]
+           "-s", lua_path, url] + (["-H", "Connection: close"] if new_connection else [])
     out, cpu, rss, gen_cpu = run_measured(cmd, server_pid, seconds)
     line = [l for l in out.splitlines() if l.startswith("{")][-1]
     j = json.loads(line)
@@ -302,6 +305,9 @@ def main():
             runs = [
                 ("nginx static + wrk", nginx.pid,
                  lambda: wrk(f"http://127.0.0.1:{nport}/{model_id}.pm", k, args.seconds, nginx.pid, lua)),
+                ("nginx static + wrk, new conn", nginx.pid,
+                 lambda: wrk(f"http://127.0.0.1:{nport}/{model_id}.pm", k, args.seconds, nginx.pid, lua,
+                             new_connection=True)),
                 ("pmstream HTTP .pm + wrk", server.pid,
                  lambda: wrk(f"http://127.0.0.1:{sport}/v1/models/{model_id}.pm", k, args.seconds,
                              server.pid, lua)),
@@ -353,15 +359,21 @@ def main():
           f"{'srv peak RSS MiB':>16} | {'gen CPU s':>9} |"
     print(hdr)
     print("|" + "|".join("-" * (len(c)) for c in hdr.split("|")[1:-1]) + "|")
+    # Each run against the nginx run that uses connections the same way: keep-alive for wrk
+    # and reused WebSocket connections, a new connection per request for the WebSocket runs
+    # that connect per stream (wrk with "Connection: close").
     nginx_tp = {}
     for r in rows:
         if r["name"].startswith("nginx") and "throughput" in r:
-            nginx_tp[r["clients"]] = r["throughput"]
+            nginx_tp[(r["clients"], "new conn" in r["name"])] = r["throughput"]
     for r in rows:
         if "error" in r:
             print(f"| {r['clients']:>4} | {r['name']:<34} | error: {r['error'][:120]}")
             continue
-        ratio = r["throughput"] / nginx_tp[r["clients"]] if nginx_tp.get(r["clients"]) else 0
+        new_conn = "new conn" in r["name"] or (r["name"].startswith("pmstream WS")
+                                               and "reused" not in r["name"])
+        peer = nginx_tp.get((r["clients"], new_conn))
+        ratio = r["throughput"] / peer if peer else 0
         print(f"| {r['clients']:>4} | {r['name']:<34} | {r['throughput'] / 1e6:8.1f} | "
               f"{ratio:8.2f} | {r['per_s']:13.1f} | {r['ok']:>7} | {r['failed']:>6} | "
               f"{r['p50']:7.2f} | {r['p99']:7.2f} | {r['server_cpu']:9.2f} | "

@@ -342,17 +342,13 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
 // Reads the first bytes to tell TLS from plain HTTP (only when the server has TLS).
 class DetectSession : public std::enable_shared_from_this<DetectSession> {
  public:
-  DetectSession(tcp::socket&& socket, std::shared_ptr<ServerContext> ctx, Clock::time_point accepted)
+  DetectSession(tcp::socket&& socket, const tcp::endpoint& ep, std::shared_ptr<ServerContext> ctx,
+                Clock::time_point accepted)
       : stream_(std::move(socket)), ctx_(std::move(ctx)), accepted_(accepted) {
+    address_ = ep.address().to_string();
+    peer_ = ep.address().is_v6() ? "[" + address_ + "]:" + std::to_string(ep.port())
+                                 : address_ + ":" + std::to_string(ep.port());
     beast::error_code ec;
-    const tcp::endpoint ep = stream_.socket().remote_endpoint(ec);
-    if (!ec) {
-      address_ = ep.address().to_string();
-      peer_ = ep.address().is_v6() ? "[" + address_ + "]:" + std::to_string(ep.port())
-                                   : address_ + ":" + std::to_string(ep.port());
-    } else {
-      address_ = peer_ = "unknown";
-    }
     stream_.socket().set_option(tcp::no_delay(true), ec);
     if (ctx_->options.send_buffer != 0) {
       // Bounds what the kernel holds for a slow reader, on top of our one frame in flight.
@@ -395,9 +391,9 @@ class DetectSession : public std::enable_shared_from_this<DetectSession> {
 
 }  // namespace
 
-void start_connection(tcp::socket socket, std::shared_ptr<ServerContext> ctx,
-                      Clock::time_point accepted) {
-  std::make_shared<DetectSession>(std::move(socket), std::move(ctx), accepted)->run();
+void start_connection(tcp::socket socket, const tcp::endpoint& peer,
+                      std::shared_ptr<ServerContext> ctx, Clock::time_point accepted) {
+  std::make_shared<DetectSession>(std::move(socket), peer, std::move(ctx), accepted)->run();
 }
 
 }  // namespace pm

@@ -12,8 +12,9 @@
 
 namespace pm {
 
-// Starts serving an accepted socket (whose executor is the connection's strand).
-void start_connection(boost::asio::ip::tcp::socket socket, std::shared_ptr<ServerContext> ctx,
+// Starts serving an accepted socket (whose executor is the connection's strand) from `peer`.
+void start_connection(boost::asio::ip::tcp::socket socket, const boost::asio::ip::tcp::endpoint& peer,
+                      std::shared_ptr<ServerContext> ctx,
                       std::chrono::steady_clock::time_point accepted);
 
 }  // namespace pm

@@ -55,7 +55,7 @@ void Listener::do_accept() {
   // I/O threads' io_contexts in turn.
   net::io_context& ioc = *iocs_[next_ioc_];
   next_ioc_ = (next_ioc_ + 1) % iocs_.size();
-  acceptor_.async_accept(net::make_strand(ioc),
+  acceptor_.async_accept(net::make_strand(ioc), peer_,
                          [self = shared_from_this()](boost::system::error_code ec, tcp::socket s) {
                            self->on_accept(ec, std::move(s));
                          });
@@ -73,7 +73,7 @@ void Listener::on_accept(boost::system::error_code ec, tcp::socket socket) {
     });
     return;
   }
-  start_connection(std::move(socket), ctx_, std::chrono::steady_clock::now());
+  start_connection(std::move(socket), peer_, ctx_, std::chrono::steady_clock::now());
   do_accept();
 }
 

@@ -29,6 +29,8 @@ class Listener : public std::enable_shared_from_this<Listener> {
   void do_accept();
   void on_accept(boost::system::error_code ec, boost::asio::ip::tcp::socket socket);
 
+  boost::asio::ip::tcp::endpoint peer_;  // filled by accept() (only the acceptor's strand uses it)
+
   std::vector<boost::asio::io_context*> iocs_;
   size_t next_ioc_ = 0;  // where the next connection goes (only the acceptor's strand uses it)
   boost::asio::ip::tcp::acceptor acceptor_;

@@ -75,6 +75,9 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     ws_.read_message_max(kMaxClientMessageBytes);
     ws_.auto_fragment(false);  // one WebSocket frame per write, sent from the model buffer as is
     bucket_.set_rate(effective_rate(client_rate_, ctx_->options.rate_limit), Clock::now());
+    // The 101, the hello and the opening frame go out together: corked until the base mesh is
+    // written or the session waits (a rate cap, a failed handshake: the socket then closes).
+    cork(true);
     ws_.async_accept(req_, beast::bind_front_handler(&WsSession::on_accept, this->shared_from_this()));
   }
 
@@ -176,15 +179,17 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
     const uint64_t opening = model_->unit_begin[model_->batch_unit(0)];
     const uint64_t max_frame = ctx_->options.max_frame_bytes;
     uint64_t budget = frame_budget(max_frame, bucket_.rate(), cursor_.bytes_sent(), opening);
-    const StreamCursor::Next next = cursor_.next(&frame, budget);
-    switch (next) {
+    switch (cursor_.next(&frame, budget)) {
       case StreamCursor::Next::kComplete: return send_end("complete");
       case StreamCursor::Next::kLimit: return send_end("limit");
       case StreamCursor::Next::kFrame: break;
     }
     // A frame that doubling keeps short of the rest of the stream may grow to what the link
-    // delivers in frame_time (the opening frame is signature + HEAD + BASE whatever the budget).
-    if (frame.first_unit > 0 && frame.end_unit < model_->units() && budget < max_frame) {
+    // delivers in frame_time (the opening frame is signature + HEAD + BASE whatever the budget),
+    // unless the rate cap is what bounds it (then the link's rate is not asked).
+    const bool capped_by_rate = bucket_.rate() > 0 && budget >= bucket_.rate() / 10;
+    if (frame.first_unit > 0 && frame.end_unit < model_->units() && budget < max_frame &&
+        !capped_by_rate) {
       const uint64_t link = link_bytes();
       if (link > budget) {
         budget = frame_budget(max_frame, bucket_.rate(), cursor_.bytes_sent(), opening, link);
@@ -258,10 +263,12 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   void do_close() {
-    cork(false);
     closing_ = true;
     ws_.async_close(websocket::close_reason(*close_code_, close_reason_),
                     beast::bind_front_handler(&WsSession::on_close, this->shared_from_this()));
+    // Uncorked after the close frame is started: Asio writes it at once when the socket has
+    // room, so the end message and the close go out in one segment (else it follows uncorked).
+    cork(false);
   }
 
   void on_close(beast::error_code ec) {

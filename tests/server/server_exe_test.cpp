@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <regex>
 #include <thread>
 
 #include "process_util.h"
@@ -54,6 +55,10 @@ TEST(ServerExeTest, StreamsThenExitsZeroOnSigterm) {
   EXPECT_EQ(cut.close_code, 1001);
   const std::string text = read_all(log);
   EXPECT_NE(text.find("event=session_end model=bunny"), std::string::npos) << text;
+  // The peer is the client's address and port as accept() returned them.
+  EXPECT_TRUE(std::regex_search(
+      text, std::regex("event=session_end model=bunny peer=127\\.0\\.0\\.1:[1-9][0-9]* ")))
+      << text;
   EXPECT_NE(text.find("outcome=complete"), std::string::npos) << text;
   EXPECT_NE(text.find("outcome=shutdown"), std::string::npos) << text;
   EXPECT_NE(text.find("event=stopped"), std::string::npos) << text;
