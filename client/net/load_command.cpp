@@ -109,6 +109,7 @@ class LoadRunner {
     if (!claim_stream(&index)) return;
     net::SessionOptions options;
     options.decode = !args_.discard;
+    options.discard_read_bytes = net::discard_read_bytes_for(args_.clients);
     options.drop_probability = args_.drop;
     options.seed = args_.seed * 0x9E3779B97F4A7C15ull + index;
     if (args_.reuse_connection) {

@@ -2,6 +2,7 @@
 
 #include <openssl/ssl.h>
 
+#include <algorithm>
 #include <array>
 #include <cinttypes>
 #include <cstdio>
@@ -39,7 +40,6 @@ using Clock = std::chrono::steady_clock;
 
 // Frames may group several chunks; each chunk is capped by the decoder anyway.
 constexpr uint64_t kMaxMessageBytes = uint64_t(2) * kDefaultMaxChunkPayload + 4096;
-constexpr size_t kDiscardReadBytes = 64 * 1024;
 
 // What an HTTP refusal of the upgrade means, for the message (PROTOCOL.md 6.1).
 const char* refusal_meaning(int status) {
@@ -99,7 +99,12 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
         timer_(strand_),
         idle_timer_(strand_),
         rng_(options.seed) {
-    if (options_.decode) receiver_.emplace(options_.keep_vsplits);
+    if (options_.decode) {
+      receiver_.emplace(options_.keep_vsplits);
+    } else {
+      discard_size_ = std::max<size_t>(options_.discard_read_bytes, 4096);
+      discard_buffer_.reset(new uint8_t[discard_size_]);  // not zeroed: the kernel fills it
+    }
   }
 
   void start() {
@@ -275,7 +280,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     if (options_.decode) {
       ws_->async_read(buffer_, beast::bind_front_handler(&Session::on_read, this->shared_from_this()));
     } else {
-      ws_->async_read_some(asio::buffer(discard_buffer_),
+      ws_->async_read_some(asio::buffer(discard_buffer_.get(), discard_size_),
                            beast::bind_front_handler(&Session::on_read, this->shared_from_this()));
     }
   }
@@ -287,7 +292,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     if (ws_->got_text()) {
       // Text arrives whole when decoding, possibly in parts otherwise.
       const uint8_t* data = options_.decode ? static_cast<const uint8_t*>(buffer_.data().data())
-                                            : discard_buffer_.data();
+                                            : discard_buffer_.get();
       if (text_.size() + bytes > 4096) return fail("protocol", "server text message over 4096 bytes");
       text_.append(reinterpret_cast<const char*>(data), bytes);
       if (options_.decode || ws_->is_message_done()) {
@@ -296,7 +301,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
       }
     } else {
       const uint8_t* data = options_.decode ? static_cast<const uint8_t*>(buffer_.data().data())
-                                            : discard_buffer_.data();
+                                            : discard_buffer_.get();
       go_on = on_binary(data, bytes);
     }
     if (options_.decode) buffer_.consume(buffer_.size());
@@ -577,7 +582,8 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   std::optional<Ws> ws_;
   websocket::response_type response_;
   beast::flat_buffer buffer_;                            // decode mode: one whole message
-  std::array<uint8_t, kDiscardReadBytes> discard_buffer_;  // discard mode: slices of messages
+  std::unique_ptr<uint8_t[]> discard_buffer_;  // discard mode: slices of messages
+  size_t discard_size_ = 0;
   std::string text_;
   std::optional<StreamReceiver> receiver_;  // decode mode
   ChunkCounter counter_;                    // discard mode
@@ -603,6 +609,12 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
 };
 
 }  // namespace
+
+size_t discard_read_bytes_for(uint32_t sessions) {
+  constexpr size_t kLargest = 256 * 1024, kSmallest = 64 * 1024, kAll = 32u << 20;
+  const size_t share = kAll / std::max<uint32_t>(sessions, 1) / 4096 * 4096;  // whole pages
+  return std::clamp(share, kSmallest, kLargest);
+}
 
 void start_stream_session(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
                           const StreamRequest& request, const SessionOptions& options,

@@ -41,6 +41,8 @@ struct SessionOptions {
   // resumes on a new connection (load --drop).
   double drop_probability = 0;
   uint64_t seed = 0;  // for the drop point
+  // Discard mode: the most bytes one read takes (discard_read_bytes_for sizes it for load).
+  size_t discard_read_bytes = 64 * 1024;
   // Reconnections in a row that bring no new byte before the session gives up.
   uint32_t max_reconnects = 5;
   std::chrono::milliseconds handshake_timeout{10000};  // TCP + TLS + WebSocket handshake
@@ -52,6 +54,11 @@ struct SessionOptions {
   // with 1000. Unset: one stream, and the server closes after its end.
   std::function<bool()> again;
 };
+
+// The discard reads of `sessions` concurrent sessions: up to 256 kB, so that a large frame
+// takes one or two reads, and with many sessions whole pages of a 32 MB share (at least 64 kB
+// each), so that the buffers the kernel copies into stay in cache.
+size_t discard_read_bytes_for(uint32_t sessions);
 
 // How a stream ended. Times are seconds since start(), or -1 if never reached.
 struct StreamResult {

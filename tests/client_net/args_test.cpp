@@ -3,11 +3,22 @@
 #include <gtest/gtest.h>
 
 #include "client/net/load_args.h"
+#include "client/net/stream_session.h"
 
 namespace pm::net {
 namespace {
 
 const char* kUrl = "ws://127.0.0.1:8080/v1/stream/bunny";
+
+TEST(LoadSessionsTest, DiscardReadsAreLargeForFewSessionsAndShare32MBAmongMany) {
+  EXPECT_EQ(discard_read_bytes_for(0), 256u * 1024);
+  EXPECT_EQ(discard_read_bytes_for(1), 256u * 1024);
+  EXPECT_EQ(discard_read_bytes_for(128), 256u * 1024);
+  EXPECT_EQ(discard_read_bytes_for(256), 128u * 1024);
+  EXPECT_EQ(discard_read_bytes_for(300), 108u * 1024);  // whole pages of 32 MB / 300
+  EXPECT_EQ(discard_read_bytes_for(1000), 64u * 1024);
+  EXPECT_EQ(discard_read_bytes_for(100000), 64u * 1024);
+}
 
 TEST(FetchArgsTest, ParsesEveryOption) {
   Result<FetchArgs> a = parse_fetch_args({kUrl, "--faces", "500", "--rate=64k", "-o", "out/b.ply",
