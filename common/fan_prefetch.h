@@ -19,13 +19,15 @@
 
 namespace pm {
 
-// Prefetches the bytes [p, p + size), size <= 64: one line, or two when they straddle.
+// Prefetches the bytes [p, p + size), size <= 64: one line, or two when they straddle. Both
+// ends unconditionally: a second prefetch of the same line is cheaper than testing for the
+// straddle, a branch taken at random (size / 64 of the time) and so often mispredicted.
 // always_inline: GCC 12 finds a function whose only effect is __builtin_prefetch "const" before
 // inlining it and then deletes the calls (measured: no prefetch left in the caller's code).
 [[gnu::always_inline]] inline void prefetch_bytes(const void* p, size_t size) {
   const char* c = static_cast<const char*>(p);
   __builtin_prefetch(c);
-  if ((reinterpret_cast<uintptr_t>(c) & 63) + size > 64) __builtin_prefetch(c + size - 1);
+  __builtin_prefetch(c + size - 1);
 }
 
 class FanPrefetcher {

@@ -13,6 +13,10 @@
 #include <cassert>
 #include <string>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "common/corner_table.h"
 #include "common/huge_pages.h"
 
@@ -21,6 +25,22 @@ namespace pm {
 namespace {
 std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_string(v); }
 
+// A step of turn_next() around a vertex, given o = opposite[prev(c)] (not kInvalidIndex) for
+// its corner c: the next corner, prev(o), and that corner's prev, prev(prev(o)) = next(o), from
+// one o % 3. A fan walk is a chain of dependent loads, and this is all the arithmetic between
+// two of them: turn_next() then prev_corner() is two % 3 in a row on the chain.
+[[gnu::always_inline]] inline void turn_next_from(uint32_t o, uint32_t* next, uint32_t* next_prev) {
+  // m = o * 3^-1 mod 2^32 is o / 3 <= (2^32 - 1) / 3 for o % 3 == 0, in [2^32 / 3, 2^33 / 3)
+  // for o % 3 == 2, above for o % 3 == 1.
+  const uint32_t m = o * 0xAAAAAAABu;
+  // (A copy of m hidden from the optimizer keeps the two selects apart: else GCC threads them
+  // into branches on o % 3, mispredicted a third of the time, instead of two cmov.)
+  uint32_t m2 = m;
+  asm("" : "+r"(m2));
+  *next = m <= 0x55555555u ? o + 2 : o - 1;
+  *next_prev = m2 - 0x55555556u <= 0x55555554u ? o - 2 : o + 1;
+}
+
 // collect_fan (corner_table.h) in one walk: the same corners in the same order for an open fan
 // (from its start), and for a closed fan the same cycle starting at c. The walk is a chain of
 // dependent loads, which is what refine() waits for; collect_fan walks a closed fan twice.
@@ -28,12 +48,13 @@ std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_strin
 bool collect_fan_once(const uint32_t* opposite, uint32_t c, std::vector<uint32_t>& out,
                       uint32_t limit) {
   out.clear();
-  uint32_t cur = c;
+  uint32_t cur = c, pc = prev_corner(c);
   for (uint32_t i = 0; i < limit; ++i) {
     out.push_back(cur);
-    cur = turn_next(opposite, cur);
+    const uint32_t o = opposite[pc];  // cur = turn_next(opposite, cur)
+    if (o == kInvalidIndex) break;
+    turn_next_from(o, &cur, &pc);
     if (cur == c) return true;
-    if (cur == kInvalidIndex) break;
   }
   // Open (or over the limit): the corners before c go in front, in turn_next order.
   const size_t after = out.size();
@@ -69,6 +90,8 @@ Status LodMesh::reset(const QuantizedMesh& base) {
       return Status::corrupt("base face " + std::to_string(c / 3) + " repeats a vertex");
     }
   }
+  last_fan_in_scratch_ = false;
+  last_fan_size_ = 0;
   positions_ = base.positions;
   corners_ = base.indices;
   base_vertices_ = nv;
@@ -120,13 +143,83 @@ const char* LodMesh::check_indices(const VertexSplit& s) const {
   return nullptr;
 }
 
+void LodMesh::grow_fan(size_t n) {
+  const size_t room = std::max<size_t>(2 * n + 2, 64);
+  if (fan_.size() < room) fan_.resize(room);
+  if (fan_ring_.size() < room + 4) fan_ring_.resize(room + 4);  // (plan_fan reads 4 at a time)
+}
+
+// The fan of vs from its corner c, as collect_fan_once() walks it (same corners, same order),
+// into fan_, and its ring into fan_ring_ (fan_ring() order), in one walk: face i's b,
+// ring[i] = vertex(prev(fan[i])), is read at the corner whose opposite the walk reads next.
+// Sets last_fan(); returns true for a closed fan.
+bool LodMesh::walk_fan(uint32_t c) {
+  if (fan_.size() < 64) [[unlikely]] grow_fan(64);
+  const uint32_t* opp = opposite_.data();
+  const uint32_t* ix = corners_.data();
+  const size_t limit = size_t(face_count()) + 1;  // as collect_fan_once: a bound, never reached
+  uint32_t* fan = fan_.data();
+  uint32_t* ring = fan_ring_.data();
+  size_t stop = std::min(fan_.size() - 1, limit);
+  size_t i = 0;
+  uint32_t cur = c, pc = prev_corner(c);
+  for (;;) {
+    fan[i] = cur;
+    ring[i] = ix[pc];
+    ++i;
+    const uint32_t o = opp[pc];
+    if (o == kInvalidIndex) break;  // open: walk back from c below
+    turn_next_from(o, &cur, &pc);
+    if (cur == c) {
+      ring[i] = ring[0];
+      last_fan_in_scratch_ = false;
+      last_fan_size_ = i;
+      return true;
+    }
+    if (i == stop) [[unlikely]] {
+      if (i == limit) break;
+      grow_fan(i);
+      fan = fan_.data();
+      ring = fan_ring_.data();
+      stop = std::min(fan_.size() - 1, limit);
+    }
+  }
+  // Open (or over the limit): the corners before c go in front, in turn_next order; then the
+  // ring of the whole fan.
+  const size_t after = i;
+  for (cur = turn_prev(opp, c); cur != kInvalidIndex && i < limit; cur = turn_prev(opp, cur)) {
+    if (i + 1 >= fan_.size()) {
+      grow_fan(i + 1);
+      fan = fan_.data();
+    }
+    fan[i++] = cur;
+  }
+  if (i > after) {
+    std::reverse(fan + after, fan + i);
+    std::rotate(fan, fan + after, fan + i);
+  }
+  last_fan_in_scratch_ = false;
+  last_fan_size_ = i;
+  ring_from_fan(i, false);
+  return false;
+}
+
+// fan_ring_ from the fan last_fan() (n > 0 corners, in fan_ or scratch_).
+void LodMesh::ring_from_fan(size_t n, bool closed) {
+  if (fan_ring_.size() < n + 4) fan_ring_.resize(n + 4);
+  const uint32_t* fan = last_fan_data();
+  const uint32_t* ix = corners_.data();
+  uint32_t* ring = fan_ring_.data();
+  for (size_t i = 0; i < n; ++i) ring[i] = ix[prev_corner(fan[i])];
+  ring[n] = closed ? ring[0] : ix[next_corner(fan[n - 1])];
+}
+
 bool LodMesh::plan_refine(const VertexSplit& s, SplitPlan* plan, Status* error) {
   const char* why = check_indices(s);
   if (why == nullptr) [[likely]] {
-    // The fan of vs, in turn_next order.
-    const bool closed =
-        collect_fan_once(opposite_.data(), vertex_corner_[s.vs], scratch_, face_count() + 1);
-    why = plan_fan<true>(s, closed, plan);
+    // The fan of vs, in turn_next order, and its ring.
+    const bool closed = walk_fan(vertex_corner_[s.vs]);
+    why = plan_fan(s, closed, plan);
     if (why == nullptr) [[likely]] return true;
   }
   *error = refused(s, why);
@@ -137,10 +230,9 @@ Status LodMesh::refine(const VertexSplit& s) {
   // plan_refine() then commit_refine(), without the Status in between.
   const char* why = check_indices(s);
   if (why == nullptr) [[likely]] {
-    const bool closed =
-        collect_fan_once(opposite_.data(), vertex_corner_[s.vs], scratch_, face_count() + 1);
+    const bool closed = walk_fan(vertex_corner_[s.vs]);
     SplitPlan plan;
-    why = plan_fan<false>(s, closed, &plan);
+    why = plan_fan(s, closed, &plan);
     if (why == nullptr) [[likely]] {
       commit_refine(s, plan);
       return Status::ok();
@@ -157,46 +249,60 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
     return walked == fan_of_vs;
   }());
   if (fan_of_vs.empty()) return refine(s);
-  scratch_.assign(fan_of_vs.begin(), fan_of_vs.end());
+  const size_t n = fan_of_vs.size();
+  if (fan_.size() < n + 1) grow_fan(n);
+  std::copy(fan_of_vs.begin(), fan_of_vs.end(), fan_.begin());
+  last_fan_in_scratch_ = false;
+  last_fan_size_ = n;
   // Closed: the face after the last one is the first (one load, of a face just read).
   const bool closed = turn_next(opposite_.data(), fan_of_vs.back()) == fan_of_vs.front();
+  ring_from_fan(n, closed);
   SplitPlan plan;
-  if (const char* why = plan_fan<false>(s, closed, &plan)) return refused(s, why);
+  if (const char* why = plan_fan(s, closed, &plan)) return refused(s, why);
   commit_refine(s, plan);
   return Status::ok();
 }
 
-// The checks on the fan, with scratch_ = the fan of vs (corners_around order, not empty) and
-// the indices checked; fills the plan, and fan_ring_ if kRing (plan_refine(); refine() does not
-// need it).
-template <bool kRing>
+// The checks on the fan, with last_fan() = the fan of vs (corners_around order, not empty),
+// fan_ring_ its ring and the indices checked; fills the plan.
 const char* LodMesh::plan_fan(const VertexSplit& s, bool closed, SplitPlan* plan) {
   const uint32_t vl = s.vl, vr = s.vr;
   // The faces next to the wings.
-  const uint32_t* fan = scratch_.data();
-  const size_t n = scratch_.size();
+  const uint32_t* fan = fan_.data();  // (refine walks into fan_)
+  const size_t n = last_fan_size_;
   assert(n > 0);
-  if (kRing && fan_ring_.size() < n + 1) [[unlikely]] {
-    fan_ring_.resize(std::max<size_t>(2 * n + 2, 64));
-  }
-  uint32_t* ring = fan_ring_.data();
-  const uint32_t* ix = corners_.data();
-  // Fan face i is (vs, a, b) with a = b of face i + 1 (the two share edge vs-a: fan[i + 1] is
-  // turn_next(fan[i])), so one vertex is read a face, and a of the last face: b of the first
-  // for a closed fan, else its own.
-  const uint32_t a_last = closed ? ix[prev_corner(fan[0])] : ix[next_corner(fan[n - 1])];
+  // Fan face i is (vs, a, b) with a = ring[i + 1], b = ring[i].
+  const uint32_t* ring = fan_ring_.data();
+  // The last face i with b == vl (i_prev_l), a == vl (i_next_l), a == vr, b == vr.
   size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
-  uint32_t b = ix[prev_corner(fan[0])];
-  for (size_t i = 0; i < n; ++i) {
-    const uint32_t a = i + 1 < n ? ix[prev_corner(fan[i + 1])] : a_last;
-    if (kRing) ring[i] = b;
-    if (b == vl) i_prev_l = i;
-    if (a == vl) i_next_l = i;
-    if (a == vr) i_next_r = i;
-    if (b == vr) i_prev_r = i;
-    b = a;
+#if defined(__SSE2__)
+  if (n < 63) [[likely]] {
+    // Bit j of ml / mr: ring[j] == vl / vr, j in [0, n] (ring has room for 4 past n); then
+    // b == vl at face i is bit i < n, a == vl at face i bit i + 1.
+    const __m128i sl = _mm_set1_epi32(int32_t(vl)), sr = _mm_set1_epi32(int32_t(vr));
+    uint64_t ml = 0, mr = 0;
+    for (size_t j = 0; j <= n; j += 4) {
+      const __m128i r = _mm_loadu_si128(reinterpret_cast<const __m128i*>(ring + j));
+      ml |= uint64_t(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(r, sl)))) << j;
+      mr |= uint64_t(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(r, sr)))) << j;
+    }
+    const uint64_t faces = (uint64_t(1) << n) - 1;
+    auto last = [n](uint64_t m) { return m != 0 ? size_t(63 - __builtin_clzll(m)) : n; };
+    i_prev_l = last(ml & faces);
+    i_next_l = last((ml >> 1) & faces);
+    i_next_r = last((mr >> 1) & faces);
+    i_prev_r = last(mr & faces);
+  } else
+#endif
+  {
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t b = ring[i], a = ring[i + 1];
+      if (b == vl) i_prev_l = i;
+      if (a == vl) i_next_l = i;
+      if (a == vr) i_next_r = i;
+      if (b == vr) i_prev_r = i;
+    }
   }
-  if (kRing) ring[n] = a_last;
   if (vl != kInvalidIndex && i_prev_l == n && i_next_l == n) return "vl is not next to vs";
   if (vr != kInvalidIndex && i_prev_r == n && i_next_r == n) return "vr is not next to vs";
   if ((vl == kInvalidIndex || vr == kInvalidIndex) && closed) {
@@ -232,12 +338,12 @@ const char* LodMesh::plan_fan(const VertexSplit& s, bool closed, SplitPlan* plan
   return nullptr;
 }
 
-// The split itself, after plan_fan() (scratch_ = the fan of vs).
+// The split itself, after plan_fan() (last_fan() = the fan of vs).
 void LodMesh::commit_refine(const VertexSplit& s, const SplitPlan& plan) {
   const uint32_t nv = vertex_count();
   const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
-  const uint32_t* fan = scratch_.data();
-  const size_t n = scratch_.size();
+  const uint32_t* fan = fan_.data();  // (refine walks into fan_)
+  const size_t n = last_fan_size_;
   const uint32_t vt = nv;
   {
     // The run, [first, first + moved) wrapping: at most two pieces.
@@ -310,6 +416,8 @@ Status LodMesh::coarsen(const VertexSplit& s) {
   // only promises an order up to rotation for a closed fan, so one walk is enough.)
   std::vector<uint32_t>& fan = scratch_;
   collect_fan_once(opposite_.data(), vertex_corner_[vt], fan, face_count() + 1);
+  last_fan_in_scratch_ = true;
+  last_fan_size_ = fan.size();
   for (uint32_t c : fan) {
     if (c < first_corner) corners_[c] = vs;
   }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -92,7 +93,7 @@ class LodMesh {
   // order from the fan start, or from some corner of a closed fan; the moved corners now hold
   // vt), or around vt before the last successful coarsen() (the removed faces included).
   // Scratch: valid until the next call that changes the mesh.
-  const std::vector<uint32_t>& last_fan() const { return scratch_; }
+  std::span<const uint32_t> last_fan() const { return {last_fan_data(), last_fan_size_}; }
 
   // Replaces `out` with the corners of vertex v (one per incident face), in turn_next order:
   // from the fan start for an open fan; for a closed fan from the corner the mesh stores for v
@@ -106,7 +107,9 @@ class LodMesh {
   Status refused(const VertexSplit& split, const std::string& why) const;
   // These return nullptr, or why the split is refused (see refused()).
   const char* check_indices(const VertexSplit& split) const;
-  template <bool kRing>
+  bool walk_fan(uint32_t c);
+  void ring_from_fan(size_t n, bool closed);
+  void grow_fan(size_t n);
   const char* plan_fan(const VertexSplit& split, bool closed, SplitPlan* plan);
   void link(uint32_t a, uint32_t b);
 
@@ -115,8 +118,14 @@ class LodMesh {
   std::vector<uint32_t> corners_;         // vertex of each corner
   std::vector<uint32_t> opposite_;        // opposite corner, or kInvalidIndex on a border
   std::vector<uint32_t> vertex_corner_;   // one corner of each vertex
-  std::vector<uint32_t> scratch_;         // corners moved by the last refine, reused
-  std::vector<uint32_t> fan_ring_;        // fan_ring(), room kept ahead (size >= n + 1)
+  std::vector<uint32_t> scratch_;         // fans walked by coarsen() and reset(), reused
+  std::vector<uint32_t> fan_;             // the fan of vs of the last refine, room kept ahead
+  std::vector<uint32_t> fan_ring_;        // fan_ring(), room kept ahead (size >= n + 4)
+  bool last_fan_in_scratch_ = false;      // last_fan(): fan_ or scratch_, and its size
+  size_t last_fan_size_ = 0;
+  const uint32_t* last_fan_data() const {
+    return last_fan_in_scratch_ ? scratch_.data() : fan_.data();
+  }
   std::vector<Int3> vs_before_;           // vs positions before each applied split (for coarsen)
 };
 

@@ -84,8 +84,11 @@ class RangeWriter {
 };
 
 // From this many faces on, the mesh is taken to be out of cache: refine(span) walks the fans
-// ahead and take_changes() prefetches the dirty vertices and faces (see refine(span)).
-constexpr uint32_t kWalkFaces = 32768;
+// ahead and take_changes() prefetches the dirty vertices and faces (see refine(span)). Was
+// 32768; once LodMesh's own fan walk got shorter (one % 3 a step), the prefetching walk cost
+// bunny (70k faces) more than it saved: A/B, client_refine 2.51 against 2.73 M/s CPU without
+// it, 8 of 8 rounds; knot-1m the same at 131072 as at 32768 (and half as fast without it).
+constexpr uint32_t kWalkFaces = 131072;
 
 // Room for `more` ids after the first `count` of `list` (whose size is its room, not its
 // count), growing it geometrically: the refine loop then writes ids without a check each.
@@ -154,8 +157,12 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
     return st;
   }
   const uint32_t nv = vertex_count(), nf = face_count();
-  slots_.assign(nv, VertexSlot{});
-  fflags_.assign(nf, 0);
+  // All new to the renderer: kDirty (unlisted) until the first take_changes(), as refine() makes
+  // the vertices and faces it creates.
+  VertexSlot fresh{};
+  fresh.flags = kDirty;
+  slots_.assign(nv, fresh);
+  fflags_.assign(nf, kDirty);
   const int32_t* p = lod_.positions().data();
   for (uint32_t v = 0; v < nv; ++v) std::memcpy(slots_[v].position, p + 3 * size_t(v), 12);
   const uint32_t* ix = lod_.indices().data();
@@ -281,6 +288,9 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   uint8_t* fflags = fflags_.data();
   uint32_t* dv = room(dirty_vertices_, dirty_vertex_count_, size_t(n) + 5);
   uint32_t* df = room(dirty_faces_, dirty_face_count_, size_t(plan.moved) + 2);
+  // Vertices and faces at or past the counts of the last take_changes() are all new to the
+  // renderer, which copies them whole: they are created with kDirty set and never listed (most
+  // of the ring of a split in a batch was created in that batch), so a mark only tests the flag.
   auto mark = [slots, &dv](uint32_t v) {
     if (!(slots[v].flags & kDirty)) {
       slots[v].flags |= kDirty;
@@ -303,11 +313,11 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   auto pos = [slots](uint32_t v) { return slots[v].position; };
   slots[vs].flags |= kMoved;
   mark(vs);
-  // Vertices and faces at or past the counts of the last take_changes() are all new to the
-  // renderer: it copies them whole, so they need marking only below (after a coarsen).
-  if (vt < render_vertices_) {
+  if (vt < render_vertices_) {  // (after a coarsen)
     slots[vt].flags |= kMoved;
     mark(vt);
+  } else {
+    slots[vt].flags |= kDirty;
   }
   // Every face (vn, va, vb) that had vs changed: vs moved, and some of them now have vt. With
   // e = pa - pb, n(p) = (pa - p) x (pb - p) = pa x pb + p x e, so a face whose vn goes from
@@ -403,7 +413,11 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
       acc_vs[k] += uint64_t(x[k]);
       acc_vt[k] += uint64_t(x[k]);
     }
-    if (f_new < render_faces_) mark_f(f_new);
+    if (f_new < render_faces_) {
+      mark_f(f_new);
+    } else {
+      fflags[f_new] |= kDirty;
+    }
     ++f_new;
   };
   if (s.vl != kInvalidIndex) new_face(s.vl, pos(s.vl), ps);
@@ -600,8 +614,10 @@ void RenderMesh::take_changes(ChangeSet* out) {
     if (std::memcmp(nd, nrm.data(), sizeof nrm) != 0) normals.add(v);
     std::memcpy(nd, nrm.data(), sizeof nrm);
   }
-  // The vertices new to the renderer (refine() marks none of them), in order.
+  // The vertices new to the renderer, in order (refine() creates them with kDirty set and
+  // lists none of them).
   for (uint32_t v = pv; v < nv; ++v) {
+    vflags(v) &= ~uint64_t(kDirty | kMoved);
     const std::array<float, 3> pos = position_of(v);
     const std::array<float, 3> nrm = normal_of(v);
     std::memcpy(&positions_[3 * size_t(v)], pos.data(), sizeof pos);
@@ -636,7 +652,11 @@ void RenderMesh::take_changes(ChangeSet* out) {
     fd[1] = fs[1];
     fd[2] = fs[2];
   }
-  if (nf > pf) std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), faces_.begin() + 3 * size_t(pf));
+  if (nf > pf) {
+    std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), faces_.begin() + 3 * size_t(pf));
+    uint8_t* ff = fflags_.data();
+    for (uint32_t f = pf; f < nf; ++f) ff[f] &= uint8_t(~kDirty);
+  }
   dirty_face_count_ = 0;
   faces.flush();
   if (nf > pf) push_run(out->faces, pf, nf);

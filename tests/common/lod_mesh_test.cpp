@@ -1,0 +1,145 @@
+// LodMesh's fan walk for a split (plan_refine: last_fan() and fan_ring()) against the corner
+// table walked the slow way, and the three refine paths against each other.
+#include "common/lod_mesh.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "common/corner_table.h"
+#include "common/mesh_clean.h"
+#include "common/mesh_io.h"
+#include "common/pm_builder.h"
+#include "common/quantize.h"
+#include "test_meshes.h"
+
+namespace pm {
+namespace {
+
+ProgressiveMesh build(const Mesh& mesh) {
+  auto q = fit_quantizer(mesh, 14);
+  EXPECT_TRUE(q.is_ok()) << q.status().message();
+  auto pm = build_progressive_mesh(quantize(mesh, *q), *q, fast_build_options());
+  EXPECT_TRUE(pm.is_ok()) << pm.status().message();
+  return pm.is_ok() ? std::move(pm).value() : ProgressiveMesh{};
+}
+
+// The ring fan_ring() documents: face i of the fan is (vs, ring[i + 1], ring[i]).
+std::vector<uint32_t> expected_ring(const LodMesh& m, const std::vector<uint32_t>& fan) {
+  const std::vector<uint32_t>& ix = m.indices();
+  std::vector<uint32_t> ring;
+  for (uint32_t c : fan) ring.push_back(ix[prev_corner(c)]);
+  const bool closed = turn_next(m.opposites().data(), fan.back()) == fan.front();
+  ring.push_back(closed ? ring.front() : ix[next_corner(fan.back())]);
+  return ring;
+}
+
+// Every split of pm through plan_refine() + commit_refine(), checking the walk, and through
+// refine(split) and refine(split, fan) on two other meshes: the same mesh at every step.
+void check_walks(const ProgressiveMesh& pm) {
+  LodMesh planned, plain, given;
+  ASSERT_TRUE(planned.reset(pm.base).is_ok());
+  ASSERT_TRUE(plain.reset(pm.base).is_ok());
+  ASSERT_TRUE(given.reset(pm.base).is_ok());
+  std::vector<uint32_t> fan;
+  size_t open = 0;
+  for (size_t i = 0; i < pm.vsplits.size(); ++i) {
+    const VertexSplit& s = pm.vsplits[i];
+    planned.corners_around(s.vs, fan);
+    ASSERT_FALSE(fan.empty());
+    const std::vector<uint32_t> ring = expected_ring(planned, fan);
+    open += ring.front() != ring.back();
+    LodMesh::SplitPlan plan;
+    Status error;
+    ASSERT_TRUE(planned.plan_refine(s, &plan, &error)) << "split " << i << ": " << error.message();
+    const std::span<const uint32_t> walked = planned.last_fan();
+    ASSERT_EQ(std::vector<uint32_t>(walked.begin(), walked.end()), fan) << "split " << i;
+    ASSERT_EQ(std::vector<uint32_t>(planned.fan_ring(), planned.fan_ring() + fan.size() + 1), ring)
+        << "split " << i;
+    planned.commit_refine(s, plan);
+    ASSERT_TRUE(plain.refine(s).is_ok()) << "split " << i;
+    ASSERT_TRUE(given.refine(s, fan).is_ok()) << "split " << i;
+    ASSERT_EQ(planned.indices(), plain.indices()) << "split " << i;
+    ASSERT_EQ(planned.opposites(), plain.opposites()) << "split " << i;
+    ASSERT_EQ(given.indices(), plain.indices()) << "split " << i;
+    ASSERT_EQ(given.opposites(), plain.opposites()) << "split " << i;
+  }
+  EXPECT_TRUE(planned.validate().is_ok()) << planned.validate().message();
+  EXPECT_EQ(planned.positions(), plain.positions());
+  if (open > 0) SUCCEED() << open << " open fans";
+}
+
+TEST(LodMeshTest, PlanRefineWalksTheFanAndRingOfVsOnClosedAndOpenMeshes) {
+  check_walks(build(test::uv_sphere(12, 16)));
+  check_walks(build(test::open_cylinder(8, 12)));
+  // A bumpy grid with random faces removed: open fans everywhere.
+  Mesh m = test::grid_plane(16);
+  for (uint32_t v = 0; v < m.vertex_count(); ++v) {
+    m.positions[3 * v + 2] =
+        0.05f * float(std::sin(7.0 * m.positions[3 * v]) * std::cos(5.0 * m.positions[3 * v + 1]));
+  }
+  std::mt19937 rng(3);
+  std::vector<uint32_t> kept;
+  for (uint32_t f = 0; f < m.face_count(); ++f) {
+    if (rng() % 5 == 0) continue;
+    kept.insert(kept.end(), &m.indices[3 * f], &m.indices[3 * f] + 3);
+  }
+  m.indices = kept;
+  CleanReport report;
+  auto clean = clean_mesh(m, &report);
+  ASSERT_TRUE(clean.is_ok()) << clean.status().message();
+  check_walks(build(*clean));
+  auto sample = read_mesh(test::sample_path());
+  ASSERT_TRUE(sample.is_ok()) << sample.status().message();
+  auto sample_clean = clean_mesh(*sample, &report);
+  ASSERT_TRUE(sample_clean.is_ok()) << sample_clean.status().message();
+  check_walks(build(*sample_clean));
+}
+
+// A vertex of valence k (a cone over a k-gon, closed by the base or open), split at every pair
+// of wings a few apart: fans above the 63 faces of the vectorized wing search and above the
+// room the walk starts with.
+TEST(LodMeshTest, HighValenceFansSplitAlikeOnEveryPath) {
+  for (const uint32_t k : {5u, 62u, 63u, 64u, 70u, 200u}) {
+    for (const bool closed : {true, false}) {
+      SCOPED_TRACE(testing::Message() << "valence " << k << (closed ? " closed" : " open"));
+      QuantizedMesh base;
+      base.positions = {500, 500, 900};  // apex 0
+      for (uint32_t i = 0; i < k; ++i) {
+        const double a = 2 * M_PI * i / k;
+        base.positions.push_back(int32_t(500 + 400 * std::cos(a)));
+        base.positions.push_back(int32_t(500 + 400 * std::sin(a)));
+        base.positions.push_back(100);
+      }
+      // (Listed from the middle: the apex keeps a corner of the last face listed, so the walk
+      // of an open fan starts in its middle and goes both ways.)
+      const uint32_t rim = closed ? k : k - 1;
+      for (uint32_t j = 0; j < rim; ++j) {
+        const uint32_t i = (j + rim / 2 + 1) % rim;
+        base.indices.insert(base.indices.end(), {0, 1 + i, 1 + (i + 1) % k});
+      }
+      if (closed) {  // the base: a fan round an extra centre vertex below
+        const uint32_t c = k + 1;
+        base.positions.insert(base.positions.end(), {500, 500, 50});
+        for (uint32_t i = 0; i < k; ++i) base.indices.insert(base.indices.end(), {c, 1 + (i + 1) % k, 1 + i});
+      }
+      for (const uint32_t gap : {1u, 3u, k / 2}) {
+        ProgressiveMesh pm;
+        pm.base = base;
+        VertexSplit s;
+        s.vs = 0;
+        s.vl = 1;
+        s.vr = 1 + std::min(gap, k - 1);
+        s.vs_position = {500, 500, 950};
+        s.vt_position = {510, 490, 800};
+        pm.vsplits.push_back(s);
+        check_walks(pm);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pm
