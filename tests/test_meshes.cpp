@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <random>
 
 namespace pm::test {
 
@@ -43,6 +44,22 @@ Mesh grid_plane(int n) {
       add_face(m, id(i, j), id(i + 1, j), id(i + 1, j + 1));
       add_face(m, id(i, j), id(i + 1, j + 1), id(i, j + 1));
     }
+  return m;
+}
+
+Mesh holed_bumpy_grid(int n, unsigned seed) {
+  Mesh m = grid_plane(n);
+  for (uint32_t v = 0; v < m.vertex_count(); ++v) {
+    m.positions[3 * v + 2] =
+        0.05f * float(std::sin(7.0 * m.positions[3 * v]) * std::cos(5.0 * m.positions[3 * v + 1]));
+  }
+  std::mt19937 rng(seed);
+  std::vector<uint32_t> kept;
+  for (uint32_t f = 0; f < m.face_count(); ++f) {
+    if (rng() % 5 == 0) continue;
+    kept.insert(kept.end(), &m.indices[3 * f], &m.indices[3 * f] + 3);
+  }
+  m.indices = kept;
   return m;
 }
 

@@ -13,6 +13,9 @@ Mesh grid_plane(int n);                // flat n x n quads in z = 0, with a bord
 Mesh subdivided_cube(int n);           // unit cube, each side an n x n grid of quads, closed
 Mesh uv_sphere(int rings, int segments);
 Mesh open_cylinder(int rings, int segments);  // two border loops
+// grid_plane(n) made bumpy, with a fifth of its faces removed at random (`seed`): borders
+// everywhere and bowtie vertices, for clean_mesh to split.
+Mesh holed_bumpy_grid(int n, unsigned seed);
 
 // The folder named by PMSTREAM_TEST_MESHES, or "" when it is not set.
 std::string corpus_dir();

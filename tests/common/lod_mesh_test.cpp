@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include "common/corner_table.h"
 #include "common/mesh_clean.h"
@@ -75,18 +74,7 @@ TEST(LodMeshTest, PlanRefineWalksTheFanAndRingOfVsOnClosedAndOpenMeshes) {
   check_walks(build(test::uv_sphere(12, 16)));
   check_walks(build(test::open_cylinder(8, 12)));
   // A bumpy grid with random faces removed: open fans everywhere.
-  Mesh m = test::grid_plane(16);
-  for (uint32_t v = 0; v < m.vertex_count(); ++v) {
-    m.positions[3 * v + 2] =
-        0.05f * float(std::sin(7.0 * m.positions[3 * v]) * std::cos(5.0 * m.positions[3 * v + 1]));
-  }
-  std::mt19937 rng(3);
-  std::vector<uint32_t> kept;
-  for (uint32_t f = 0; f < m.face_count(); ++f) {
-    if (rng() % 5 == 0) continue;
-    kept.insert(kept.end(), &m.indices[3 * f], &m.indices[3 * f] + 3);
-  }
-  m.indices = kept;
+  const Mesh m = test::holed_bumpy_grid(16, 3);
   CleanReport report;
   auto clean = clean_mesh(m, &report);
   ASSERT_TRUE(clean.is_ok()) << clean.status().message();

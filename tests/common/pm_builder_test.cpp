@@ -253,17 +253,7 @@ TEST(PmBuilderTest, HalfEdgeCollapseKeepsSurvivorsInPlace) {
 
 TEST(PmBuilderTest, MeshWithManyHolesReconstructsExactly) {
   // A bumpy grid with random faces removed: borders everywhere, bowties fixed by clean-up.
-  Mesh m = test::grid_plane(16);
-  for (uint32_t v = 0; v < m.vertex_count(); ++v) {
-    m.positions[3 * v + 2] = 0.05f * float(std::sin(7.0 * m.positions[3 * v]) * std::cos(5.0 * m.positions[3 * v + 1]));
-  }
-  std::mt19937 rng(3);
-  std::vector<uint32_t> kept;
-  for (uint32_t f = 0; f < m.face_count(); ++f) {
-    if (rng() % 5 == 0) continue;
-    kept.insert(kept.end(), &m.indices[3 * f], &m.indices[3 * f] + 3);
-  }
-  m.indices = kept;
+  const Mesh m = test::holed_bumpy_grid(16, 3);
   CleanReport report;
   auto clean = clean_mesh(m, &report);
   ASSERT_TRUE(clean.is_ok()) << clean.status().message();
