@@ -96,10 +96,11 @@ Status LodMesh::reset(const QuantizedMesh& base) {
   corners_ = base.indices;
   base_vertices_ = nv;
   vs_before_.clear();
+  // Sized with positions_ before any return: vertex_count() is vertex_corner_.size().
+  vertex_corner_.assign(nv, kInvalidIndex);
   if (!build_opposites(corners_, nv, opposite_)) {
     return Status::corrupt("base mesh is not an oriented manifold (an edge has too many faces)");
   }
-  vertex_corner_.assign(nv, kInvalidIndex);
   for (uint32_t c = 0; c < 3 * nf; ++c) vertex_corner_[corners_[c]] = c;
   // Each vertex must own exactly one fan: the fan from its corner covers all its corners.
   std::vector<uint32_t> count(nv, 0);
@@ -476,7 +477,9 @@ void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {
 
 Status LodMesh::validate() const {
   const uint32_t nv = vertex_count(), nc = uint32_t(corners_.size());
-  if (opposite_.size() != nc || vertex_corner_.size() != nv) return Status::internal("sizes");
+  if (opposite_.size() != nc || positions_.size() != size_t(nv) * 3) {
+    return Status::internal("sizes");
+  }
   std::vector<uint32_t> count(nv, 0);
   for (uint32_t c = 0; c < nc; ++c) {
     const uint32_t v = corners_[c];

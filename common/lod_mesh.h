@@ -54,7 +54,8 @@ class LodMesh {
   // `split` must be the record that was applied last.
   Status coarsen(const VertexSplit& split);
 
-  uint32_t vertex_count() const { return uint32_t(positions_.size() / 3); }
+  // (vertex_corner_ has one entry per vertex, as positions_ has three: no division by 3.)
+  uint32_t vertex_count() const { return uint32_t(vertex_corner_.size()); }
   uint32_t face_count() const { return uint32_t(corners_.size() / 3); }
   uint32_t splits_applied() const { return vertex_count() - base_vertices_; }
 

@@ -9,6 +9,10 @@
 #include "common/corner_table.h"
 #include "common/huge_pages.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace pm {
 
 namespace {
@@ -61,6 +65,29 @@ void sort_ids(uint32_t* ids, size_t count, uint32_t limit, std::vector<uint64_t>
   assert(out == ids + count);
 }
 
+// Calls fn(id) for each of ids[0, count) in increasing order, as sort_ids() then a loop over
+// ids would, but hands the bitmap's ids straight to fn instead of writing them back first.
+// `ids` may be reordered; `bits` is scratch (left all zero).
+template <class Fn>
+[[gnu::always_inline]] inline void for_each_sorted(uint32_t* ids, size_t count, uint32_t limit,
+                                                   std::vector<uint64_t>& bits, Fn&& fn) {
+  const size_t words = (size_t(limit) + 63) / 64;
+  if (count * 16 < words) {
+    std::sort(ids, ids + count);
+    for (size_t i = 0; i < count; ++i) fn(ids[i]);
+    return;
+  }
+  if (bits.size() < words) bits.resize(words, 0);
+  uint64_t* b = bits.data();
+  for (size_t i = 0; i < count; ++i) b[ids[i] >> 6] |= uint64_t(1) << (ids[i] & 63);
+  for (size_t w = 0; w < words; ++w) {
+    uint64_t word = b[w];
+    if (word == 0) continue;
+    b[w] = 0;
+    for (; word != 0; word &= word - 1) fn(uint32_t(w * 64) + uint32_t(__builtin_ctzll(word)));
+  }
+}
+
 // Appends ids, given in increasing order, to `out` as merged ranges (then the caller adds
 // [prev, cur) with push_run): the current run is kept here, not read back from `out`.
 class RangeWriter {
@@ -105,6 +132,40 @@ constexpr uint32_t kWalkFaces = 131072;
 template <class T>
 void grow(std::vector<T>& v, size_t need) {
   v.resize(std::max(need, std::min(v.capacity(), v.size() + 1024)));
+}
+
+// normalize(sum) into out[0..2] (0 for a zero sum): x / len, y / len, z / len in double, each
+// rounded to float, with len = sqrt(x * x + y * y + z * z); the same bits as those scalar
+// expressions (IEEE division and square root are correctly rounded lane by lane; the sum of
+// squares is the same expression, so the compiler treats it alike), with x and y in one packed
+// division: take_changes() normalizes every dirty vertex, and the divider's throughput is what
+// three scalar divisions and a square root wait for.
+[[gnu::always_inline]] inline void normalize_sum(const uint64_t* sum, float* out) {
+  const double x = double(int64_t(sum[0])), y = double(int64_t(sum[1])),
+               z = double(int64_t(sum[2]));
+#if defined(__SSE2__)
+  const __m128d xy = _mm_set_pd(y, x);
+  const double len2 = x * x + y * y + z * z;
+  // (len2 >= 0: no NaN, so sqrtpd is std::sqrt without its errno branch.)
+  const __m128d len = _mm_sqrt_pd(_mm_set1_pd(len2));
+  if (_mm_cvtsd_f64(len) == 0) {
+    out[0] = out[1] = out[2] = 0;
+    return;
+  }
+  const __m128 fxy = _mm_cvtpd_ps(_mm_div_pd(xy, len));
+  const __m128 fz = _mm_cvtpd_ps(_mm_div_sd(_mm_set_sd(z), len));
+  _mm_storel_pi(reinterpret_cast<__m64*>(out), fxy);
+  out[2] = _mm_cvtss_f32(fz);
+#else
+  const double len = std::sqrt(x * x + y * y + z * z);
+  if (len == 0) {
+    out[0] = out[1] = out[2] = 0;
+    return;
+  }
+  out[0] = float(x / len);
+  out[1] = float(y / len);
+  out[2] = float(z / len);
+#endif
 }
 
 }  // namespace
@@ -550,11 +611,9 @@ std::array<float, 3> RenderMesh::position_of(uint32_t v) const {
 }
 
 std::array<float, 3> RenderMesh::normal_from_sum(const std::array<uint64_t, 3>& sum) {
-  const double x = double(int64_t(sum[0])), y = double(int64_t(sum[1])),
-               z = double(int64_t(sum[2]));
-  const double len = std::sqrt(x * x + y * y + z * z);
-  if (len == 0) return {0, 0, 0};
-  return {float(x / len), float(y / len), float(z / len)};
+  std::array<float, 3> out;
+  normalize_sum(sum.data(), out.data());
+  return out;
 }
 
 std::array<float, 3> RenderMesh::normal_of(uint32_t v) const {
@@ -584,44 +643,68 @@ void RenderMesh::take_changes(ChangeSet* out) {
   // increasing walk shares pages and lines between neighbours (and lists the changes sorted).
   const size_t dirty = dirty_vertex_count_;
   const bool prefetch = nf >= kWalkFaces;  // else the mesh is in cache
-  sort_ids(dirty_vertices_.data(), dirty, uint32_t(slots_.size()), bits_);
+  // At most one range per listed id, plus the new elements': reserved once, so that a fresh
+  // ChangeSet does not reallocate its way up (its growth was about 2 % of the instructions of
+  // client_refine on bunny).
+  out->positions.reserve(dirty + 1);
+  out->normals.reserve(dirty + 1);
+  out->faces.reserve(dirty_face_count_ + 1);
   RangeWriter positions(out->positions), normals(out->normals);
-  for (size_t i = 0; i < dirty; ++i) {
-    // Dirty vertices are scattered: load the ones a few places ahead while this one is done.
-    if (prefetch && i + 8 < dirty) {
-      // (The slot of a removed vertex too: its flags are cleared.)
-      __builtin_prefetch(&slots_[dirty_vertices_[i + 8]]);
-      if (dirty_vertices_[i + 8] < nv) {
-        const size_t a = 3 * size_t(dirty_vertices_[i + 8]);
-        __builtin_prefetch(&positions_[a]);
-        __builtin_prefetch(&normals_[a]);
-      }
-    }
-    const uint32_t v = dirty_vertices_[i];
-    const bool moved = vflags(v) & kMoved;
-    vflags(v) &= ~uint64_t(kDirty | kMoved);
-    // Vertices at or past pv are all copied below.
-    if (v >= nv || v >= pv) continue;
+  // Local pointers: the flag and buffer stores would otherwise make GCC reload every vector's
+  // data pointer (and out's fields) after each one.
+  VertexSlot* const slots = slots_.data();
+  float* const pbuf = positions_.data();
+  float* const nbuf = normals_.data();
+  const Quantizer q = quantizer_;
+  auto to_float = [&q](const int32_t* g, float* out) {
+    out[0] = float(q.to_model(g[0], 0));
+    out[1] = float(q.to_model(g[1], 1));
+    out[2] = float(q.to_model(g[2], 2));
+  };
+  const uint32_t listed_v = std::min(nv, pv);  // vertices at or past pv are all copied below
+  auto do_vertex = [&](uint32_t v) __attribute__((always_inline)) {
+    const uint64_t flags = slots[v].flags;
+    slots[v].flags = flags & ~uint64_t(kDirty | kMoved);
+    if (v >= listed_v) return;
     // Most dirty vertices are neighbours of a split, whose positions did not change.
-    if (moved) {
-      const std::array<float, 3> pos = position_of(v);
-      float* pd = &positions_[3 * size_t(v)];
-      if (std::memcmp(pd, pos.data(), sizeof pos) != 0) positions.add(v);
-      std::memcpy(pd, pos.data(), sizeof pos);
+    if (flags & kMoved) {
+      float pos[3];
+      to_float(slots[v].position, pos);
+      float* pd = pbuf + 3 * size_t(v);
+      if (std::memcmp(pd, pos, sizeof pos) != 0) positions.add(v);
+      std::memcpy(pd, pos, sizeof pos);
     }
-    const std::array<float, 3> nrm = normal_of(v);
-    float* nd = &normals_[3 * size_t(v)];
-    if (std::memcmp(nd, nrm.data(), sizeof nrm) != 0) normals.add(v);
-    std::memcpy(nd, nrm.data(), sizeof nrm);
+    float nrm[3];
+    normalize_sum(slots[v].sum, nrm);
+    float* nd = nbuf + 3 * size_t(v);
+    if (std::memcmp(nd, nrm, sizeof nrm) != 0) normals.add(v);
+    std::memcpy(nd, nrm, sizeof nrm);
+  };
+  if (prefetch) {
+    sort_ids(dirty_vertices_.data(), dirty, uint32_t(slots_.size()), bits_);
+    const uint32_t* ids = dirty_vertices_.data();
+    for (size_t i = 0; i < dirty; ++i) {
+      // Dirty vertices are scattered: load the ones a few places ahead while this one is done.
+      if (i + 8 < dirty) {
+        // (The slot of a removed vertex too: its flags are cleared.)
+        __builtin_prefetch(slots + ids[i + 8]);
+        if (ids[i + 8] < nv) {
+          const size_t a = 3 * size_t(ids[i + 8]);
+          __builtin_prefetch(pbuf + a);
+          __builtin_prefetch(nbuf + a);
+        }
+      }
+      do_vertex(ids[i]);
+    }
+  } else {
+    for_each_sorted(dirty_vertices_.data(), dirty, uint32_t(slots_.size()), bits_, do_vertex);
   }
   // The vertices new to the renderer, in order (refine() creates them with kDirty set and
   // lists none of them).
   for (uint32_t v = pv; v < nv; ++v) {
-    vflags(v) &= ~uint64_t(kDirty | kMoved);
-    const std::array<float, 3> pos = position_of(v);
-    const std::array<float, 3> nrm = normal_of(v);
-    std::memcpy(&positions_[3 * size_t(v)], pos.data(), sizeof pos);
-    std::memcpy(&normals_[3 * size_t(v)], nrm.data(), sizeof nrm);
+    slots[v].flags &= ~uint64_t(kDirty | kMoved);
+    to_float(slots[v].position, pbuf + 3 * size_t(v));
+    normalize_sum(slots[v].sum, nbuf + 3 * size_t(v));
   }
   positions.flush();
   normals.flush();
@@ -632,29 +715,41 @@ void RenderMesh::take_changes(ChangeSet* out) {
   dirty_vertex_count_ = 0;
 
   const size_t dirty_faces = dirty_face_count_;
-  sort_ids(dirty_faces_.data(), dirty_faces, uint32_t(fflags_.size()), bits_);
   RangeWriter faces(out->faces);
-  const uint32_t* ix = lod_.indices().data();
-  for (size_t i = 0; i < dirty_faces; ++i) {
-    if (prefetch && i + 8 < dirty_faces && dirty_faces_[i + 8] < nf) {
-      __builtin_prefetch(&faces_[3 * size_t(dirty_faces_[i + 8])]);
-      __builtin_prefetch(&ix[3 * size_t(dirty_faces_[i + 8])]);
-    }
-    const uint32_t f = dirty_faces_[i];
-    fflags_[f] &= uint8_t(~kDirty);
-    if (f >= nf || f >= pf) continue;  // faces at or past pf are all copied below
-    uint32_t* fd = &faces_[3 * size_t(f)];
+  const uint32_t* const ix = lod_.indices().data();
+  uint32_t* const fbuf = faces_.data();
+  uint8_t* const ff = fflags_.data();
+  const uint32_t listed_f = std::min(nf, pf);  // faces at or past pf are all copied below
+  uint32_t corners_changed = 0;
+  auto do_face = [&](uint32_t f) __attribute__((always_inline)) {
+    ff[f] &= uint8_t(~kDirty);
+    if (f >= listed_f) return;
+    uint32_t* fd = fbuf + 3 * size_t(f);
     const uint32_t* fs = ix + 3 * size_t(f);
-    const uint32_t diff = (fd[0] != fs[0]) + (fd[1] != fs[1]) + (fd[2] != fs[2]);
+    const uint32_t a = fs[0], b = fs[1], c = fs[2];
+    const uint32_t diff = (fd[0] != a) + (fd[1] != b) + (fd[2] != c);
     if (diff) faces.add(f);
-    out->corners_changed += diff;
-    fd[0] = fs[0];  // (std::copy_n of 3 is a call to memmove)
-    fd[1] = fs[1];
-    fd[2] = fs[2];
+    corners_changed += diff;
+    fd[0] = a;  // (std::copy_n of 3 is a call to memmove)
+    fd[1] = b;
+    fd[2] = c;
+  };
+  if (prefetch) {
+    sort_ids(dirty_faces_.data(), dirty_faces, uint32_t(fflags_.size()), bits_);
+    const uint32_t* ids = dirty_faces_.data();
+    for (size_t i = 0; i < dirty_faces; ++i) {
+      if (i + 8 < dirty_faces && ids[i + 8] < nf) {
+        __builtin_prefetch(fbuf + 3 * size_t(ids[i + 8]));
+        __builtin_prefetch(ix + 3 * size_t(ids[i + 8]));
+      }
+      do_face(ids[i]);
+    }
+  } else {
+    for_each_sorted(dirty_faces_.data(), dirty_faces, uint32_t(fflags_.size()), bits_, do_face);
   }
+  out->corners_changed = corners_changed;
   if (nf > pf) {
-    std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), faces_.begin() + 3 * size_t(pf));
-    uint8_t* ff = fflags_.data();
+    std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), fbuf + 3 * size_t(pf));
     for (uint32_t f = pf; f < nf; ++f) ff[f] &= uint8_t(~kDirty);
   }
   dirty_face_count_ = 0;

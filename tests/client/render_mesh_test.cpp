@@ -156,10 +156,11 @@ TEST(RenderMeshTest, BatchRefinesOfALargeMeshEqualSingleRefines) {
 
 // take_changes() walks the dirty vertices and faces in index order (a bitmap for many, a sort
 // for few) and keeps each vertex's flags beside its normal sum: per-batch takes on a mesh large
-// enough for the bitmap and the fan prefetcher, down again (slots reused) and up, must list
-// exactly what differs from a rebuild.
-TEST(RenderMeshTest, BatchTakesAfterCoarseningAreExact) {
-  const test::NamedPm p = test::make_named_pm("open_cylinder(130,160)", test::open_cylinder(130, 160));
+// enough for the bitmap, down again (slots reused) and up, must list exactly what differs from
+// a rebuild. From 131072 faces (kWalkFaces in render_mesh.cpp) refine(span) walks the fans
+// ahead and take_changes() takes its prefetching path: the second mesh is past that.
+void check_batch_takes_after_coarsening(const test::NamedPm& p) {
+  SCOPED_TRACE(p.name);
   const size_t n = p.pm.vsplits.size();
   RenderMesh m;
   ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
@@ -188,6 +189,19 @@ TEST(RenderMeshTest, BatchTakesAfterCoarseningAreExact) {
   refine_to(n, 777);
   expect_rebuild("refined again");
   EXPECT_TRUE(m.lod().validate().is_ok());
+}
+
+TEST(RenderMeshTest, BatchTakesAfterCoarseningAreExact) {
+  check_batch_takes_after_coarsening(
+      test::make_named_pm("open_cylinder(130,160)", test::open_cylinder(130, 160)));
+}
+
+TEST(RenderMeshTest, BatchTakesAfterCoarseningAreExactOnAMeshPastThePrefetchSize) {
+  const test::NamedPm p = test::make_named_pm("open_cylinder(280,240)", test::open_cylinder(280, 240));
+  const Result<QuantizedMesh> full = extract_lod(p.pm, p.pm.vsplits.size());
+  ASSERT_TRUE(full.is_ok());
+  ASSERT_GE(full->face_count(), 131072u);
+  check_batch_takes_after_coarsening(p);
 }
 
 TEST(RenderMeshTest, FirstTakeListsEverything) {
