@@ -2,9 +2,12 @@
 //
 //   pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict]
 //                  [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]
+//                  [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]
 //
 // For each mesh: the .pm stream (Draco base + coded vsplits; --snap: with
-// EncodeOptions::snap_placements) in bytes and bits per vertex, the coded bits per split by
+// EncodeOptions::snap_placements; --lattice: BuildOptions::lattice_placement on or off, by
+// default the builder's default, with its lattice_shift and lattice_tolerance) in bytes and
+// bits per vertex, the coded bits per split by
 // field (the positions split into the edge vector and the placement), beside the real
 // draco_encoder executable (-qp 11 and 14, -cl 7 and 10) on the same file;
 // decode + reconstruct time of the whole stream beside an in-process Draco decode of the
@@ -12,8 +15,8 @@
 // 100 % of the Draco -qp B -cl 7 file, the RMS error (bench/metro.h) of the LOD the stream
 // gives versus the finest LOD of a Draco-encoded meshoptimizer chain (1, 4, 16, 64, 100 % of
 // the faces, sent coarse to fine) that fits. --fidelity instead compares builder options
-// (strict order or independent rounds, full, segment or half-edge placement) by RMS error at
-// fixed vertex counts and by stream size.
+// (strict order or independent rounds, full (free or lattice), segment or half-edge
+// placement) by RMS error at fixed vertex counts and by stream size.
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/mesh/triangle_soup_mesh_builder.h>
@@ -54,6 +57,9 @@ struct Args {
   uint64_t samples = 0;  // Metro samples per direction (0: 10 per face)
   double round_ratio = BuildOptions{}.round_cost_ratio;
   bool snap = false;  // EncodeOptions::snap_placements
+  bool lattice = BuildOptions{}.lattice_placement;
+  int lattice_shift = BuildOptions{}.lattice_shift;
+  double lattice_tolerance = BuildOptions{}.lattice_tolerance;
 };
 
 double bpv(uint64_t bytes, uint32_t vertices) { return 8.0 * double(bytes) / double(vertices); }
@@ -79,15 +85,20 @@ int fidelity_table(const std::string& path, const Args& args) {
     const char* name;
     CollapseMode mode;
     bool rounds;
+    bool lattice = false;
   };
-  for (const Config& c : {Config{"full, strict", CollapseMode::kFull, false},
-                          Config{"full, rounds", CollapseMode::kFull, true},
+  for (const Config& c : {Config{"full, strict", CollapseMode::kFull, false, args.lattice},
+                          Config{"full, rounds", CollapseMode::kFull, true, false},
+                          Config{"full, rounds, lattice", CollapseMode::kFull, true, true},
                           Config{"segment, strict", CollapseMode::kSegment, false},
                           Config{"segment, rounds", CollapseMode::kSegment, true},
                           Config{"half-edge, rounds", CollapseMode::kHalfEdge, true}}) {
     BuildOptions build;
     build.mode = c.mode;
     build.independent_rounds = c.rounds;
+    build.lattice_placement = c.lattice;
+    build.lattice_shift = args.lattice_shift;
+    build.lattice_tolerance = args.lattice_tolerance;
     build.round_cost_ratio = args.round_ratio;
     Stopwatch sw;
     sw.start();
@@ -218,6 +229,9 @@ int run_mesh(const std::string& path, const Args& args) {
   build.independent_rounds = !args.strict;
   build.mode = args.mode;
   build.round_cost_ratio = args.round_ratio;
+  build.lattice_placement = args.lattice;
+  build.lattice_shift = args.lattice_shift;
+  build.lattice_tolerance = args.lattice_tolerance;
   Stopwatch sw;
   sw.start();
   Result<ProgressiveMesh> pm = build_progressive_mesh(grid, *q, build);
@@ -239,9 +253,14 @@ int run_mesh(const std::string& path, const Args& args) {
   const char* mode = args.mode == CollapseMode::kFull       ? "full"
                      : args.mode == CollapseMode::kHalfEdge ? "half-edge"
                                                             : "segment";
-  std::printf("\n## %s: %u vertices, %u faces after clean-up, %d bits, %s %s PM (built in %.2f s)\n",
+  char lattice[96] = "";
+  if (args.lattice && args.mode == CollapseMode::kFull) {
+    std::snprintf(lattice, sizeof lattice, ", lattice placement (shift %d, tolerance %g)",
+                  args.lattice_shift, args.lattice_tolerance);
+  }
+  std::printf("\n## %s: %u vertices, %u faces after clean-up, %d bits, %s %s PM%s (built in %.2f s)\n",
               name.c_str(), nv, grid.face_count(), args.bits, mode,
-              args.strict ? "strict-order" : "independent-rounds", build_s);
+              args.strict ? "strict-order" : "independent-rounds", lattice, build_s);
   std::printf("pmstream: %llu bytes = %.2f bits/vertex (base %llu B, %u vertices; vsplits %llu B "
               "= %.2f bits/split, %u of %zu batches coded)\n",
               (unsigned long long)bytes->size(), bpv(bytes->size(), nv),
@@ -393,15 +412,21 @@ int main(int argc, char** argv) {
       args.rd = false;
     } else if (a == "--snap") {
       args.snap = true;
+    } else if (a == "--lattice" && i + 1 < argc) {
+      args.lattice = std::string(argv[++i]) != "off";
+    } else if (a == "--lattice-shift" && i + 1 < argc) {
+      args.lattice_shift = std::atoi(argv[++i]);
+    } else if (a == "--lattice-tolerance" && i + 1 < argc) {
+      args.lattice_tolerance = std::atof(argv[++i]);
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]\n");
+      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]\n");
       return 2;
     } else {
       args.meshes.push_back(a);
     }
   }
   if (args.meshes.empty()) {
-    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]\n");
+    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]\n");
     return 2;
   }
   int status = 0;

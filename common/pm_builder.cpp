@@ -40,6 +40,11 @@ constexpr double kMaxTargetDistance = 1.5;
 constexpr double kRegularization = 1e-7;
 // A new triangle whose compactness (1 for equilateral) falls below this is a needle.
 constexpr double kMinCompactness = 1e-3;
+// Lattice placement: the segment points tried each side of the one nearest the optimum's
+// projection, each with the 2x2x2 lattice box around the optimum. (Wider searches, 2 or 3
+// segment points each side or 4x4x4 boxes, lowered the RMS by 3-10 % on bunny and fandisk at
+// 2-4x the build time, and coded larger.)
+constexpr int kLatticeSegmentReach = 1;
 
 struct Collapse {
   uint32_t vs, vt, vl, vr;
@@ -134,6 +139,9 @@ class Builder {
   // The cheapest collapse of the edge opposite corner c, between a = vertex(next(c)) and
   // b = vertex(prev(c)).
   Candidate best_candidate(uint32_t c) const;
+  Candidate grid_search(const Quadric& q, const Vec3& x, Candidate best) const;
+  void lattice_search(const Quadric& q, const Int3& pa, const Int3& pb, const Vec3& x,
+                      int64_t step, Candidate* best) const;
   double cost_of(const Quadric& q, const Int3& target) const;
   // The cost of a collapse whose quadric error q.evaluate(...) is e.
   double cost_from_error(const Quadric& q, double e) const {
@@ -372,6 +380,26 @@ Candidate Builder::best_candidate(uint32_t c) const {
     consider(snap(mid), true);
     return best;
   }
+  if (opt_.lattice_placement) {
+    const std::array<int64_t, 3> d{int64_t(pb[0]) - pa[0], int64_t(pb[1]) - pa[1],
+                                   int64_t(pb[2]) - pa[2]};
+    const int64_t step = offset_step(d, opt_.lattice_shift);
+    if (step > 1) {
+      if (opt_.lattice_tolerance < 0) {
+        lattice_search(q, pa, pb, opt, step, &best);
+        return best;
+      }
+      // The free point as below, kept when the lattice costs too much more.
+      Candidate lattice = best;
+      lattice_search(q, pa, pb, opt, step, &lattice);
+      if (opt_.snap_search) {
+        best = grid_search(q, opt, best);
+      } else {
+        consider(snap(opt), true);
+      }
+      return lattice.cost <= (1 + opt_.lattice_tolerance) * best.cost ? lattice : best;
+    }
+  }
   // The best of the 8 grid points around the optimum rather than the nearest one: at 14 bits
   // the rounding is a visible part of a fine LOD's error, and the quadric knows which way
   // the surface lies.
@@ -379,6 +407,11 @@ Candidate Builder::best_candidate(uint32_t c) const {
     consider(snap(opt), true);
     return best;
   }
+  return grid_search(q, opt, best);
+}
+
+// The best of `best` and the 8 grid points around x by quadric error.
+Candidate Builder::grid_search(const Quadric& q, const Vec3& opt, Candidate best) const {
   const int32_t top = quantizer_.max_value();
   Int3 low;
   for (int k = 0; k < 3; ++k) {
@@ -405,6 +438,61 @@ Candidate Builder::best_candidate(uint32_t c) const {
     }
   }
   return best;
+}
+
+// Lattice placement: for each segment point j near the optimum's projection on the edge, the
+// 2x2x2 box of whole steps around the optimum's offset from it, and of those the cheapest that
+// the coder codes with no remainder. The coder's j is the nearest segment point, which need
+// not be the j a point was generated from, so points are checked as the coder sees them (vs =
+// a, keep_a; vt = b), cheapest first until one passes. The endpoints, already in `best`, are
+// lattice points (offset 0), so the result always is one.
+void Builder::lattice_search(const Quadric& q, const Int3& pa, const Int3& pb, const Vec3& x,
+                             int64_t step, Candidate* best) const {
+  const int32_t top = quantizer_.max_value();
+  const Vec3 xa = point(pa), e = sub(point(pb), xa);
+  const double ee = dot(e, e);
+  const double t = ee > 0 ? std::clamp(dot(sub(x, xa), e) / ee, 0.0, 1.0) : 0.5;
+  const int jc = int(t * kSegmentSteps + 0.5);
+  const double inv_step = 1.0 / double(step);
+  constexpr int kMax = 8 * (2 * kLatticeSegmentReach + 1);
+  double costs[kMax];
+  Int3 points[kMax];
+  int n = 0;
+  const int j_end = std::min(kSegmentSteps, jc + kLatticeSegmentReach);
+  for (int j = std::max(0, jc - kLatticeSegmentReach); j <= j_end; ++j) {
+    int32_t grid[3][2];
+    double xs[3][2];
+    for (int k = 0; k < 3; ++k) {
+      const int32_t base = segment_point(pa[k], pb[k], j);
+      const int64_t low = int64_t(std::floor((x[k] + center_ - base) * inv_step));
+      for (int bit = 0; bit < 2; ++bit) {
+        grid[k][bit] = int32_t(std::clamp<int64_t>(base + (low + bit) * step, 0, top));
+        xs[k][bit] = grid[k][bit] - center_;  // as point()
+      }
+    }
+    double errors[8];
+    q.evaluate_box(xs, errors);  // the same values as cost_of's
+    for (int corner = 0; corner < 8; ++corner, ++n) {
+      costs[n] = cost_from_error(q, errors[corner]);
+      points[n] = {grid[0][corner & 1], grid[1][(corner >> 1) & 1], grid[2][corner >> 2]};
+    }
+  }
+  // The cheapest below `best` first (the first on ties), until one is on the coder's lattice.
+  for (;;) {
+    int at = -1;
+    double least = best->cost;
+    for (int i = 0; i < n; ++i) {
+      if (costs[i] < least) least = costs[i], at = i;
+    }
+    if (at < 0) return;
+    if (on_placement_lattice(points[at].data(), pa.data(), pb.data(), opt_.lattice_shift)) {
+      best->cost = least;
+      best->target = points[at];
+      best->keep_a = true;
+      return;
+    }
+    costs[at] = INFINITY;
+  }
 }
 
 // What the placement of edge c = (a, b) needs from the mesh as it is now, over the union of
@@ -978,6 +1066,12 @@ Result<ProgressiveMesh> build_progressive_mesh(const QuantizedMesh& mesh, const 
     if (p < 0 || p > quantizer.max_value()) {
       return Status::invalid_argument("position outside the quantization grid");
     }
+  }
+  if (options.lattice_placement &&
+      (options.lattice_shift < kOffsetStepShift || options.lattice_shift > kMaxLatticeShift)) {
+    return Status::invalid_argument("lattice_shift must be in [" +
+                                    std::to_string(kOffsetStepShift) + ", " +
+                                    std::to_string(kMaxLatticeShift) + "]");
   }
   Builder builder(mesh, quantizer, options);
   PM_RETURN_IF_ERROR(builder.init());

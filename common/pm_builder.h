@@ -2,6 +2,8 @@
 // fine to coarse and reversed into vertex splits (Hoppe 1996).
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <functional>
 
@@ -34,6 +36,53 @@ inline int32_t segment_point(int32_t a, int32_t b, int j) {
 }
 inline constexpr int kSegmentSteps = 16;
 
+// The placement lattice of VSPL encoding 2 (proto/vsplit_coding.h, PROTOCOL.md 3.6), shared by
+// the coder and the builder's lattice_placement. A split's coarse position vs(before) is coded
+// as j, the segment point of (vs after, vt) nearest to it, plus an offset in whole steps of
+// offset_step(vt - vs after, shift) and a remainder. The encoder codes a batch with the first
+// shift of kOffsetStepShift .. kMaxLatticeShift whose lattice holds 9 in 10 of its offsets
+// (those then have no remainders), else with shift 0.
+// The step: max(1, |d|_1 >> shift) (shift 0: step 1, the offset as it is).
+inline constexpr int kOffsetStepShift = 4;
+inline constexpr int kMaxLatticeShift = kOffsetStepShift + 2;  // finer lattices the coder detects
+inline int64_t offset_step(const std::array<int64_t, 3>& d, int shift) {
+  if (shift == 0) return 1;
+  const int64_t l1 = (d[0] < 0 ? -d[0] : d[0]) + (d[1] < 0 ? -d[1] : d[1]) + (d[2] < 0 ? -d[2] : d[2]);
+  return std::max<int64_t>(1, l1 >> shift);
+}
+// The j the coder sends for coarse position p of the split of edge a (vs after) -> b (vt): the
+// segment point nearest to p in L1, the smallest j on ties. (The orientation matters only on
+// ties: the lattice itself is the same from either end.)
+inline uint32_t nearest_segment_index(const int32_t* p, const int32_t* a, const int32_t* b) {
+  int64_t best = INT64_MAX;
+  uint32_t best_j = 0;
+  for (int j = 0; j <= kSegmentSteps; ++j) {
+    int64_t dist = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int64_t e = int64_t(p[k]) - segment_point(a[k], b[k], j);
+      dist += e < 0 ? -e : e;
+    }
+    if (dist < best) {
+      best = dist;
+      best_j = uint32_t(j);
+    }
+  }
+  return best_j;
+}
+// Whether the coder codes coarse position p of the split of a -> b with no remainder at
+// `shift`: p less its nearest segment point is a whole number of steps on each axis.
+inline bool on_placement_lattice(const int32_t* p, const int32_t* a, const int32_t* b,
+                                 int shift = kOffsetStepShift) {
+  const std::array<int64_t, 3> d{int64_t(b[0]) - a[0], int64_t(b[1]) - a[1], int64_t(b[2]) - a[2]};
+  const int64_t step = offset_step(d, shift);
+  if (step == 1) return true;
+  const int j = int(nearest_segment_index(p, a, b));
+  for (int k = 0; k < 3; ++k) {
+    if ((int64_t(p[k]) - segment_point(a[k], b[k], j)) % step != 0) return false;
+  }
+  return true;
+}
+
 struct BuildOptions {
   QuadricMetric metric = QuadricMetric::kArea;
   CollapseMode mode = CollapseMode::kFull;
@@ -49,6 +98,22 @@ struct BuildOptions {
   // Full mode: snap the optimum to the best of its 8 surrounding grid points by quadric error
   // rather than to the nearest one.
   bool snap_search = true;
+  // Full mode: place the merged vertex on the lattice VSPL encoding 2 codes without remainders
+  // (a segment point of the edge plus whole steps of offset_step(edge, lattice_shift) per
+  // axis, the coded j being the nearest segment point): of the segment points next to the
+  // optimum's projection on the edge, the 2x2x2 lattice points around the optimum, the
+  // cheapest by quadric error. Edges short enough that the step is 1 keep the grid search (the
+  // lattice is then the grid). The placement then codes in well under half the bits (bunny
+  // 20 -> 8.5 a split), at a fidelity cost: RMS +10-14 % on bunny, up to 2x on fandisk at 4 %
+  // of the vertices (bench/RESULTS.md), so it is off by default.
+  bool lattice_placement = false;
+  // The lattice's step is |edge|_1 >> lattice_shift: kOffsetStepShift (about 1/10 of the edge
+  // per axis) up to kMaxLatticeShift (finer: more accurate, larger), which the coder detects.
+  int lattice_shift = kOffsetStepShift;
+  // >= 0: the free point (as snap_search picks it) instead when the best lattice point costs
+  // more than (1 + lattice_tolerance) times as much. The coder keeps its lattice for a batch while at
+  // least 9 in 10 of its placements lie on it. Negative: always the lattice.
+  double lattice_tolerance = -1;
   // Collapse in rounds of independent edges (no endpoint of one next to an endpoint of another
   // in the round), as Pajarola & Rossignac's compressed progressive meshes do: the splits of a
   // round commute, so a coder can send them in vertex order and code vs as a marking (about 4

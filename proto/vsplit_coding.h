@@ -132,19 +132,15 @@ inline int edge_scale(const std::array<int64_t, 3>& d) {
 }
 
 // Encoding 2 can code the placement offset as k steps plus a remainder, the step following
-// the edge length: max(1, |D|_1 >> shift) with the batch's `offset_shift` (0: step 1, the
-// offset as it is). A PM whose coarse positions were snapped to the lattice of shift
-// kOffsetStepShift (about 1/10 of the edge; proto/placement_snap.h) has no remainders.
-inline constexpr int kOffsetStepShift = 4;
+// the edge length: offset_step(D, offset_shift) with the batch's `offset_shift` (common/
+// pm_builder.h, shared with the builder's lattice_placement). A PM built with lattice_placement
+// or snapped to the lattice of shift kOffsetStepShift (about 1/10 of the edge;
+// proto/placement_snap.h) has no remainders.
 inline constexpr int kMaxOffsetShift = 31;
-inline int64_t offset_step(const std::array<int64_t, 3>& d, int shift) {
-  if (shift == 0) return 1;
-  const int64_t l1 = (d[0] < 0 ? -d[0] : d[0]) + (d[1] < 0 ? -d[1] : d[1]) + (d[2] < 0 ? -d[2] : d[2]);
-  return std::max<int64_t>(1, l1 >> shift);
-}
 
 // The placement the encoder codes: j of the segment point nearest (L1) to `before` on the
-// edge from a (vs after) to b (vt), the smallest j on ties.
+// edge from a (vs after) to b (vt), the smallest j on ties. The same as common/pm_builder.h's
+// nearest_segment_index (which the encoder and the builder use).
 uint32_t nearest_segment_point(const int32_t* before, const std::array<int32_t, 3>& a,
                                const std::array<int32_t, 3>& b);
 

@@ -163,7 +163,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     rec.prediction = predict_split(mesh_, s.vs, nb_, il, ir);
     if (encoding_ == kVsplitEncodingFrame) rec.frame = fan_frame(mesh_, s.vs, nb_, rec.closed);
     const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
-    rec.placement = nearest_segment_point(before, s.vs_position, s.vt_position);
+    rec.placement = nearest_segment_index(before, s.vs_position.data(), s.vt_position.data());
     for (int a = 0; a < 3; ++a) {
       const int64_t d = int64_t(s.vt_position[a]) - s.vs_position[a];
       rec.edge[a] = d;
@@ -190,16 +190,21 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
 
   // Pass 2: the header, then the range-coded symbols in the order the decoder reads them.
   const int32_t weight_edge = fit_weight(edge_xy, edge_yy, 256);
-  // Steps of the placement lattice when nearly every offset lies on it (a snapped PM).
-  uint32_t on_lattice = 0;
-  for (const Record& rec : records_) {
-    const int64_t step = offset_step(rec.edge, kOffsetStepShift);
-    bool zero = true;
-    for (int a = 0; a < 3; ++a) zero = zero && rec.offset[a] == div_round(rec.offset[a], step) * step;
-    on_lattice += zero;
+  // Steps of the placement lattice when nearly every offset lies on it (a PM built with
+  // BuildOptions::lattice_placement, or snapped): the first of the shifts the builder may use
+  // (kOffsetStepShift, then finer ones) whose lattice holds 9 in 10 of the batch's offsets.
+  int offset_shift = 0;
+  const int last_shift = encoding_ == kVsplitEncodingFrame ? kMaxLatticeShift : 0;
+  for (int shift = kOffsetStepShift; offset_shift == 0 && shift <= last_shift; ++shift) {
+    uint32_t on_lattice = 0;
+    for (const Record& rec : records_) {
+      const int64_t step = offset_step(rec.edge, shift);
+      bool zero = true;
+      for (int a = 0; a < 3; ++a) zero = zero && rec.offset[a] % step == 0;
+      on_lattice += zero;
+    }
+    if (uint64_t(on_lattice) * 10 >= uint64_t(count) * 9) offset_shift = shift;
   }
-  const int offset_shift =
-      encoding_ == kVsplitEncodingFrame && on_lattice * 10 >= count * 9 ? kOffsetStepShift : 0;
   ByteWriter w(out);
   w.write_u8(uint8_t(error_shift));
   w.write_u8(uint8_t(model_shift));

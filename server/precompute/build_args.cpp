@@ -39,6 +39,10 @@ std::string build_usage() {
          "                        full: merged vertex at the optimal grid point (default);\n"
          "                        half: merged vertex stays at an endpoint; segment: at one of\n"
          "                        17 points on the edge (about 30 % smaller coded stream)\n"
+         "  --lattice S           full mode: merged vertices on the lattice the coder sends\n"
+         "                        cheaply (steps of 1/2^S of the edge, S = 4, 5 or 6): with 4,\n"
+         "                        15-23 % smaller streams, and more accurate LODs per byte\n"
+         "                        received, but +10-100 % RMS at equal vertex counts\n"
          "  --base-encoding draco|raw\n"
          "                        how the base mesh is stored: Draco-compressed (default) or raw\n"
          "  --vsplit-encoding coded|raw\n"
@@ -130,6 +134,16 @@ Result<BuildArgs> parse_build_args(const std::vector<std::string>& args) {
         return Status::invalid_argument("--mode must be 'full', 'half' or 'segment' (got '" +
                                         value + "')");
       }
+    } else if (name == "--lattice") {
+      PM_RETURN_IF_ERROR(take_value());
+      int64_t shift = 0;
+      if (!parse_int(value, kOffsetStepShift, kMaxLatticeShift, &shift)) {
+        return Status::invalid_argument("--lattice must be " + std::to_string(kOffsetStepShift) +
+                                        ", " + std::to_string(kOffsetStepShift + 1) + " or " +
+                                        std::to_string(kMaxLatticeShift) + " (got '" + value + "')");
+      }
+      out.precompute.build.lattice_placement = true;
+      out.precompute.build.lattice_shift = int(shift);
     } else if (name == "--base-encoding") {
       PM_RETURN_IF_ERROR(take_value());
       if (value == "draco") {

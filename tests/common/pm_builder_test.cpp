@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -283,6 +284,72 @@ TEST(PmBuilderTest, RejectsNonManifoldInput) {
   ASSERT_TRUE(q.is_ok());
   auto pm = build_progressive_mesh(quantize(m, *q), *q, {});
   EXPECT_FALSE(pm.is_ok());
+}
+
+// How many splits of `pm` find vs's coarse position (in the mesh the split applies to) off the
+// placement lattice the coder would use at `shift` (on_placement_lattice: the nearest segment
+// point, as VSPL encoding 2 codes j, plus whole steps); *long_edges counts the splits whose
+// step exceeds 1 (for the others every point is on the lattice).
+uint32_t off_lattice(const ProgressiveMesh& pm, int shift, uint32_t* long_edges) {
+  LodMesh m;
+  EXPECT_TRUE(m.reset(pm.base).is_ok());
+  uint32_t off = 0;
+  *long_edges = 0;
+  for (const VertexSplit& s : pm.vsplits) {
+    const int32_t* before = &m.positions()[3 * size_t(s.vs)];
+    std::array<int64_t, 3> d;
+    for (int k = 0; k < 3; ++k) d[size_t(k)] = int64_t(s.vt_position[size_t(k)]) - s.vs_position[size_t(k)];
+    *long_edges += offset_step(d, shift) > 1;
+    off += !on_placement_lattice(before, s.vs_position.data(), s.vt_position.data(), shift);
+    if (!m.refine(s).is_ok()) {
+      ADD_FAILURE() << "a split does not apply";
+      break;
+    }
+  }
+  return off;
+}
+
+// Lattice placement puts every coarse position on its split's coder lattice, at each shift the
+// coder detects, and the PM still rebuilds the input exactly; the free placement does not
+// (so the check can fail), and a shift the coder would not detect is refused.
+TEST(PmBuilderTest, LatticePlacementPutsEveryCoarseVertexOnTheCodersLattice) {
+  auto sample = read_mesh(test::sample_path());
+  ASSERT_TRUE(sample.is_ok()) << sample.status().message();
+  auto clean = clean_mesh(*sample, nullptr);
+  ASSERT_TRUE(clean.is_ok()) << clean.status().message();
+  for (int shift = kOffsetStepShift; shift <= kMaxLatticeShift; ++shift) {
+    SCOPED_TRACE(shift);
+    BuildOptions o;
+    o.lattice_placement = true;
+    o.lattice_shift = shift;
+    const Built b = build(*clean, o);
+    ASSERT_GT(b.pm.vsplits.size(), 100u);
+    check_exact_reconstruction(b, uint32_t(b.pm.vsplits.size() / 8));
+    uint32_t long_edges = 0;
+    EXPECT_EQ(off_lattice(b.pm, shift, &long_edges), 0u);
+    EXPECT_GT(long_edges, b.pm.vsplits.size() / 2);
+  }
+  const Built plain = build(*clean);
+  uint32_t long_edges = 0;
+  EXPECT_GT(off_lattice(plain.pm, kOffsetStepShift, &long_edges), plain.pm.vsplits.size() / 4);
+  BuildOptions bad;
+  bad.lattice_placement = true;
+  bad.lattice_shift = kMaxLatticeShift + 1;
+  EXPECT_FALSE(build_progressive_mesh(plain.mesh, plain.quantizer, bad).is_ok());
+}
+
+// With a tolerance the builder may keep the free grid point where the lattice costs much more;
+// the PM still rebuilds exactly, with fewer placements on the lattice than without one.
+TEST(PmBuilderTest, LatticeToleranceKeepsSomeFreePlacements) {
+  BuildOptions o;
+  o.lattice_placement = true;
+  o.lattice_tolerance = 0.1;
+  const Built b = build(test::uv_sphere(24, 32), o);
+  check_exact_reconstruction(b, 1);
+  uint32_t long_edges = 0;
+  const uint32_t off = off_lattice(b.pm, kOffsetStepShift, &long_edges);
+  EXPECT_GT(off, 0u);
+  EXPECT_LT(off, long_edges);
 }
 
 // The whole corpus (PMSTREAM_TEST_MESHES): import, clean, build, reconstruct exactly.

@@ -30,10 +30,10 @@ struct Case {
   ProgressiveMesh pm;  // as built, before prepare_for_encoding
 };
 
-Result<ProgressiveMesh> build(const Mesh& input, int bits = 14) {
+Result<ProgressiveMesh> build(const Mesh& input, int bits = 14, const BuildOptions& options = {}) {
   PM_ASSIGN_OR_RETURN(Mesh clean, clean_mesh(input, nullptr));
   PM_ASSIGN_OR_RETURN(Quantizer q, fit_quantizer(clean, bits));
-  return build_progressive_mesh(quantize(clean, q), q, BuildOptions{});
+  return build_progressive_mesh(quantize(clean, q), q, options);
 }
 
 bool same_split(const VertexSplit& a, const VertexSplit& b) {
@@ -432,6 +432,67 @@ TEST_F(VsplCodecTest, SnappedPlacementsKeepTheFinestMeshAndShrinkTheStream) {
     EXPECT_EQ(finest_positions(snapped_pm), finest_positions(plain_pm));
     EXPECT_NE(snapped_pm.base.positions, plain_pm.base.positions);  // something moved
     EXPECT_LT(snapped->size(), plain->size());
+  }
+}
+
+// A PM built with lattice placement: the encoder finds the builder's lattice in every coded
+// batch (offset_shift in the payload header: the builder's shift at kOffsetStepShift, some
+// lattice at the finer shifts), the stream decodes to exactly the PM it carries, the finest
+// mesh is the input's, and the stream is smaller than with the free placement.
+TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
+  for (const char* name : {"sphere", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    const Result<Mesh> mesh =
+        std::string(name) == "sphere" ? Result<Mesh>(test::uv_sphere(24, 32)) : read_mesh(test::sample_path());
+    ASSERT_TRUE(mesh.is_ok());
+    ProgressiveMesh free_pm;
+    auto free_bytes = encode_pm_file(find(name).pm, {}, &free_pm);
+    ASSERT_TRUE(free_bytes.is_ok());
+    for (int shift : {kOffsetStepShift, kMaxLatticeShift}) {
+      SCOPED_TRACE(shift);
+      BuildOptions o;
+      o.lattice_placement = true;
+      o.lattice_shift = shift;
+      auto pm = build(*mesh, 14, o);
+      ASSERT_TRUE(pm.is_ok()) << pm.status().message();
+      ProgressiveMesh prepared;
+      auto bytes = encode_pm_file(*pm, {}, &prepared);
+      ASSERT_TRUE(bytes.is_ok()) << bytes.status().message();
+      const std::vector<test::RawChunk> batches = coded_batches(*bytes);
+      ASSERT_FALSE(batches.empty());
+      for (const test::RawChunk& b : batches) {
+        ASSERT_EQ((*bytes)[b.payload() + 24], kVsplitEncodingFrame);
+        const int offset_shift = (*bytes)[b.payload() + kVsplPrefixSize + 4];
+        if (shift == kOffsetStepShift) {
+          EXPECT_EQ(offset_shift, shift) << "batch at byte " << b.offset;
+        } else {
+          EXPECT_GE(offset_shift, kOffsetStepShift) << "batch at byte " << b.offset;
+        }
+      }
+      auto decoded = decode_pm(bytes->data(), bytes->size());
+      ASSERT_TRUE(decoded.is_ok()) << decoded.status().message();
+      expect_same_pm(*decoded, prepared);
+      EXPECT_EQ(finest_positions(*decoded), finest_positions(free_pm));
+      if (shift == kOffsetStepShift) {
+        EXPECT_LT(bytes->size(), free_bytes->size());
+      }
+    }
+  }
+}
+
+// The builder's nearest_segment_index (common/pm_builder.h) is the coder's j.
+TEST(VsplitPlacementTest, NearestSegmentIndexIsTheCodersPlacement) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int32_t> any(0, 16383), near(-40, 40);
+  for (int trial = 0; trial < 20000; ++trial) {
+    std::array<int32_t, 3> a, b, p;
+    for (int k = 0; k < 3; ++k) {
+      a[size_t(k)] = any(rng);
+      // Short edges too, where segment points coincide and ties decide.
+      b[size_t(k)] = trial % 2 ? any(rng) : a[size_t(k)] + near(rng) / 8;
+      p[size_t(k)] = (a[size_t(k)] + b[size_t(k)]) / 2 + near(rng);
+    }
+    ASSERT_EQ(nearest_segment_index(p.data(), a.data(), b.data()), nearest_segment_point(p.data(), a, b));
   }
 }
 

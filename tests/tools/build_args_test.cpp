@@ -48,6 +48,21 @@ TEST(BuildArgsTest, FastTurnsOffTheQualityTermsOnly) {
   EXPECT_FALSE(parse_build_args({"in.ply", "-o", "out.pm", "--fast=1"}));
 }
 
+TEST(BuildArgsTest, LatticeTurnsOnLatticePlacementAtTheGivenShift) {
+  Result<BuildArgs> d = parse_build_args({"in.ply", "-o", "out.pm"});
+  ASSERT_TRUE(d);
+  EXPECT_FALSE(d->precompute.build.lattice_placement);  // off by default
+  for (int shift = 4; shift <= 6; ++shift) {
+    Result<BuildArgs> a = parse_build_args({"in.ply", "-o", "out.pm", "--lattice", std::to_string(shift)});
+    ASSERT_TRUE(a) << a.status().message();
+    EXPECT_TRUE(a->precompute.build.lattice_placement);
+    EXPECT_EQ(a->precompute.build.lattice_shift, shift);
+  }
+  for (const char* bad : {"3", "7", "on", ""}) {
+    EXPECT_FALSE(parse_build_args({"in.ply", "-o", "out.pm", "--lattice", bad})) << bad;
+  }
+}
+
 TEST(BuildArgsTest, HelpWinsOverEverythingElse) {
   Result<BuildArgs> a = parse_build_args({"--bits", "99", "--help"});
   // --bits 99 is rejected before --help is seen; --help first is always fine.
