@@ -80,6 +80,9 @@ std::string Metrics::render() const {
                 get(http_requests_total));
   append_metric(out, "pmstream_bytes_sent_total", "counter",
                 "Binary payload bytes sent on WebSocket streams.", get(bytes_sent_total));
+  append_metric(out, "pmstream_sendfile_bytes_total", "counter",
+                "Model bytes of WebSocket streams sent with sendfile(2) (--sendfile).",
+                get(sendfile_bytes_total));
   append_metric(out, "pmstream_batches_sent_total", "counter", "VSPL chunks sent.",
                 get(batches_sent_total));
   append_metric(out, "pmstream_streams_completed_total", "counter",

@@ -52,6 +52,7 @@ struct Metrics {
   std::atomic<uint64_t> sessions_total{0};    // WebSocket streams accepted
   std::atomic<uint64_t> http_requests_total{0};
   std::atomic<uint64_t> bytes_sent_total{0};    // binary payload bytes of every stream
+  std::atomic<uint64_t> sendfile_bytes_total{0};  // of which sent by sendfile(2) (--sendfile)
   std::atomic<uint64_t> batches_sent_total{0};  // VSPL chunks sent
   std::atomic<uint64_t> streams_completed_total{0};  // streams that ended with `end`
   // Streams started again on an open connection (`stream` message, PROTOCOL.md 6.7).

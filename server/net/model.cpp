@@ -82,6 +82,7 @@ Result<std::shared_ptr<const Model>> index_model(std::string id, std::string pat
   model->id = std::move(id);
   model->path = std::move(path);
   model->bytes = std::move(bytes);
+  model->sealed = SealedCopy::create(model->bytes.data(), model->bytes.size());
   return std::shared_ptr<const Model>(std::move(model));
 }
 

@@ -10,6 +10,7 @@
 
 #include "common/status.h"
 #include "proto/pm_format.h"
+#include "server/net/sealed_copy.h"
 
 namespace pm {
 
@@ -37,6 +38,7 @@ struct Model {
   uint64_t largest_unit = 0;         // bytes of the largest unit
   uint32_t file_crc = 0;             // CRC-32C of the whole file, for the ETag
   std::string etag;                  // "\"<file crc hex>-<size hex>\""
+  SealedCopy sealed;                 // `bytes` again, for sendfile(2); invalid if refused
 
   uint32_t units() const { return uint32_t(unit_begin.size() - 1); }
   uint32_t batch_unit(uint32_t batch) const { return 2 + batch; }

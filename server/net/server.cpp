@@ -1,5 +1,6 @@
 #include "server/net/server.h"
 
+#include <csignal>
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/post.hpp>
 #include <exception>
@@ -34,6 +35,8 @@ Result<std::unique_ptr<ssl::context>> make_tls_context(const ServerOptions& o) {
 }  // namespace
 
 Server::Server(std::shared_ptr<ServerContext> ctx) : ctx_(std::move(ctx)) {
+  // sendfile(2) has no MSG_NOSIGNAL: a peer gone mid-frame must be an EPIPE, not a SIGPIPE.
+  std::signal(SIGPIPE, SIG_IGN);
   // Concurrency hint 1: each io_context is run by one thread (other threads still post to it).
   for (unsigned i = 0; i < ctx_->options.threads; ++i) {
     iocs_.push_back(std::make_unique<net::io_context>(1));

@@ -125,6 +125,9 @@ Result<ServerOptions> parse_server_args(const std::vector<std::string>& args) {
         return bad_value(a, "a duration up to 1s such as 4ms (0: frames only double)", v);
       }
       o.frame_time = *d;
+    } else if (a == "--sendfile") {
+      if (v != "on" && v != "off" && v != "auto") return bad_value(a, "on, off or auto", v);
+      o.sendfile = v == "on" ? SendfileMode::kOn : v == "off" ? SendfileMode::kOff : SendfileMode::kAuto;
     } else if (a == "--idle-timeout" || a == "--handshake-timeout") {
       const auto d = parse_duration(v);
       if (!d) return bad_value(a, "a duration such as 30, 2.5s or 500ms (1 ms .. 1 day)", v);
@@ -166,6 +169,9 @@ Models are the .pm files in DIR (model id = file name without .pm); mesh files t
   --frame-time T             frames double with the bytes sent, or grow to what the link
                              delivers in T by TCP's estimate (default 4ms; 0: doubling only,
                              for a server behind a proxy)
+  --sendfile on|off|auto     send the model's bytes of ws:// streams with sendfile(2), without
+                             a copy per connection; auto (default): while 256 or more
+                             streams are open
   --idle-timeout T           close WebSocket sessions idle this long (default 60s)
   --handshake-timeout T      drop connections that do not finish the request (default 10s)
   --cache DIR                where built .pm files go (default DIR/.pmcache)

@@ -11,6 +11,8 @@
 
 namespace pm {
 
+enum class SendfileMode { kOff, kOn, kAuto };
+
 struct ServerOptions {
   std::string models_dir;  // the .pm files (and mesh files to build) that are served
   std::string cache_dir;   // where built .pm files go; empty: <models_dir>/.pmcache
@@ -31,6 +33,13 @@ struct ServerOptions {
   // this time (TCP's delivery-rate estimate); 0: doubling only. Behind a proxy the estimate is
   // the proxy's link, not the client's, so a proxied server should set 0.
   std::chrono::microseconds frame_time{4000};
+  // Plain-TCP streams may send the model's bytes with sendfile(2) from a sealed copy of them
+  // (zero_copy_stream.h) instead of copying them into each socket. kAuto: only while at least
+  // sendfile_sessions streams are open, when the copies in flight no longer fit in the caches
+  // and every reader copying from the same shared pages wins (bench/RESULTS.md); with fewer,
+  // the copy costs less than sendfile's page references.
+  SendfileMode sendfile = SendfileMode::kAuto;
+  uint32_t sendfile_sessions = 256;
   std::chrono::milliseconds handshake_timeout{10000};  // HTTP request, TLS and WS handshakes
   std::chrono::milliseconds idle_timeout{60000};       // WebSocket session with no traffic
   std::chrono::milliseconds shutdown_grace{3000};      // stop(): wait this long for closes

@@ -17,6 +17,7 @@
 #include "server/net/rate_limiter.h"
 #include "server/net/stream_cursor.h"
 #include "server/net/tcp_rate.h"
+#include "server/net/zero_copy_stream.h"
 
 namespace pm {
 namespace {
@@ -521,8 +522,14 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
 
 void start_ws_session(beast::tcp_stream stream, HttpRequest req, UpgradedStream request,
                       std::shared_ptr<ServerContext> ctx) {
-  std::make_shared<WsSession<beast::tcp_stream>>(std::move(stream), std::move(req),
-                                                 std::move(request), std::move(ctx))
+  // The session holds the model, so its sealed copy outlives the stream.
+  const SendfileMode mode = ctx->options.sendfile;
+  const SealedCopy* file = mode == SendfileMode::kOff ? nullptr : &request.model->sealed;
+  const int64_t min_streams = mode == SendfileMode::kAuto ? ctx->options.sendfile_sessions : 0;
+  ZeroCopyTcpStream next(std::move(stream), file, ctx->metrics, min_streams);
+  std::make_shared<WsSession<ZeroCopyTcpStream>>(std::move(next),
+                                                 std::move(req), std::move(request),
+                                                 std::move(ctx))
       ->run();
 }
 

@@ -49,6 +49,18 @@ TEST(ServerArgsTest, FrameTimeZeroMeansDoublingOnly) {
   EXPECT_GT(o->frame_time.count(), 0);  // on by default
 }
 
+TEST(ServerArgsTest, SendfileModes) {
+  Result<ServerOptions> o = parse_server_args({"--models", "m"});
+  ASSERT_TRUE(o);
+  EXPECT_EQ(o->sendfile, SendfileMode::kAuto);
+  for (const auto& [text, mode] : {std::pair{"on", SendfileMode::kOn}, {"off", SendfileMode::kOff},
+                                   {"auto", SendfileMode::kAuto}}) {
+    o = parse_server_args({"--models", "m", "--sendfile", text});
+    ASSERT_TRUE(o) << text;
+    EXPECT_EQ(o->sendfile, mode) << text;
+  }
+}
+
 TEST(ServerArgsTest, HelpWinsOverEverything) {
   Result<ServerOptions> o = parse_server_args({"--bogus", "--help"});
   EXPECT_FALSE(o);  // the unknown option comes first
@@ -70,6 +82,7 @@ TEST(ServerArgsTest, UsageErrorsNameTheOption) {
       {"--models", "m", "--frame-bytes", "17M"},
       {"--models", "m", "--frame-time", "2s"},
       {"--models", "m", "--frame-time", "soon"},
+      {"--models", "m", "--sendfile", "yes"},
       {"--models", "m", "--idle-timeout", "-1"},
       {"--models", "m", "--handshake-timeout", "0"},
       {"--models", "m", "--log-level", "loud"},
