@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
 
 #include "client/cli/cli_common.h"
@@ -60,10 +61,18 @@ class LoadRunner {
     last_end_ = t0_;
     deadline_ = t0_ + std::chrono::duration_cast<Clock::duration>(
                           std::chrono::duration<double>(args_.duration));
-    // Session starts spread evenly over the ramp.
+    // Session starts spread evenly over the ramp. Those due at once claim their first stream
+    // here, before any session runs: with --streams M and --reuse-connection, a slot whose
+    // thread started late would otherwise find every stream taken by the others' connections.
     timers_.reserve(args_.clients);
     for (uint32_t slot = 0; slot < args_.clients; ++slot) {
       const double at = args_.clients > 1 ? args_.ramp * slot / args_.clients : 0;
+      if (at == 0) {
+        uint64_t index = 0;
+        if (!claim_stream(&index)) break;
+        boost::asio::post(ioc_of(slot), [this, slot, index] { start_stream(slot, index); });
+        continue;
+      }
       auto& timer = timers_.emplace_back(std::make_unique<boost::asio::steady_timer>(ioc_of(slot)));
       timer->expires_after(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(at)));
       timer->async_wait([this, slot](boost::system::error_code) { next_stream(slot); });
@@ -106,7 +115,11 @@ class LoadRunner {
   // a new session (connection) only follows one that failed or lost its connection.
   void next_stream(uint32_t slot) {
     uint64_t index = 0;
-    if (!claim_stream(&index)) return;
+    if (claim_stream(&index)) start_stream(slot, index);
+  }
+
+  // Starts the session of stream `index` (claimed) for the slot.
+  void start_stream(uint32_t slot, uint64_t index) {
     net::SessionOptions options;
     options.decode = !args_.discard;
     options.discard_read_bytes = net::discard_read_bytes_for(args_.clients);
