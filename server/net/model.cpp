@@ -81,8 +81,7 @@ Result<std::shared_ptr<const Model>> index_model(std::string id, std::string pat
   model->etag = etag;
   model->id = std::move(id);
   model->path = std::move(path);
-  model->bytes = std::move(bytes);
-  model->sealed = SealedCopy::create(model->bytes.data(), model->bytes.size());
+  model->bytes = ModelBytes::adopt(std::move(bytes));
   return std::shared_ptr<const Model>(std::move(model));
 }
 

@@ -10,7 +10,7 @@
 
 #include "common/status.h"
 #include "proto/pm_format.h"
-#include "server/net/sealed_copy.h"
+#include "server/net/model_bytes.h"
 
 namespace pm {
 
@@ -31,14 +31,13 @@ struct BatchInfo {
 struct Model {
   std::string id;
   std::string path;  // the .pm file the bytes came from
-  std::vector<uint8_t> bytes;
+  ModelBytes bytes;  // the file's bytes, in a sealed memfd where the kernel allows
   PmHeader header;
   std::vector<uint64_t> unit_begin;  // units() + 1 entries, the last one is bytes.size()
   std::vector<BatchInfo> batches;    // header.batch_count entries
   uint64_t largest_unit = 0;         // bytes of the largest unit
   uint32_t file_crc = 0;             // CRC-32C of the whole file, for the ETag
   std::string etag;                  // "\"<file crc hex>-<size hex>\""
-  SealedCopy sealed;                 // `bytes` again, for sendfile(2); invalid if refused
 
   uint32_t units() const { return uint32_t(unit_begin.size() - 1); }
   uint32_t batch_unit(uint32_t batch) const { return 2 + batch; }

@@ -1,8 +1,8 @@
 #include "server/net/server.h"
 
-#include <csignal>
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/post.hpp>
+#include <csignal>
 #include <exception>
 #include <filesystem>
 

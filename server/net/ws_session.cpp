@@ -522,9 +522,9 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
 
 void start_ws_session(beast::tcp_stream stream, HttpRequest req, UpgradedStream request,
                       std::shared_ptr<ServerContext> ctx) {
-  // The session holds the model, so its sealed copy outlives the stream.
+  // The session holds the model, so the model's bytes outlive the stream.
   const SendfileMode mode = ctx->options.sendfile;
-  const SealedCopy* file = mode == SendfileMode::kOff ? nullptr : &request.model->sealed;
+  const ModelBytes* file = mode == SendfileMode::kOff ? nullptr : &request.model->bytes;
   const int64_t min_streams = mode == SendfileMode::kAuto ? ctx->options.sendfile_sessions : 0;
   ZeroCopyTcpStream next(std::move(stream), file, ctx->metrics, min_streams);
   std::make_shared<WsSession<ZeroCopyTcpStream>>(std::move(next),

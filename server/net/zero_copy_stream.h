@@ -1,5 +1,5 @@
 // The plain-TCP next layer of the WebSocket sessions: it writes slices of the shared model with
-// sendfile(2) from the model's sealed copy (sealed_copy.h) instead of copying them into the
+// sendfile(2) from the model's sealed memfd (model_bytes.h) instead of copying them into the
 // socket. Beast hands each binary frame down as its header and a slice of Model::bytes (server
 // frames are not masked, so the payload on the wire is the model's bytes as they are); the
 // header goes out with send(MSG_MORE) and the slice as page references. Over loopback the
@@ -21,7 +21,7 @@
 #include <utility>
 
 #include "server/net/metrics.h"
-#include "server/net/sealed_copy.h"
+#include "server/net/model_bytes.h"
 
 namespace pm {
 
@@ -29,14 +29,14 @@ class ZeroCopyTcpStream {
  public:
   using executor_type = boost::beast::tcp_stream::executor_type;
 
-  // `file` (may be null or invalid: then every write goes through `next`) must outlive the
+  // `file` (may be null or without a memfd: then every write goes through `next`) must outlive the
   // stream; the session holds the model that owns it, and the server's metrics, which count
   // the bytes sent by sendfile. With min_streams > 0, slices go by sendfile only while at least
   // that many streams are open (ServerOptions::sendfile_sessions).
-  ZeroCopyTcpStream(boost::beast::tcp_stream&& next, const SealedCopy* file, Metrics& metrics,
+  ZeroCopyTcpStream(boost::beast::tcp_stream&& next, const ModelBytes* file, Metrics& metrics,
                     int64_t min_streams)
       : next_(std::move(next)),
-        file_(file != nullptr && file->valid() ? file : nullptr),
+        file_(file != nullptr && file->has_file() ? file : nullptr),
         metrics_(&metrics),
         min_streams_(min_streams) {
     if (file_ != nullptr) {
@@ -77,7 +77,7 @@ class ZeroCopyTcpStream {
     for (auto it = boost::asio::buffer_sequence_begin(buffers);
          it != boost::asio::buffer_sequence_end(buffers); ++it) {
       const boost::asio::const_buffer b = *it;
-      if (b.size() > 0 && file_->contains(b.data(), b.size())) return true;
+      if (b.size() > 0 && file_->file_contains(b.data(), b.size())) return true;
     }
     return false;
   }
@@ -98,7 +98,7 @@ class ZeroCopyTcpStream {
         continue;
       }
       ssize_t n;
-      if (file_->contains(b.data(), b.size())) {
+      if (file_->file_contains(b.data(), b.size())) {
         off_t offset = off_t(file_->offset_of(b.data()));
         n = ::sendfile(s, file_->fd(), &offset, b.size());
         if (n > 0) metrics_->sendfile_bytes_total.fetch_add(uint64_t(n), std::memory_order_relaxed);
@@ -155,7 +155,7 @@ class ZeroCopyTcpStream {
   };
 
   boost::beast::tcp_stream next_;
-  const SealedCopy* file_;
+  const ModelBytes* file_;
   Metrics* metrics_;
   int64_t min_streams_;
 };

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <string>
@@ -29,6 +30,16 @@ struct TestModel {
       if (c.type == kChunkVspl && seen++ == k) return c.offset;
     }
     return bytes.size();
+  }
+  // The most bytes one stream unit spans (signature + HEAD + BASE, a batch, or DONE): what one
+  // write in flight holds at most when every frame carries one unit.
+  uint64_t largest_unit() const {
+    uint64_t largest = 0;
+    for (uint32_t k = 0; k <= header.batch_count; ++k) {
+      const uint64_t begin = k == 0 ? 0 : batch_offset(k - 1);
+      largest = std::max(largest, batch_offset(k) - begin);
+    }
+    return std::max<uint64_t>(largest, bytes.size() - batch_offset(header.batch_count));
   }
 };
 

@@ -81,12 +81,7 @@ TEST(WsSendfileTest, AStalledReaderCostsAtMostOneFrameAndFreesOnClose) {
   ws.handshake("127.0.0.1", "/v1/stream/sphere");
   ASSERT_TRUE(test::eventually([&] { return sendfile_bytes(*server) > 0; }, 2));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  uint64_t largest = 0;
-  for (uint32_t k = 0; k <= m.header.batch_count; ++k) {
-    const uint64_t begin = k == 0 ? 0 : m.batch_offset(k - 1);
-    largest = std::max(largest, m.batch_offset(k) - begin);
-  }
-  EXPECT_LE(uint64_t(server->metrics().bytes_in_flight.load()), largest + 12);
+  EXPECT_LE(uint64_t(server->metrics().bytes_in_flight.load()), m.largest_unit() + 12);
   EXPECT_LT(server->metrics().bytes_sent_total.load(), m.bytes.size());  // it did stall
   // Meanwhile another stream is served whole.
   const StreamResult other = test::stream(server->port(), "/v1/stream/cube");

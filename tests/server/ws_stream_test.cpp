@@ -345,12 +345,7 @@ TEST(WsStalledTest, AStalledReaderCostsAtMostOneFrame) {
   ASSERT_TRUE(test::eventually([&] { return server_->metrics().bytes_in_flight.load() > 0; }, 2));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   // One write in flight, no queue: at most the largest frame, however long it stalls.
-  uint64_t largest = 0;
-  for (uint32_t k = 0; k <= m.header.batch_count; ++k) {
-    const uint64_t begin = k == 0 ? 0 : m.batch_offset(k - 1);
-    largest = std::max(largest, m.batch_offset(k) - begin);
-  }
-  EXPECT_LE(uint64_t(server_->metrics().bytes_in_flight.load()), largest + 12);
+  EXPECT_LE(uint64_t(server_->metrics().bytes_in_flight.load()), m.largest_unit() + 12);
   EXPECT_EQ(server_->metrics().sessions_active.load(), 1);
   EXPECT_LT(server_->metrics().bytes_sent_total.load(), m.bytes.size());  // it did stall
   // Meanwhile everybody else is served.
