@@ -9,7 +9,9 @@ packages=(build-essential cmake pkg-config libboost-dev libdraco-dev draco nlohm
           # the server tests' load-balancer check (docker/nginx.conf on loopback)
           nginx
           # the fuzzer and the sanitizer build
-          clang libclang-rt-14-dev)
+          clang libclang-rt-14-dev
+          # the reference-decoder tests (scripts/pm_reference.py, tests/tools/)
+          python3)
 # libeigen3-dev: bench/CMakeLists.txt needs it for CGAL's Garland-Heckbert policies.
 # nginx, wrk, python3: bench/server_bench.py (the streaming server against nginx + wrk).
 bench=(libmeshoptimizer-dev libopenmesh-dev libcgal-dev libeigen3-dev nginx wrk python3)

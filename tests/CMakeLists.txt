@@ -44,3 +44,26 @@ target_compile_definitions(server_tests PRIVATE
   PM_SERVER_EXE="$<TARGET_FILE:pmstream-server>"
   PM_DOCKER_DIR="${PROJECT_SOURCE_DIR}/docker")
 add_dependencies(server_tests pmstream-server)
+
+# --- reference decoder (scripts/pm_reference.py): PROTOCOL.md conformance -------------------
+# An independent Python implementation of proto/PROTOCOL.md, written from the document alone,
+# decodes what the real pmstream-build writes and what pmstream-server streams, and must agree
+# with pmstream-client (tests/tools/reference_decoder_test.py; docs/reference-decoder.md).
+# scripts/setup.sh installs python3, so these tests always run in CI; pm_reference_corpus
+# needs PMSTREAM_TEST_MESHES and is reported as skipped without it.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  foreach(case sample partial corrupt corpus stream)
+    add_test(NAME pm_reference_${case}
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/reference_decoder_test.py
+                     ${case}
+                     --build $<TARGET_FILE:pmstream-build>
+                     --client $<TARGET_FILE:pmstream-client>
+                     --server $<TARGET_FILE:pmstream-server>
+                     --sample ${PROJECT_SOURCE_DIR}/data/bunny-lowres.ply)
+    set_tests_properties(pm_reference_${case} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  endforeach()
+else()
+  message(WARNING "python3 not found: the pm_reference_* conformance tests are not added "
+                  "(scripts/setup.sh installs it)")
+endif()

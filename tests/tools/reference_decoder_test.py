@@ -1,0 +1,398 @@
+#!/usr/bin/env python3
+"""Conformance tests: scripts/pm_reference.py (PROTOCOL.md alone) against the C++ tools.
+
+Usage: reference_decoder_test.py CASE --build EXE --client EXE --server EXE --sample PLY
+CASE is one of: sample, partial, corrupt, corpus, stream. Each builds .pm files with the real
+pmstream-build, decodes them with the reference decoder and compares with pmstream-client
+(or streams them from a real pmstream-server). Exit 0 pass, 1 fail, 77 skipped (corpus
+without PMSTREAM_TEST_MESHES).
+"""
+
+import argparse
+import json
+import os
+import re
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REFERENCE = os.path.join(HERE, "..", "..", "scripts", "pm_reference.py")
+SKIP = 77
+
+# pmstream-build options that change the coded bytes (`pmstream-build --help`).
+BUILD_VARIANTS = [
+    [],
+    ["--lattice", "4", "--base-encoding", "raw"],
+    ["--lattice", "6", "--base-faces", "400", "--metric", "average"],
+    ["--mode", "segment", "--bits", "8"],
+    ["--mode", "half", "--vsplit-encoding", "raw"],
+    ["--bits", "24", "--fast"],
+]
+
+
+class Failure(Exception):
+    pass
+
+
+def run(cmd, expect=0, timeout=120):
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout)
+    if expect is not None and r.returncode != expect:
+        raise Failure("%s exited %d (expected %d)\nstdout: %s\nstderr: %s"
+                      % (" ".join(cmd), r.returncode, expect, r.stdout.decode(errors="replace"),
+                         r.stderr.decode(errors="replace")))
+    return r
+
+
+def reference(*args, expect=0):
+    return run([sys.executable, REFERENCE, *args], expect=expect)
+
+
+def build_pm(tools, mesh, out, options):
+    run([tools.build, mesh, "-o", out, "--quiet", *options])
+    return out
+
+
+def client_info(tools, pm):
+    return json.loads(run([tools.client, "info", pm, "--json"]).stdout)
+
+
+def info_batches(info):
+    """(vertices, faces, error, error_model) after each batch, from `info --json` (its
+    `lods` table, without the base-mesh row)."""
+    return [(row["vertices"], row["faces"], row["error"], row["error_model"])
+            for row in info["lods"] if row["batch"] != "base"]
+
+
+def reference_decode(pm, *extra):
+    r = reference("decode", pm, "--json", *extra)
+    lines = r.stdout.decode().splitlines()
+    if not any("checksum ok" in line for line in lines) and "--faces" not in extra:
+        raise Failure("reference decode of %s did not say checksum ok: %s" % (pm, lines))
+    return json.loads(lines[-1])
+
+
+def check_full(tools, pm):
+    """Reference decode verifies the checksum and agrees with info's batch table."""
+    got = reference_decode(pm)
+    if not got["checksum_ok"] or not got["complete"]:
+        raise Failure("%s: reference decoder: not complete / checksum not ok" % pm)
+    ref = [(b["vertices_after"], b["faces_after"], b["error_after"], b["error_model_after"])
+           for b in got["batches"]]
+    cxx = info_batches(client_info(tools, pm))
+    if ref != cxx:
+        raise Failure("%s: batch table differs\nreference %s\nclient    %s" % (pm, ref, cxx))
+    return got
+
+
+def read_dump(path):
+    verts, faces = [], []
+    with open(path) as f:
+        for line in f:
+            w = line.split()
+            if w and w[0] == "v":
+                verts.append([float(x) for x in w[4:7]])
+            elif w and w[0] == "f":
+                faces.append([int(x) for x in w[1:4]])
+    return verts, faces
+
+
+def read_obj(path):
+    verts, faces = [], []
+    with open(path) as f:
+        for line in f:
+            w = line.split()
+            if w and w[0] == "v":
+                verts.append([float(x) for x in w[1:4]])
+            elif w and w[0] == "f":
+                faces.append([int(x.split("/")[0]) - 1 for x in w[1:4]])
+    return verts, faces
+
+
+def compare_meshes(ref, cxx, tolerance, what):
+    (rv, rf), (cv, cf) = ref, cxx
+    if len(rv) != len(cv) or len(rf) != len(cf):
+        raise Failure("%s: reference %d vertices %d faces, client %d vertices %d faces"
+                      % (what, len(rv), len(rf), len(cv), len(cf)))
+    for i, (a, b) in enumerate(zip(rv, cv)):
+        if any(abs(x - y) > tolerance for x, y in zip(a, b)):
+            raise Failure("%s: vertex %d reference %r client %r" % (what, i, a, b))
+    for i, (a, b) in enumerate(zip(rf, cf)):
+        if a != b:
+            raise Failure("%s: face %d reference %r client %r" % (what, i, a, b))
+
+
+# ---------------------------------------------------------------------------------------------
+
+# The bundled sample with its VSPL batches re-encoded as raw, 1, 2, raw, 2, 1, 2 (made once
+# with pmstream's VsplitEncoder::set_encoding; pmstream-build writes only encodings 0 and 2):
+# encoding 1 and every switch between encodings, whose models carry over (PROTOCOL.md 3.6.3).
+# (Stored as .pm.bin: the repository ignores *.pm files.)
+MIXED_FIXTURE = os.path.join(HERE, "reference_mixed_encodings.pm.bin")
+
+
+def case_sample(tools, tmp):
+    """Every build variant of the bundled sample decodes, checksum ok, same batch table; so
+    does the mixed-encoding fixture."""
+    for k, options in enumerate(BUILD_VARIANTS):
+        pm = build_pm(tools, tools.sample, os.path.join(tmp, "v%d.pm" % k), options)
+        check_full(tools, pm)
+        print("ok  sample %s" % (" ".join(options) or "(default)"))
+    mixed = os.path.join(tmp, "mixed.pm")
+    shutil.copyfile(MIXED_FIXTURE, mixed)
+    run([tools.client, "decode", mixed, "-o", os.path.join(tmp, "mixed.ply")])
+    got = check_full(tools, mixed)
+    encodings = [b["encoding"] for b in got["batches"]]
+    if encodings != [0, 1, 2, 0, 2, 1, 2]:
+        raise Failure("mixed fixture has encodings %r" % encodings)
+    print("ok  mixed encodings %r" % encodings)
+
+
+def case_partial(tools, tmp):
+    """--faces N at batch boundaries and between them: the dump equals the client's LOD."""
+    for options in ([], ["--lattice", "4", "--base-encoding", "raw"]):
+        pm = build_pm(tools, tools.sample, os.path.join(tmp, "p.pm"), options)
+        head = client_info(tools, pm)
+        faces = [row[1] for row in info_batches(head)]
+        step = pm_step(pm)
+        for n in (faces[len(faces) // 2], faces[1] + 1, faces[0]):
+            dump = os.path.join(tmp, "p.txt")
+            got = reference_decode(pm, "--faces", str(n), "--dump", dump)
+            boundary = max(f for f in faces if f <= n) if min(faces) <= n else None
+            obj = os.path.join(tmp, "p.obj")
+            cxx_n = boundary if boundary is not None else n
+            run([tools.client, "decode", pm, "--faces", str(cxx_n), "-o", obj])
+            compare_meshes(read_dump(dump), read_obj(obj), step * 0.25,
+                           "%s --faces %d" % (" ".join(options), n))
+            if got["faces"] > n:
+                raise Failure("--faces %d gave %d faces" % (n, got["faces"]))
+            print("ok  partial %s --faces %d: %d faces" % (" ".join(options), n, got["faces"]))
+
+
+def pm_step(pm):
+    with open(pm, "rb") as f:
+        data = f.read(8 + 8 + 80)
+    return struct.unpack_from("<d", data, 16 + 36)[0]
+
+
+def chunks(data):
+    pos, out = 8, []
+    while pos < len(data):
+        length = struct.unpack_from("<I", data, pos + 4)[0]
+        out.append((data[pos:pos + 4].decode(), pos, length))
+        pos += 12 + length
+    return out
+
+
+def case_corrupt(tools, tmp):
+    """A flipped byte in a VSPL payload (with and without a fixed CRC) and truncated copies
+    are refused by the reference decoder, like by the client."""
+    sys.path.insert(0, os.path.dirname(REFERENCE))
+    sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+    import pm_reference
+    pm = build_pm(tools, tools.sample, os.path.join(tmp, "c.pm"), [])
+    data = open(pm, "rb").read()
+    vspl = [(pos, length) for t, pos, length in chunks(data) if t == "VSPL"]
+    pos, length = vspl[len(vspl) // 2]
+    bad = []
+    flipped = bytearray(data)
+    flipped[pos + 8 + 28 + length // 2] ^= 0x10
+    bad.append(("flipped VSPL byte", bytes(flipped)))
+    recrc = bytearray(flipped)
+    struct.pack_into("<I", recrc, pos + 8 + length,
+                     pm_reference.crc32c(bytes(recrc[pos:pos + 8 + length])))
+    bad.append(("flipped VSPL byte, CRC fixed", bytes(recrc)))
+    bad.append(("truncated inside a VSPL", data[:pos + 8 + length // 2]))
+    bad.append(("truncated inside the signature", data[:5]))
+    bad.append(("truncated before BASE", data[:8 + 92]))
+    bad.append(("byte after DONE", data + b"\0"))
+    for what, blob in bad:
+        path = os.path.join(tmp, "bad.pm")
+        with open(path, "wb") as f:
+            f.write(blob)
+        r = reference("decode", path, expect=None)
+        if r.returncode == 0:
+            raise Failure("reference decoder accepted: %s" % what)
+        cxx = run([tools.client, "decode", path, "-o", os.path.join(tmp, "bad.ply")], expect=None)
+        if cxx.returncode == 0:
+            raise Failure("pmstream-client accepted: %s (test assumption broken)" % what)
+        print("ok  refused %s: %s" % (what, r.stderr.decode().strip()))
+    # A cut on a chunk boundary after a VSPL is a valid partial stream for both.
+    cut = data[:pos + 12 + length]
+    path = os.path.join(tmp, "cut.pm")
+    with open(path, "wb") as f:
+        f.write(cut)
+    r = reference("decode", path, "--json")
+    got = json.loads(r.stdout.decode().splitlines()[-1])
+    if got["complete"] or got["checksum_ok"] or b"partial" not in r.stderr:
+        raise Failure("cut stream not reported as partial: %s %s" % (r.stdout, r.stderr))
+    print("ok  cut on a chunk boundary decodes as a partial stream")
+
+
+def case_corpus(tools, tmp):
+    """fandisk and bunny from PMSTREAM_TEST_MESHES, default and --lattice 4."""
+    corpus = os.environ.get("PMSTREAM_TEST_MESHES")
+    if not corpus:
+        print("PMSTREAM_TEST_MESHES not set: skipped")
+        return SKIP
+    cases = [("fandisk.ply", []), ("fandisk.ply", ["--lattice", "4"]), ("bunny.ply", [])]
+    for name, options in cases:
+        mesh = os.path.join(corpus, name)
+        if not os.path.exists(mesh):
+            raise Failure("%s missing from PMSTREAM_TEST_MESHES" % name)
+        t0 = time.monotonic()
+        pm = build_pm(tools, mesh, os.path.join(tmp, "corpus.pm"), options)
+        got = check_full(tools, pm)
+        print("ok  %s %s: %d batches in %.1f s" % (name, " ".join(options),
+                                                   len(got["batches"]), time.monotonic() - t0))
+    return 0
+
+
+def start_server(tools, models, log, *options):
+    logf = open(log, "wb")
+    proc = subprocess.Popen([tools.server, "--models", models, "--listen", "127.0.0.1:0",
+                             "--threads", "1", *options], stdout=logf, stderr=logf)
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline:
+        m = re.search(r"event=listening.* port=(\d+)", open(log).read())
+        if m:
+            return proc, int(m.group(1))
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    raise Failure("pmstream-server did not start:\n%s" % open(log).read())
+
+
+def check_server_frames(pm, frames):
+    """pmstream's server: signature + HEAD + BASE in the first frame, DONE with the last
+    batch (PROTOCOL.md 6)."""
+    data = open(pm, "rb").read()
+    c = chunks(data)
+    first = c[1][1] + 12 + c[1][2]
+    last_vspl = c[-2][1]
+    if frames[0] != first:
+        raise Failure("first frame is %d bytes, signature + HEAD + BASE are %d" % (frames[0],
+                                                                               first))
+    if len(frames) > 1 and sum(frames[:-1]) > last_vspl:
+        raise Failure("DONE is not in the frame of the last batch: frames %r" % frames)
+
+
+def case_stream(tools, tmp):
+    """The reference WebSocket client against a real pmstream-server on loopback."""
+    models = os.path.join(tmp, "models")
+    os.makedirs(models)
+    pm = build_pm(tools, tools.sample, os.path.join(models, "sample.pm"), [])
+    build_pm(tools, tools.sample, os.path.join(models, "sample-l4.pm"), ["--lattice", "4"])
+    faces = [row[1] for row in info_batches(client_info(tools, pm))]
+    proc, port = start_server(tools, models, os.path.join(tmp, "server.log"))
+    try:
+        for model in ("sample", "sample-l4"):
+            url = "ws://127.0.0.1:%d/v1/stream/%s" % (port, model)
+            r = reference("stream", url, "--json")
+            got = json.loads(r.stdout.decode().splitlines()[-1])
+            if not got["checksum_ok"] or not got["complete"]:
+                raise Failure("full stream of %s not verified: %s" % (model, r.stdout))
+            check_server_frames(os.path.join(models, model + ".pm"), got["frames"])
+            print("ok  stream %s: %s" % (model, r.stdout.decode().splitlines()[1]))
+        # Stop after the first batch with at least N faces (N between two batch boundaries).
+        n = faces[2] + 1
+        url = "ws://127.0.0.1:%d/v1/stream/sample" % port
+        dump = os.path.join(tmp, "s.txt")
+        r = reference("stream", url, "--faces", str(n), "--json", "--dump", dump)
+        got = json.loads(r.stdout.decode().splitlines()[-1])
+        if got["complete"] or got["faces"] != faces[3]:
+            raise Failure("stream --faces %d ended at %d faces, expected %d"
+                          % (n, got["faces"], faces[3]))
+        obj = os.path.join(tmp, "s.obj")
+        run([tools.client, "decode", pm, "--faces", str(faces[3]), "-o", obj])
+        compare_meshes(read_dump(dump), read_obj(obj), pm_step(pm) * 0.25,
+                       "stream --faces %d" % n)
+        print("ok  stream --faces %d: %d faces" % (n, got["faces"]))
+        # The same limit as a `limit` message after hello (6.4), on a capped stream so that
+        # it arrives before the batch that meets it is sent.
+        r = reference("stream", url, "--faces", str(n), "--limit-message", "--rate", "10000",
+                      "--json")
+        got = json.loads(r.stdout.decode().splitlines()[-1])
+        if got["complete"] or got["faces"] != faces[3]:
+            raise Failure("limit message max_faces %d: ended at %d faces, expected %d"
+                          % (n, got["faces"], faces[3]))
+        print("ok  limit message max_faces %d: %d faces" % (n, got["faces"]))
+        # rate=R: a stream of S bytes takes at least S / R seconds (6.4).
+        size, rate = os.path.getsize(pm), 60000
+        t0 = time.monotonic()
+        reference("stream", url, "--rate", str(rate))
+        took = time.monotonic() - t0
+        if took < 0.9 * size / rate:
+            raise Failure("rate %d: %d bytes in %.2f s" % (rate, size, took))
+        print("ok  rate %d: %d bytes in %.2f s" % (rate, size, took))
+        # Resume (6.3): the limited stream, then from_batch=K&checksum=C to the end.
+        r = reference("stream", url, "--faces", str(n), "--resume", "--json")
+        got = json.loads(r.stdout.decode().splitlines()[-1])
+        if not got["complete"] or not got["checksum_ok"] or b"resume: from batch 4" not in r.stdout:
+            raise Failure("resume after --faces %d not verified: %s" % (n, r.stdout))
+        print("ok  resume from batch 4: checksum ok")
+        # A refused stream is reported as the HTTP status.
+        r = reference("stream", "ws://127.0.0.1:%d/v1/stream/nosuchmodel" % port, expect=1)
+        if b"404" not in r.stderr:
+            raise Failure("unknown model not reported as 404: %s" % r.stderr)
+        print("ok  unknown model refused: %s" % r.stderr.decode().strip())
+    finally:
+        stop_server(proc)
+    # --frame-bytes 0: one chunk a frame, DONE with the last batch (PROTOCOL.md 6).
+    proc, port = start_server(tools, models, os.path.join(tmp, "server0.log"),
+                              "--frame-bytes", "0")
+    try:
+        r = reference("stream", "ws://127.0.0.1:%d/v1/stream/sample" % port, "--json")
+        got = json.loads(r.stdout.decode().splitlines()[-1])
+        sizes = [12 + length for _, _, length in chunks(open(pm, "rb").read())]
+        expected = [8 + sizes[0]] + sizes[1:-2] + [sizes[-2] + sizes[-1]]
+        if not got["checksum_ok"] or got["frames"] != expected:
+            raise Failure("--frame-bytes 0: frames %r, expected %r" % (got["frames"], expected))
+        print("ok  stream with --frame-bytes 0: %d frames" % len(got["frames"]))
+    finally:
+        stop_server(proc)
+
+
+def stop_server(proc):
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+CASES = {"sample": case_sample, "partial": case_partial, "corrupt": case_corrupt,
+         "corpus": case_corpus, "stream": case_stream}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("case", choices=sorted(CASES))
+    p.add_argument("--build", required=True)
+    p.add_argument("--client", required=True)
+    p.add_argument("--server", required=True)
+    p.add_argument("--sample", required=True)
+    tools = p.parse_args()
+    tmp = tempfile.mkdtemp(prefix="pm-reference-test-")
+    try:
+        t0 = time.monotonic()
+        rc = CASES[tools.case](tools, tmp) or 0
+        print("%s: %s in %.1f s" % (tools.case, "skipped" if rc == SKIP else "passed",
+                                    time.monotonic() - t0))
+        return rc
+    except (Failure, subprocess.TimeoutExpired) as e:
+        print("FAIL %s: %s" % (tools.case, e))
+        return 1
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
