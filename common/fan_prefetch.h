@@ -50,7 +50,7 @@ class FanPrefetcher {
   template <class OnVertex>
   void step(const LodMesh& mesh, OnVertex&& on_vertex) {
     const uint32_t* ix = mesh.indices().data();
-    const uint32_t* opp = mesh.opposites().data();
+    const uint32_t* on = mesh.opposite_nexts().data();
     const uint32_t n = uint32_t(mesh.indices().size());
     uint32_t kept = 0;
     for (uint32_t i = 0; i < count_; ++i) {
@@ -58,12 +58,12 @@ class FanPrefetcher {
       if (w.cur >= n || w.first >= n) continue;  // the mesh shrank under this walk
       if (w.steps == 0) on_vertex(ix[prev_corner(w.cur)]);
       on_vertex(ix[w.backward ? prev_corner(w.cur) : next_corner(w.cur)]);
-      uint32_t next = w.backward ? turn_prev(opp, w.cur) : turn_next(opp, w.cur);
+      uint32_t next = w.backward ? LodMesh::turn_prev(on, w.cur) : LodMesh::turn_next(on, w.cur);
       ++w.steps;
       if (next == kInvalidIndex && !w.backward) {
         // An open fan: the faces before the first one, walking the other way.
         w.backward = true;
-        next = turn_prev(opp, w.first);
+        next = LodMesh::turn_prev(on, w.first);
       }
       if (next == kInvalidIndex || next == w.first || next >= n || w.steps == kMaxSteps) {
         continue;
@@ -87,7 +87,7 @@ class FanPrefetcher {
 
   [[gnu::always_inline]] static void prefetch_face(const LodMesh& mesh, uint32_t c) {
     const uint32_t f = c - c % 3;
-    prefetch_bytes(mesh.opposites().data() + f, 12);
+    prefetch_bytes(mesh.opposite_nexts().data() + f, 12);
     prefetch_bytes(mesh.indices().data() + f, 12);
   }
 

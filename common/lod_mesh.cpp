@@ -25,41 +25,38 @@ namespace pm {
 namespace {
 std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_string(v); }
 
-// A step of turn_next() around a vertex, given o = opposite[prev(c)] (not kInvalidIndex) for
-// its corner c: the next corner, prev(o), and that corner's prev, prev(prev(o)) = next(o), from
-// one o % 3. A fan walk is a chain of dependent loads, and this is all the arithmetic between
-// two of them: turn_next() then prev_corner() is two % 3 in a row on the chain.
-[[gnu::always_inline]] inline void turn_next_from(uint32_t o, uint32_t* next, uint32_t* next_prev) {
-  // m = o * 3^-1 mod 2^32 is o / 3 <= (2^32 - 1) / 3 for o % 3 == 0, in [2^32 / 3, 2^33 / 3)
-  // for o % 3 == 2, above for o % 3 == 1.
-  const uint32_t m = o * 0xAAAAAAABu;
-  // (A copy of m hidden from the optimizer keeps the two selects apart: else GCC threads them
-  // into branches on o % 3, mispredicted a third of the time, instead of two cmov.)
-  uint32_t m2 = m;
-  asm("" : "+r"(m2));
-  *next = m <= 0x55555555u ? o + 2 : o - 1;
-  *next_prev = m2 - 0x55555556u <= 0x55555554u ? o - 2 : o + 1;
+// next_corner(c) without a branch. Fan walks step from p = prev(c) of one fan corner c to the
+// next one's, p' = opposite_next[p] (lod_mesh.h), and take the corner itself, next(p), off the
+// chain of loads; GCC 12 compiles a plain c % 3 == 2 ? c - 2 : c + 1 there into a branch on
+// c % 3, mispredicted a third of the time.
+[[gnu::always_inline]] inline uint32_t next_of(uint32_t c) {
+  // m = c * 3^-1 mod 2^32 is in [2^32 / 3, 2^33 / 3) exactly for c % 3 == 2. (The empty asm
+  // hides m from the optimizer, which keeps the select a cmov.)
+  uint32_t m = c * 0xAAAAAAABu;
+  asm("" : "+r"(m));
+  return m - 0x55555556u <= 0x55555554u ? c - 2 : c + 1;
 }
 
 // collect_fan (corner_table.h) in one walk: the same corners in the same order for an open fan
 // (from its start), and for a closed fan the same cycle starting at c. The walk is a chain of
 // dependent loads, which is what refine() waits for; collect_fan walks a closed fan twice.
 // `out` is replaced. At most `limit` corners are visited.
-bool collect_fan_once(const uint32_t* opposite, uint32_t c, std::vector<uint32_t>& out,
+bool collect_fan_once(const uint32_t* opposite_next, uint32_t c, std::vector<uint32_t>& out,
                       uint32_t limit) {
   out.clear();
-  uint32_t cur = c, pc = prev_corner(c);
+  const uint32_t pc0 = prev_corner(c);
+  uint32_t pc = pc0;  // prev of the current corner: cur = turn_next(cur) is pc = opposite_next[pc]
   for (uint32_t i = 0; i < limit; ++i) {
-    out.push_back(cur);
-    const uint32_t o = opposite[pc];  // cur = turn_next(opposite, cur)
-    if (o == kInvalidIndex) break;
-    turn_next_from(o, &cur, &pc);
-    if (cur == c) return true;
+    out.push_back(next_of(pc));
+    pc = opposite_next[pc];
+    if (pc == kInvalidIndex) break;
+    if (pc == pc0) return true;
   }
   // Open (or over the limit): the corners before c go in front, in turn_next order.
   const size_t after = out.size();
-  for (cur = turn_prev(opposite, c); cur != kInvalidIndex && out.size() < limit;
-       cur = turn_prev(opposite, cur)) {
+  for (uint32_t cur = LodMesh::turn_prev(opposite_next, c);
+       cur != kInvalidIndex && out.size() < limit;
+       cur = LodMesh::turn_prev(opposite_next, cur)) {
     out.push_back(cur);
   }
   if (out.size() > after) {
@@ -71,8 +68,8 @@ bool collect_fan_once(const uint32_t* opposite, uint32_t c, std::vector<uint32_t
 }  // namespace
 
 void LodMesh::link(uint32_t a, uint32_t b) {
-  if (a != kInvalidIndex) opposite_[a] = b;
-  if (b != kInvalidIndex) opposite_[b] = a;
+  if (a != kInvalidIndex) opposite_next_[a] = b != kInvalidIndex ? next_corner(b) : kInvalidIndex;
+  if (b != kInvalidIndex) opposite_next_[b] = a != kInvalidIndex ? next_corner(a) : kInvalidIndex;
 }
 
 Status LodMesh::reset(const QuantizedMesh& base) {
@@ -92,13 +89,18 @@ Status LodMesh::reset(const QuantizedMesh& base) {
   }
   last_fan_in_scratch_ = false;
   last_fan_size_ = 0;
+  fan_base_ = fan_start_ = 0;
+  // (fan_ring() promises vertex ids of this mesh past the ring too: of earlier fans, or 0.)
+  grow_fan(64);
+  std::fill(fan_ring_.begin(), fan_ring_.end(), 0);
   positions_ = base.positions;
   corners_ = base.indices;
   base_vertices_ = nv;
   vs_before_.clear();
   // Sized with positions_ before any return: vertex_count() is vertex_corner_.size().
   vertex_corner_.assign(nv, kInvalidIndex);
-  if (!build_opposites(corners_, nv, opposite_)) {
+  // Plain opposites until the checks are done, then stored as next(opposite).
+  if (!build_opposites(corners_, nv, opposite_next_)) {
     return Status::corrupt("base mesh is not an oriented manifold (an edge has too many faces)");
   }
   for (uint32_t c = 0; c < 3 * nf; ++c) vertex_corner_[corners_[c]] = c;
@@ -110,11 +112,14 @@ Status LodMesh::reset(const QuantizedMesh& base) {
       return Status::corrupt("base vertex " + std::to_string(v) + " is used by no face");
     }
     scratch_.clear();
-    collect_fan(opposite_.data(), vertex_corner_[v], scratch_, count[v] + 1);
+    collect_fan(opposite_next_.data(), vertex_corner_[v], scratch_, count[v] + 1);
     if (scratch_.size() != count[v]) {
       return Status::corrupt("base vertex " + std::to_string(v) + " is non-manifold (" +
                              std::to_string(count[v]) + " faces in more than one fan)");
     }
+  }
+  for (uint32_t& o : opposite_next_) {
+    if (o != kInvalidIndex) o = next_corner(o);
   }
   return Status::ok();
 }
@@ -150,28 +155,110 @@ void LodMesh::grow_fan(size_t n) {
   if (fan_ring_.size() < room + 4) fan_ring_.resize(room + 4);  // (plan_fan reads 4 at a time)
 }
 
+namespace {
+// prev_corner(c) without a branch, as next_of().
+[[gnu::always_inline]] inline uint32_t prev_of(uint32_t c) {
+  // m = c * 3^-1 mod 2^32 is at most (2^32 - 1) / 3 exactly for c % 3 == 0.
+  uint32_t m = c * 0xAAAAAAABu;
+  asm("" : "+r"(m));
+  return m <= 0x55555555u ? c + 2 : c - 1;
+}
+}  // namespace
+
+// The fan of vs from its corner c into last_fan() and its ring into fan_ring(), in two walks at
+// once from c, one forward (turn_next) and one backward (turn_prev): each is a chain of
+// dependent loads (a load of opposite_next_ a face, an L2 hit or a miss), and two chains in
+// flight take half as long as one round the whole fan. The forward walk writes fan_[kHalf + i],
+// the backward one fan_[kHalf - j], so the fan ends up in one piece, in turn_next order: for an
+// open fan from its start, as collect_fan_once() gives it; for a closed fan the same cycle
+// starting at its backward end (last_fan_start() is where c is). Each face's b,
+// ring[i] = vertex(prev(fan[i])), is read as the walks reach it. Fans of kHalf faces or more
+// each way, and every fan after set_fans_prefetched(true), are walked by walk_fan_one_way(). Sets
+// last_fan(); returns true for a closed fan.
+bool LodMesh::walk_fan(uint32_t c) {
+  if (fans_prefetched_) return walk_fan_one_way(c);
+  if (fan_.size() < 2 * kHalf + 2) [[unlikely]] grow_fan(2 * kHalf);
+  const uint32_t* on = opposite_next_.data();
+  const uint32_t* ix = corners_.data();
+  uint32_t* fan = fan_.data() + kHalf;  // fan[-j, i)
+  uint32_t* ring = fan_ring_.data() + kHalf;
+  uint32_t pf = prev_corner(c);  // prev of the last forward corner: the next is on[pf]
+  fan[0] = c;
+  ring[0] = ix[pf];
+  uint32_t i = 1, j = 0;
+  uint32_t last_f = c, last_b = c;
+  bool forward = true, backward = true, closed = false;
+  for (;;) {
+    if (forward) {
+      const uint32_t p = on[pf];
+      if (p == kInvalidIndex) {
+        forward = false;  // a border: the fan is open
+      } else {
+        const uint32_t cur = next_of(p);
+        if (cur == last_b) {
+          closed = true;
+          break;
+        }
+        fan[i] = cur;
+        ring[i] = ix[p];
+        ++i;
+        pf = p;
+        last_f = cur;
+      }
+    }
+    if (backward) {
+      const uint32_t b = on[next_of(last_b)];  // turn_prev(last_b)
+      if (b == kInvalidIndex) {
+        backward = false;
+      } else {
+        if (b == last_f) {
+          closed = true;
+          break;
+        }
+        ++j;
+        fan[-int32_t(j)] = b;
+        ring[-int32_t(j)] = ix[prev_of(b)];
+        last_b = b;
+      }
+    }
+    if (!(forward | backward)) break;
+    if (i >= kHalf - 1 || j >= kHalf - 1) [[unlikely]] return walk_fan_one_way(c);
+  }
+  fan_base_ = kHalf - j;
+  last_fan_in_scratch_ = false;
+  last_fan_size_ = i + j;
+  // The ring's last entry, ring[n]: its first again for a closed fan, else the far vertex of
+  // the last face.
+  ring[i] = closed ? ring[-int32_t(j)] : ix[next_corner(fan[i - 1])];
+  fan_start_ = closed ? j : 0;
+  return closed;
+}
+
 // The fan of vs from its corner c, as collect_fan_once() walks it (same corners, same order),
 // into fan_, and its ring into fan_ring_ (fan_ring() order), in one walk: face i's b,
 // ring[i] = vertex(prev(fan[i])), is read at the corner whose opposite the walk reads next.
 // Sets last_fan(); returns true for a closed fan.
-bool LodMesh::walk_fan(uint32_t c) {
+bool LodMesh::walk_fan_one_way(uint32_t c) {
   if (fan_.size() < 64) [[unlikely]] grow_fan(64);
-  const uint32_t* opp = opposite_.data();
+  fan_base_ = 0;
+  fan_start_ = 0;
+  const uint32_t* on = opposite_next_.data();
   const uint32_t* ix = corners_.data();
   const size_t limit = size_t(face_count()) + 1;  // as collect_fan_once: a bound, never reached
   uint32_t* fan = fan_.data();
   uint32_t* ring = fan_ring_.data();
   size_t stop = std::min(fan_.size() - 1, limit);
   size_t i = 0;
-  uint32_t cur = c, pc = prev_corner(c);
+  // The walk carries pc = prev(corner): the chain of loads is pc = on[pc], one load a face.
+  const uint32_t pc0 = prev_corner(c);
+  uint32_t pc = pc0;
   for (;;) {
-    fan[i] = cur;
+    fan[i] = next_of(pc);
     ring[i] = ix[pc];
     ++i;
-    const uint32_t o = opp[pc];
-    if (o == kInvalidIndex) break;  // open: walk back from c below
-    turn_next_from(o, &cur, &pc);
-    if (cur == c) {
+    pc = on[pc];
+    if (pc == kInvalidIndex) break;  // open: walk back from c below
+    if (pc == pc0) {
       ring[i] = ring[0];
       last_fan_in_scratch_ = false;
       last_fan_size_ = i;
@@ -188,7 +275,8 @@ bool LodMesh::walk_fan(uint32_t c) {
   // Open (or over the limit): the corners before c go in front, in turn_next order; then the
   // ring of the whole fan.
   const size_t after = i;
-  for (cur = turn_prev(opp, c); cur != kInvalidIndex && i < limit; cur = turn_prev(opp, cur)) {
+  for (uint32_t cur = turn_prev(on, c); cur != kInvalidIndex && i < limit;
+       cur = turn_prev(on, cur)) {
     if (i + 1 >= fan_.size()) {
       grow_fan(i + 1);
       fan = fan_.data();
@@ -205,12 +293,13 @@ bool LodMesh::walk_fan(uint32_t c) {
   return false;
 }
 
-// fan_ring_ from the fan last_fan() (n > 0 corners, in fan_ or scratch_).
+// fan_ring_ from the fan last_fan() (n > 0 corners, in fan_ from fan_base_ = 0, or scratch_).
 void LodMesh::ring_from_fan(size_t n, bool closed) {
   if (fan_ring_.size() < n + 4) fan_ring_.resize(n + 4);
   const uint32_t* fan = last_fan_data();
   const uint32_t* ix = corners_.data();
   uint32_t* ring = fan_ring_.data();
+  assert(fan_base_ == 0);
   for (size_t i = 0; i < n; ++i) ring[i] = ix[prev_corner(fan[i])];
   ring[n] = closed ? ring[0] : ix[next_corner(fan[n - 1])];
 }
@@ -255,8 +344,10 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
   std::copy(fan_of_vs.begin(), fan_of_vs.end(), fan_.begin());
   last_fan_in_scratch_ = false;
   last_fan_size_ = n;
+  fan_base_ = 0;
+  fan_start_ = 0;
   // Closed: the face after the last one is the first (one load, of a face just read).
-  const bool closed = turn_next(opposite_.data(), fan_of_vs.back()) == fan_of_vs.front();
+  const bool closed = turn_next(opposite_next_.data(), fan_of_vs.back()) == fan_of_vs.front();
   ring_from_fan(n, closed);
   SplitPlan plan;
   if (const char* why = plan_fan(s, closed, &plan)) return refused(s, why);
@@ -269,11 +360,11 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
 const char* LodMesh::plan_fan(const VertexSplit& s, bool closed, SplitPlan* plan) {
   const uint32_t vl = s.vl, vr = s.vr;
   // The faces next to the wings.
-  const uint32_t* fan = fan_.data();  // (refine walks into fan_)
+  const uint32_t* fan = last_fan_data();
   const size_t n = last_fan_size_;
   assert(n > 0);
   // Fan face i is (vs, a, b) with a = ring[i + 1], b = ring[i].
-  const uint32_t* ring = fan_ring_.data();
+  const uint32_t* ring = fan_ring();
   // The last face i with b == vl (i_prev_l), a == vl (i_next_l), a == vr, b == vr.
   size_t i_prev_l = n, i_next_l = n, i_next_r = n, i_prev_r = n;
 #if defined(__SSE2__)
@@ -341,19 +432,22 @@ const char* LodMesh::plan_fan(const VertexSplit& s, bool closed, SplitPlan* plan
 
 // The split itself, after plan_fan() (last_fan() = the fan of vs).
 void LodMesh::commit_refine(const VertexSplit& s, const SplitPlan& plan) {
+  const uint32_t vt = vertex_count();
+  const uint32_t* fan = last_fan_data();
+  const size_t n = last_fan_size_;
+  // The run, [first, first + moved) wrapping: at most two pieces.
+  uint32_t* ix = corners_.data();
+  const size_t first = plan.first, end = first + plan.moved;
+  const size_t end1 = end < n ? end : n;
+  for (size_t p = first; p < end1; ++p) ix[fan[p]] = vt;
+  for (size_t p = 0; p + n < end; ++p) ix[fan[p]] = vt;
+  commit_refine_except_run(s, plan);
+}
+
+void LodMesh::commit_refine_except_run(const VertexSplit& s, const SplitPlan& plan) {
   const uint32_t nv = vertex_count();
   const uint32_t vs = s.vs, vl = s.vl, vr = s.vr;
-  const uint32_t* fan = fan_.data();  // (refine walks into fan_)
-  const size_t n = last_fan_size_;
   const uint32_t vt = nv;
-  {
-    // The run, [first, first + moved) wrapping: at most two pieces.
-    uint32_t* ix = corners_.data();
-    const size_t first = plan.first, end = first + plan.moved;
-    const size_t end1 = end < n ? end : n;
-    for (size_t p = first; p < end1; ++p) ix[fan[p]] = vt;
-    for (size_t p = 0; p + n < end; ++p) ix[fan[p]] = vt;
-  }
   const uint32_t t_first = plan.t_first, t_last = plan.t_last;
   const uint32_t s_left = plan.s_left, s_right = plan.s_right;
   // push_back, not range insert: this runs millions of times a second.
@@ -377,26 +471,28 @@ void LodMesh::commit_refine(const VertexSplit& s, const SplitPlan& plan) {
   const uint32_t nc = uint32_t(corners_.size());
   const uint32_t fl = vl != none ? nc : none;
   const uint32_t fr = vr != none ? nc + (vl != none ? 3 : 0) : none;
+  // Stored as next(opposite) (lod_mesh.h): next(l0) = prev(t_first), next(l1) = s_left,
+  // next(r0) = prev(s_right), next(r1) = t_last, next(fl + 2) = fl, next(fr + 2) = fr.
   if (fl != none) {
     corners_.push_back(vs);
     corners_.push_back(vt);
     corners_.push_back(vl);
-    opposite_.push_back(l0);
-    opposite_.push_back(l1);
-    opposite_.push_back(fr != none ? fr + 2 : none);
-    if (l0 != none) opposite_[l0] = fl + 0;
-    if (l1 != none) opposite_[l1] = fl + 1;
+    opposite_next_.push_back(t_first != none ? prev_corner(t_first) : none);
+    opposite_next_.push_back(s_left);
+    opposite_next_.push_back(fr);
+    if (l0 != none) opposite_next_[l0] = fl + 1;
+    if (l1 != none) opposite_next_[l1] = fl + 2;
     vertex_corner_[vl] = fl + 2;
   }
   if (fr != none) {
     corners_.push_back(vt);
     corners_.push_back(vs);
     corners_.push_back(vr);
-    opposite_.push_back(r0);
-    opposite_.push_back(r1);
-    opposite_.push_back(fl != none ? fl + 2 : none);
-    if (r0 != none) opposite_[r0] = fr + 0;
-    if (r1 != none) opposite_[r1] = fr + 1;
+    opposite_next_.push_back(s_right != none ? prev_corner(s_right) : none);
+    opposite_next_.push_back(t_last);
+    opposite_next_.push_back(fl);
+    if (r0 != none) opposite_next_[r0] = fr + 1;
+    if (r1 != none) opposite_next_[r1] = fr + 2;
     vertex_corner_[vr] = fr + 2;
   }
   vertex_corner_.push_back(fl != kInvalidIndex ? fl + 1 : fr + 0);
@@ -416,9 +512,10 @@ Status LodMesh::coarsen(const VertexSplit& s) {
   // (Which corner vs keeps below depends on the order; nothing else does, and corners_around()
   // only promises an order up to rotation for a closed fan, so one walk is enough.)
   std::vector<uint32_t>& fan = scratch_;
-  collect_fan_once(opposite_.data(), vertex_corner_[vt], fan, face_count() + 1);
+  collect_fan_once(opposite_next_.data(), vertex_corner_[vt], fan, face_count() + 1);
   last_fan_in_scratch_ = true;
   last_fan_size_ = fan.size();
+  fan_start_ = 0;
   for (uint32_t c : fan) {
     if (c < first_corner) corners_[c] = vs;
   }
@@ -426,8 +523,8 @@ Status LodMesh::coarsen(const VertexSplit& s) {
   uint32_t keep_vs = kInvalidIndex, keep_l = kInvalidIndex, keep_r = kInvalidIndex;
   for (uint32_t f = first_corner; f < corners_.size(); f += 3) {
     const bool is_left = corners_[f + 1] == vt;  // (vs, vt, vl) versus (vt, vs, vr)
-    const uint32_t across_wing_vt = opposite_[is_left ? f + 0 : f + 1];  // edge vt-wing
-    const uint32_t across_wing_vs = opposite_[is_left ? f + 1 : f + 0];  // edge wing-vs
+    const uint32_t across_wing_vt = opposite(is_left ? f + 0 : f + 1);  // edge vt-wing
+    const uint32_t across_wing_vs = opposite(is_left ? f + 1 : f + 0);  // edge wing-vs
     link(across_wing_vt, across_wing_vs);
     const uint32_t wing = corners_[f + 2];
     // A corner that survives for the wing and for vs: in a face across one of the two edges.
@@ -441,7 +538,7 @@ Status LodMesh::coarsen(const VertexSplit& s) {
     }
   }
   corners_.resize(first_corner);
-  opposite_.resize(first_corner);
+  opposite_next_.resize(first_corner);
   // A wing with no other face, or vs with only the removed faces, was created by the split.
   if (keep_vs == kInvalidIndex) {
     for (uint32_t c : fan) {
@@ -465,19 +562,19 @@ void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
   reserve_huge(vertex_corner_, vertices);
   vs_before_.reserve(vertices > base_vertices_ ? vertices - base_vertices_ : 0);
   reserve_huge(corners_, size_t(faces) * 3);
-  reserve_huge(opposite_, size_t(faces) * 3);
+  reserve_huge(opposite_next_, size_t(faces) * 3);
 }
 
 void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {
   out.clear();
   if (v < vertex_count()) {
-    collect_fan_once(opposite_.data(), vertex_corner_[v], out, face_count() + 1);
+    collect_fan_once(opposite_next_.data(), vertex_corner_[v], out, face_count() + 1);
   }
 }
 
 Status LodMesh::validate() const {
   const uint32_t nv = vertex_count(), nc = uint32_t(corners_.size());
-  if (opposite_.size() != nc || positions_.size() != size_t(nv) * 3) {
+  if (opposite_next_.size() != nc || positions_.size() != size_t(nv) * 3) {
     return Status::internal("sizes");
   }
   std::vector<uint32_t> count(nv, 0);
@@ -485,20 +582,24 @@ Status LodMesh::validate() const {
     const uint32_t v = corners_[c];
     if (v >= nv) return Status::internal("corner " + std::to_string(c) + " has a bad vertex");
     ++count[v];
-    const uint32_t o = opposite_[c];
-    if (o == kInvalidIndex) continue;
-    if (o >= nc || opposite_[o] != c) return Status::internal("opposite not symmetric at " + std::to_string(c));
+    if (opposite_next_[c] == kInvalidIndex) continue;
+    if (opposite_next_[c] >= nc) {
+      return Status::internal("opposite out of range at " + std::to_string(c));
+    }
+    const uint32_t o = opposite(c);
+    if (opposite(o) != c) return Status::internal("opposite not symmetric at " + std::to_string(c));
     if (corners_[next_corner(c)] != corners_[prev_corner(o)] ||
         corners_[prev_corner(c)] != corners_[next_corner(o)]) {
       return Status::internal("opposite corners do not share an edge at " + std::to_string(c));
     }
   }
-  std::vector<uint32_t> fan;
+  std::vector<uint32_t> opp(nc), fan;  // plain opposites, for collect_fan
+  for (uint32_t c = 0; c < nc; ++c) opp[c] = opposite(c);
   for (uint32_t v = 0; v < nv; ++v) {
     const uint32_t c = vertex_corner_[v];
     if (c >= nc || corners_[c] != v) return Status::internal("vertex " + std::to_string(v) + " has a bad corner");
     fan.clear();
-    collect_fan(opposite_.data(), c, fan, nc + 1);
+    collect_fan(opp.data(), c, fan, nc + 1);
     if (fan.size() != count[v]) {
       return Status::internal("vertex " + std::to_string(v) + " is non-manifold: fan " +
                               std::to_string(fan.size()) + " of " + std::to_string(count[v]));

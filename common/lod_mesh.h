@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "common/corner_table.h"
 #include "common/mesh.h"
 #include "common/pm.h"
 #include "common/status.h"
@@ -47,8 +48,24 @@ class LodMesh {
     }
   };
   bool plan_refine(const VertexSplit& split, SplitPlan* plan, Status* error);
+  // A hint for the fan walks of refine() and plan_refine() (they give the same fans either
+  // way): the caller prefetches the fans of coming splits (common/fan_prefetch.h), so a walk
+  // finds its faces in cache, and one chain of loads round the fan is cheaper than two walks
+  // at once (knot-1m, client_refine: 5 % slower with two).
+  void set_fans_prefetched(bool prefetched) { fans_prefetched_ = prefetched; }
   void commit_refine(const VertexSplit& split, const SplitPlan& plan);
-  const uint32_t* fan_ring() const { return fan_ring_.data(); }
+  // commit_refine() for a caller that loops over the run anyway (RenderMesh): all of it but
+  // rewriting the run's corners, which the caller then does itself: corners_of_run()[c] = vt
+  // (= vertex_count() - 1) for c = last_fan()[p] at every fan position p that plan.moves().
+  // The mesh is not valid until it has. (A second loop over the run costs a mispredicted exit.)
+  void commit_refine_except_run(const VertexSplit& split, const SplitPlan& plan);
+  uint32_t* corners_of_run() { return corners_.data(); }
+  // (fan_ring() has room for at least 8 entries; those past the ring hold vertex ids of earlier
+  // fans since reset(), or 0, so a caller may prefetch from a fixed number of them.)
+  const uint32_t* fan_ring() const { return fan_ring_.data() + fan_base_; }
+  // Where in last_fan() the corner vertex_corner(vs) is, after plan_refine() or refine() of a
+  // closed fan (0 for an open one): the fan from there is corners_around(vs).
+  size_t last_fan_start() const { return fan_start_; }
 
   // Undoes the last vertex split applied (the mesh must have been refined at least once).
   // `split` must be the record that was applied last.
@@ -61,10 +78,25 @@ class LodMesh {
 
   const std::vector<int32_t>& positions() const { return positions_; }  // 3 per vertex
   const std::vector<uint32_t>& indices() const { return corners_; }     // 3 per face
-  // The corner table (common/corner_table.h): the opposite of each corner (kInvalidIndex on a
-  // border) and one corner of vertex v < vertex_count().
-  const std::vector<uint32_t>& opposites() const { return opposite_; }
+  // The corner table (common/corner_table.h), with each corner's opposite o stored as next(o)
+  // (kInvalidIndex on a border): a fan walk then steps from one face to the next with a single
+  // load, turn_next(c) = next(opposite_next[prev(c)]) and turn_prev(c) = opposite_next[next(c)],
+  // instead of a load and a % 3 on its chain of dependent loads. opposite(c) is the plain
+  // opposite; vertex_corner(v) one corner of vertex v < vertex_count().
+  const std::vector<uint32_t>& opposite_nexts() const { return opposite_next_; }
+  uint32_t opposite(uint32_t c) const {
+    const uint32_t n = opposite_next_[c];
+    return n == kInvalidIndex ? kInvalidIndex : prev_corner(n);
+  }
   uint32_t vertex_corner(uint32_t v) const { return vertex_corner_[v]; }
+  // turn_next / turn_prev of common/corner_table.h on opposite_nexts().
+  static uint32_t turn_next(const uint32_t* opposite_next, uint32_t c) {
+    const uint32_t n = opposite_next[prev_corner(c)];
+    return n == kInvalidIndex ? kInvalidIndex : next_corner(n);
+  }
+  static uint32_t turn_prev(const uint32_t* opposite_next, uint32_t c) {
+    return opposite_next[next_corner(c)];
+  }
 
   QuantizedMesh to_mesh() const { return {positions_, corners_}; }
 
@@ -86,7 +118,7 @@ class LodMesh {
     const uint32_t c = vertex_corner_[v];
     if (c < corners_.size()) {
       __builtin_prefetch(&corners_[c - c % 3]);
-      __builtin_prefetch(&opposite_[c - c % 3]);
+      __builtin_prefetch(&opposite_next_[c - c % 3]);
     }
   }
 
@@ -109,6 +141,7 @@ class LodMesh {
   // These return nullptr, or why the split is refused (see refused()).
   const char* check_indices(const VertexSplit& split) const;
   bool walk_fan(uint32_t c);
+  bool walk_fan_one_way(uint32_t c);
   void ring_from_fan(size_t n, bool closed);
   void grow_fan(size_t n);
   const char* plan_fan(const VertexSplit& split, bool closed, SplitPlan* plan);
@@ -117,15 +150,19 @@ class LodMesh {
   uint32_t base_vertices_ = 0;
   std::vector<int32_t> positions_;
   std::vector<uint32_t> corners_;         // vertex of each corner
-  std::vector<uint32_t> opposite_;        // opposite corner, or kInvalidIndex on a border
+  std::vector<uint32_t> opposite_next_;   // next(opposite corner), or kInvalidIndex on a border
   std::vector<uint32_t> vertex_corner_;   // one corner of each vertex
   std::vector<uint32_t> scratch_;         // fans walked by coarsen() and reset(), reused
   std::vector<uint32_t> fan_;             // the fan of vs of the last refine, room kept ahead
-  std::vector<uint32_t> fan_ring_;        // fan_ring(), room kept ahead (size >= n + 4)
-  bool last_fan_in_scratch_ = false;      // last_fan(): fan_ or scratch_, and its size
+  std::vector<uint32_t> fan_ring_;        // fan_ring(), room kept ahead (>= fan_base_ + n + 4)
+  static constexpr uint32_t kHalf = 32;   // walk_fan(): room each way from the middle of fan_
+  bool last_fan_in_scratch_ = false;      // last_fan(): fan_ (from fan_base_) or scratch_
   size_t last_fan_size_ = 0;
+  uint32_t fan_base_ = 0;                 // where last_fan(), fan_ring() begin in fan_, fan_ring_
+  uint32_t fan_start_ = 0;                // last_fan_start()
+  bool fans_prefetched_ = false;          // set_fans_prefetched()
   const uint32_t* last_fan_data() const {
-    return last_fan_in_scratch_ ? scratch_.data() : fan_.data();
+    return last_fan_in_scratch_ ? scratch_.data() : fan_.data() + fan_base_;
   }
   std::vector<Int3> vs_before_;           // vs positions before each applied split (for coarsen)
 };

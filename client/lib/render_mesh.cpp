@@ -110,12 +110,16 @@ class RangeWriter {
   uint32_t begin_ = 0, end_ = 0;  // [begin_, end_) not written yet
 };
 
-// From this many faces on, the mesh is taken to be out of cache: refine(span) walks the fans
-// ahead and take_changes() prefetches the dirty vertices and faces (see refine(span)). Was
-// 32768; once LodMesh's own fan walk got shorter (one % 3 a step), the prefetching walk cost
-// bunny (70k faces) more than it saved: A/B, client_refine 2.51 against 2.73 M/s CPU without
-// it, 8 of 8 rounds; knot-1m the same at 131072 as at 32768 (and half as fast without it).
-constexpr uint32_t kWalkFaces = 131072;
+// From this many faces on, the mesh is taken to be out of cache (at 32768 faces the vertex
+// slots alone fill a 1 MB L2): refine(span) walks the fans ahead (see refine(span)). History:
+// 32768, then 131072 when the prefetching walk cost bunny (70k faces) more than it saved, then
+// 32768 again once fan walks took one load a step (LodMesh::opposite_nexts()) and refine_one
+// prefetched the ring: A/B on bunny, client_refine 12 % faster at 32768 than at 131072 (10 of
+// 12 rounds), 4 % slower at 16384 (11 of 12).
+constexpr uint32_t kWalkFaces = 32768;
+// From this many faces on, take_changes() prefetches the dirty vertices and faces (at 32768:
+// no faster on bunny).
+constexpr uint32_t kTakePrefetchFaces = 131072;
 
 // Room for `more` ids after the first `count` of `list` (whose size is its room, not its
 // count), growing it geometrically: the refine loop then writes ids without a check each.
@@ -308,13 +312,22 @@ void RenderMesh::log_split(const VertexSplit& s, const int32_t* old_vs) {
   log_vertex(s.vs, old_vs);
   const uint32_t* ring = lod_.fan_ring();
   const size_t n = lod_.last_fan().size();
-  for (size_t i = 0; i <= n; ++i) log_vertex(ring[i], slots_[ring[i]].position);
+  // From where the walk began (the ring of a closed fan is a cycle: ring[n] = ring[0]), so that
+  // the log's order does not depend on where the walk put it.
+  const size_t start = lod_.last_fan_start();
+  for (size_t t = 0; t <= n; ++t) {
+    const size_t i = start + t <= n ? start + t : start + t - n;
+    log_vertex(ring[i], slots_[ring[i]].position);
+  }
   for (const uint32_t w : {s.vl, s.vr}) {
     if (w != kInvalidIndex) log_vertex(w, slots_[w].position);
   }
 }
 
-inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
+// Not vectorized: GCC moves the sums and cross products through the stack as 16-byte pairs of
+// values just stored as 8-byte halves, and such a load waits for both stores (no forwarding).
+[[gnu::optimize("no-tree-vectorize")]] inline bool RenderMesh::refine_one(const VertexSplit& s,
+                                                                         Status* error) {
   if (!on_grid(s.vs_position) || !on_grid(s.vt_position)) [[unlikely]] {
     *error = Status::corrupt("vsplit " + std::to_string(splits_applied()) + ": position off the " +
                              std::to_string(quantizer_.bits) + "-bit grid");
@@ -327,10 +340,15 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   const uint32_t* fan = lod_.last_fan().data();
   const uint32_t n = uint32_t(lod_.last_fan().size());
   const uint32_t* ring = lod_.fan_ring();
+  // The ring's slots are read below, after the commit: request them now. The first 8 ring
+  // entries whatever n is (no loop exit to mispredict): fan_ring() has room for 8, and an entry
+  // past the ring is a vertex id of an earlier fan (lod_mesh.h), so still a slot.
+  for (int i = 0; i < 8; ++i) __builtin_prefetch(slots_.data() + ring[i]);
   int32_t old_vs[3];
   std::memcpy(old_vs, slots_[vs].position, sizeof old_vs);  // = lod_.positions() of vs
   if (logging_) [[unlikely]] log_split(s, old_vs);
-  lod_.commit_refine(s, plan);
+  // The run's corners get vt in the loop below over the moved faces.
+  lod_.commit_refine_except_run(s, plan);
 
   const uint32_t vt = vertex_count() - 1, nf = face_count();
   // Slots of vertices and faces removed by coarsen() stay, so these only grow past the largest
@@ -347,22 +365,27 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
   // split can mark, so that marking needs no check.
   VertexSlot* slots = slots_.data();
   uint8_t* fflags = fflags_.data();
-  uint32_t* dv = room(dirty_vertices_, dirty_vertex_count_, size_t(n) + 5);
-  uint32_t* df = room(dirty_faces_, dirty_face_count_, size_t(plan.moved) + 2);
+  uint32_t* const corners = lod_.corners_of_run();  // (after commit: its push_back reallocates)
+  // (One more than can be listed: a mark writes its id before it knows whether to keep it.)
+  uint32_t* dv = room(dirty_vertices_, dirty_vertex_count_, size_t(n) + 6);
+  uint32_t* df = room(dirty_faces_, dirty_face_count_, size_t(plan.moved) + 3);
   // Vertices and faces at or past the counts of the last take_changes() are all new to the
   // renderer, which copies them whole: they are created with kDirty set and never listed (most
   // of the ring of a split in a batch was created in that batch), so a mark only tests the flag.
+  // Without a branch: whether an id is already dirty is close to random, and a mispredicted
+  // branch costs more than the store.
+  static_assert(kDirty == 1);
   auto mark = [slots, &dv](uint32_t v) {
-    if (!(slots[v].flags & kDirty)) {
-      slots[v].flags |= kDirty;
-      *dv++ = v;
-    }
+    const uint64_t flags = slots[v].flags;
+    *dv = v;
+    dv += ~flags & kDirty;
+    slots[v].flags = flags | kDirty;
   };
   auto mark_f = [fflags, &df](uint32_t f) {
-    if (!(fflags[f] & kDirty)) {
-      fflags[f] |= kDirty;
-      *df++ = f;
-    }
+    const uint8_t flags = fflags[f];
+    *df = f;
+    df += ~flags & kDirty;
+    fflags[f] = uint8_t(flags | kDirty);
   };
   auto add = [slots](uint32_t v, const int64_t* d) {
     uint64_t* sum = slots[v].sum;
@@ -424,7 +447,9 @@ inline bool RenderMesh::refine_one(const VertexSplit& s, Status* error) {
         int64_t x[3];
         cross(a, b3, x);
         for (int k = 0; k < 3; ++k) papb[k] += uint64_t(x[k]);
-        mark_f(fan[i] / 3);
+        const uint32_t c = fan[i];
+        corners[c] = vt;  // (the rest of commit_refine)
+        mark_f(c / 3);
       }
       pp = pc;
       pc = pn;
@@ -521,7 +546,9 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
       lod_.prefetch_vertex(splits[k + kFar].vs);
       prefetch_vertex(splits[k + kFar].vs);
     }
-    if (face_count() >= kWalkFaces) {
+    const bool walk_ahead = face_count() >= kWalkFaces;
+    lod_.set_fans_prefetched(walk_ahead);
+    if (walk_ahead) {
       if (k + kNear < n) prefetch_.start(lod_, splits[k + kNear].vs);
       prefetch_.step(lod_, prefetch_vertex);
     } else if (k + kWalkAhead < n) {
@@ -533,6 +560,7 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
     }
     if (!refine_one(splits[k], &st)) break;
   }
+  lod_.set_fans_prefetched(false);  // (for refine(split))
   if (applied != nullptr) *applied = k;
   return st;
 }
@@ -642,7 +670,7 @@ void RenderMesh::take_changes(ChangeSet* out) {
   // In index order: the dirty vertices are scattered over arrays of up to tens of MB, and an
   // increasing walk shares pages and lines between neighbours (and lists the changes sorted).
   const size_t dirty = dirty_vertex_count_;
-  const bool prefetch = nf >= kWalkFaces;  // else the mesh is in cache
+  const bool prefetch = nf >= kTakePrefetchFaces;  // else the mesh is in cache
   // At most one range per listed id, plus the new elements': reserved once, so that a fresh
   // ChangeSet does not reallocate its way up (its growth was about 2 % of the instructions of
   // client_refine on bunny).

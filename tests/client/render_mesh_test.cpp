@@ -157,8 +157,9 @@ TEST(RenderMeshTest, BatchRefinesOfALargeMeshEqualSingleRefines) {
 // take_changes() walks the dirty vertices and faces in index order (a bitmap for many, a sort
 // for few) and keeps each vertex's flags beside its normal sum: per-batch takes on a mesh large
 // enough for the bitmap, down again (slots reused) and up, must list exactly what differs from
-// a rebuild. From 131072 faces (kWalkFaces in render_mesh.cpp) refine(span) walks the fans
-// ahead and take_changes() takes its prefetching path: the second mesh is past that.
+// a rebuild. From 32768 faces (kWalkFaces in render_mesh.cpp) refine(span) walks the fans
+// ahead, and from 131072 (kTakePrefetchFaces) take_changes() takes its prefetching path: the
+// second mesh is past both.
 void check_batch_takes_after_coarsening(const test::NamedPm& p) {
   SCOPED_TRACE(p.name);
   const size_t n = p.pm.vsplits.size();

@@ -30,16 +30,21 @@ std::vector<uint32_t> expected_ring(const LodMesh& m, const std::vector<uint32_t
   const std::vector<uint32_t>& ix = m.indices();
   std::vector<uint32_t> ring;
   for (uint32_t c : fan) ring.push_back(ix[prev_corner(c)]);
-  const bool closed = turn_next(m.opposites().data(), fan.back()) == fan.front();
+  // turn_next (corner_table.h) from the plain opposite: the face across (vs, a) of the last one.
+  const uint32_t o = m.opposite(prev_corner(fan.back()));
+  const bool closed = o != kInvalidIndex && prev_corner(o) == fan.front();
   ring.push_back(closed ? ring.front() : ix[next_corner(fan.back())]);
   return ring;
 }
 
-// Every split of pm through plan_refine() + commit_refine(), checking the walk, and through
-// refine(split) and refine(split, fan) on two other meshes: the same mesh at every step.
+// Every split of pm through plan_refine() + commit_refine(), checking the walk (two walks at
+// once, and with set_fans_prefetched() one), and through refine(split) and refine(split, fan)
+// on two other meshes: the same mesh at every step.
 void check_walks(const ProgressiveMesh& pm) {
-  LodMesh planned, plain, given;
+  LodMesh planned, one_way, plain, given;
   ASSERT_TRUE(planned.reset(pm.base).is_ok());
+  ASSERT_TRUE(one_way.reset(pm.base).is_ok());
+  one_way.set_fans_prefetched(true);
   ASSERT_TRUE(plain.reset(pm.base).is_ok());
   ASSERT_TRUE(given.reset(pm.base).is_ok());
   std::vector<uint32_t> fan;
@@ -53,17 +58,40 @@ void check_walks(const ProgressiveMesh& pm) {
     LodMesh::SplitPlan plan;
     Status error;
     ASSERT_TRUE(planned.plan_refine(s, &plan, &error)) << "split " << i << ": " << error.message();
+    // The walk may start a closed fan anywhere (two walks at once from the corner of vs):
+    // from last_fan_start() on, it is corners_around's cycle, and its ring that ring rotated.
     const std::span<const uint32_t> walked = planned.last_fan();
-    ASSERT_EQ(std::vector<uint32_t>(walked.begin(), walked.end()), fan) << "split " << i;
-    ASSERT_EQ(std::vector<uint32_t>(planned.fan_ring(), planned.fan_ring() + fan.size() + 1), ring)
-        << "split " << i;
+    const size_t start = planned.last_fan_start();
+    const bool closed = ring.front() == ring.back();
+    ASSERT_TRUE(start == 0 || (closed && start < walked.size())) << "split " << i;
+    std::vector<uint32_t> from_start(walked.begin(), walked.end());
+    std::rotate(from_start.begin(), from_start.begin() + std::ptrdiff_t(start), from_start.end());
+    ASSERT_EQ(from_start, fan) << "split " << i;
+    std::vector<uint32_t> walked_ring(planned.fan_ring(), planned.fan_ring() + fan.size() + 1);
+    if (closed) {
+      ASSERT_EQ(walked_ring.front(), walked_ring.back()) << "split " << i;
+    }
+    std::rotate(walked_ring.begin(), walked_ring.begin() + std::ptrdiff_t(start),
+                walked_ring.end() - 1);
+    walked_ring.back() = closed ? walked_ring.front() : walked_ring.back();
+    ASSERT_EQ(walked_ring, ring) << "split " << i;
     planned.commit_refine(s, plan);
+    LodMesh::SplitPlan plan1;
+    ASSERT_TRUE(one_way.plan_refine(s, &plan1, &error)) << "split " << i;
+    ASSERT_EQ(one_way.last_fan_start(), 0u) << "split " << i;
+    const std::span<const uint32_t> walked1 = one_way.last_fan();
+    ASSERT_EQ(std::vector<uint32_t>(walked1.begin(), walked1.end()), fan) << "split " << i;
+    ASSERT_EQ(std::vector<uint32_t>(one_way.fan_ring(), one_way.fan_ring() + fan.size() + 1), ring)
+        << "split " << i;
+    one_way.commit_refine(s, plan1);
     ASSERT_TRUE(plain.refine(s).is_ok()) << "split " << i;
     ASSERT_TRUE(given.refine(s, fan).is_ok()) << "split " << i;
     ASSERT_EQ(planned.indices(), plain.indices()) << "split " << i;
-    ASSERT_EQ(planned.opposites(), plain.opposites()) << "split " << i;
+    ASSERT_EQ(planned.opposite_nexts(), plain.opposite_nexts()) << "split " << i;
+    ASSERT_EQ(one_way.indices(), plain.indices()) << "split " << i;
+    ASSERT_EQ(one_way.opposite_nexts(), plain.opposite_nexts()) << "split " << i;
     ASSERT_EQ(given.indices(), plain.indices()) << "split " << i;
-    ASSERT_EQ(given.opposites(), plain.opposites()) << "split " << i;
+    ASSERT_EQ(given.opposite_nexts(), plain.opposite_nexts()) << "split " << i;
   }
   EXPECT_TRUE(planned.validate().is_ok()) << planned.validate().message();
   EXPECT_EQ(planned.positions(), plain.positions());
@@ -88,9 +116,10 @@ TEST(LodMeshTest, PlanRefineWalksTheFanAndRingOfVsOnClosedAndOpenMeshes) {
 
 // A vertex of valence k (a cone over a k-gon, closed by the base or open), split at every pair
 // of wings a few apart: fans above the 63 faces of the vectorized wing search and above the
-// room the walk starts with.
+// room the walk starts with, and fans at the most and past the most (61) that the two walks
+// at once take before the one-way walk takes over.
 TEST(LodMeshTest, HighValenceFansSplitAlikeOnEveryPath) {
-  for (const uint32_t k : {5u, 62u, 63u, 64u, 70u, 200u}) {
+  for (const uint32_t k : {5u, 30u, 60u, 61u, 62u, 63u, 64u, 70u, 200u}) {
     for (const bool closed : {true, false}) {
       SCOPED_TRACE(testing::Message() << "valence " << k << (closed ? " closed" : " open"));
       QuantizedMesh base;
