@@ -13,12 +13,24 @@ Sub-commands:
       vertex split and compare the finest-LOD checksum (3.5) with HEAD. With --faces N, keep
       only the batches up to the finest batch boundary with at most N faces, as a partial
       stream cut after that chunk (2.4). --dump writes the resulting mesh as text.
-  stream ws://HOST:PORT/v1/stream/ID [--faces N [--limit-message]] [--rate R] [--dump OUT.txt]
+  stream ws://HOST:PORT/v1/stream/ID [--faces N] [--max-bytes B] [--limit-message] [--rate R]
+         [--again N] [--stop-after F] [--pause-after F [--pause-for S]] [--send KIND]
+         [--dump OUT.txt]
       Stream a model over WebSocket (section 6) with a minimal client on a raw socket,
       decode the binary frames with the same decoder and verify the checksum of a full
       stream. --faces N asks the server for max_faces=N (query, 6.1), or with
       --limit-message in a `limit` control message sent after hello (6.4). --resume then
       fetches the rest with from_batch and checksum (6.3) and verifies the whole.
+      --max-bytes B asks for max_bytes=B (query, or the `limit` message). --again N opens
+      the stream with keep_open=1 and sends N `stream` messages (6.7): N+1 streams on one
+      connection, each verified on its own with the same limits and rate. --stop-after F
+      and --pause-after F [--pause-for S] send `stop`, or `pause` then `resume`, after F
+      binary frames (6.4) and check what the server does. --send KIND sends a bad message
+      (or the largest allowed) after hello and checks the close code of 6.5.
+  http http://HOST:PORT/v1/models/ID [--batches K]
+      The HTTP endpoints of 6.6: the model list and detail against the file they describe
+      (its rate-distortion table against the decoded batches), If-None-Match, and a Range
+      that ends on the boundary of batch K, decoded as a partial stream.
 
 Exit status: 0 ok, 1 malformed input or mismatch (the message says what), 2 usage error.
 """
@@ -26,6 +38,7 @@ Exit status: 0 ok, 1 malformed input or mismatch (the message says what), 2 usag
 import argparse
 import base64
 import hashlib
+import http.client
 import json
 import os
 import socket
@@ -860,6 +873,7 @@ class Decoded:
         self.complete = False
         self.unknown_optional = 0
         self.frames = []  # binary frame sizes of a WebSocket stream
+        self.streams = []  # per-stream summaries of a WebSocket connection
 
 
 def check_record(rec, n, limit):
@@ -1027,7 +1041,8 @@ def finish(out, args):
     if args.json:
         print(json.dumps({"complete": out.complete, "checksum_ok": checked,
                           "vertices": len(out.mesh.pos), "faces": len(out.mesh.faces),
-                          "batches": out.batches, "frames": out.frames}))
+                          "batches": out.batches, "frames": out.frames,
+                          "streams": out.streams}))
     return 0
 
 
@@ -1052,8 +1067,10 @@ class WebSocket:
         u = urllib.parse.urlsplit(url)
         if u.scheme != "ws":
             raise FormatError("only ws:// URLs are supported")
+        self.timeout = timeout
         self.sock = socket.create_connection((u.hostname, u.port or 80), timeout=timeout)
-        self.buf = b""
+        self.buf = bytearray()
+        self.parts, self.msg_op = [], None
         self._handshake(u.netloc, u.path + ("?" + u.query if u.query else ""))
 
     def _handshake(self, host, target):
@@ -1067,7 +1084,8 @@ class WebSocket:
             if not chunk:
                 raise FormatError("connection closed during the handshake")
             self.buf += chunk
-        head, self.buf = self.buf.split(b"\r\n\r\n", 1)
+        head, rest = bytes(self.buf).split(b"\r\n\r\n", 1)
+        self.buf = bytearray(rest)
         lines = head.decode("latin-1").split("\r\n")
         status = int(lines[0].split()[1])
         headers = {k.strip().lower(): v.strip() for k, v in
@@ -1079,25 +1097,66 @@ class WebSocket:
         if headers.get("sec-websocket-accept") != expected:
             raise FormatError("bad Sec-WebSocket-Accept")
 
-    def _read(self, n):
-        while len(self.buf) < n:
-            chunk = self.sock.recv(1 << 20)
-            if not chunk:
-                raise FormatError("connection dropped")
-            self.buf += chunk
-        data, self.buf = self.buf[:n], self.buf[n:]
-        return data
-
-    def _read_frame(self):
-        b0, b1 = self._read(2)
-        fin, opcode, length = b0 & 0x80, b0 & 0x0F, b1 & 0x7F
+    def _parse_frame(self):
+        """(fin, opcode, payload) of the next whole frame in the buffer, or None."""
+        buf = self.buf
+        if len(buf) < 2:
+            return None
+        b0, b1 = buf[0], buf[1]
         if b1 & 0x80:
             raise FormatError("server sent a masked frame")
+        length, at = b1 & 0x7F, 2
         if length == 126:
-            (length,) = struct.unpack(">H", self._read(2))
+            if len(buf) < 4:
+                return None
+            (length,), at = struct.unpack_from(">H", buf, 2), 4
         elif length == 127:
-            (length,) = struct.unpack(">Q", self._read(8))
-        return fin, opcode, self._read(length)
+            if len(buf) < 10:
+                return None
+            (length,), at = struct.unpack_from(">Q", buf, 2), 10
+        if len(buf) < at + length:
+            return None
+        payload = bytes(buf[at:at + length])
+        del buf[:at + length]
+        return b0 & 0x80, b0 & 0x0F, payload
+
+    def next_message(self, timeout=None):
+        """(opcode, payload) of the next whole message (1 text, 2 binary, 8 close), answering
+        pings; None if no whole message arrived within timeout seconds (None: wait)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            frame = self._parse_frame()
+            if frame is None:
+                if deadline is not None:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        return None
+                    self.sock.settimeout(left)
+                try:
+                    chunk = self.sock.recv(1 << 20)
+                except socket.timeout:
+                    if deadline is None:
+                        raise
+                    return None
+                finally:
+                    self.sock.settimeout(self.timeout)
+                if not chunk:
+                    raise FormatError("connection dropped")
+                self.buf += chunk
+                continue
+            fin, opcode, payload = frame
+            if opcode == 9:
+                self.send(10, payload)
+            elif opcode == 10:
+                continue
+            elif opcode == 8:
+                return 8, payload
+            else:
+                if opcode != 0:
+                    self.msg_op, self.parts = opcode, []
+                self.parts.append(payload)
+                if fin:
+                    return self.msg_op, b"".join(self.parts)
 
     def send(self, opcode, payload):
         mask = os.urandom(4)
@@ -1111,24 +1170,8 @@ class WebSocket:
         masked = bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
         self.sock.sendall(header + mask + masked)
 
-    def messages(self):
-        """Yields (opcode, payload) of whole messages (1 text, 2 binary, 8 close)."""
-        parts, msg_op = [], None
-        while True:
-            fin, opcode, payload = self._read_frame()
-            if opcode == 9:
-                self.send(10, payload)
-                continue
-            if opcode == 10:
-                continue
-            if opcode == 8:
-                yield 8, payload
-                return
-            if opcode != 0:
-                msg_op, parts = opcode, []
-            parts.append(payload)
-            if fin:
-                yield msg_op, b"".join(parts)
+    def send_json(self, msg):
+        self.send(1, json.dumps(msg).encode())
 
     def close(self, code=1000):
         try:
@@ -1137,46 +1180,85 @@ class WebSocket:
             pass
 
 
-def stream_bytes(url, max_faces, rate=None, by_message=False):
-    """Streams a model; returns (binary bytes, hello, end, close code, frame sizes).
+def close_frame(payload):
+    """(code, reason) of a close frame's payload (RFC 6455 5.5.1; 1005: no code)."""
+    if len(payload) < 2:
+        return 1005, ""
+    return struct.unpack(">H", payload[:2])[0], payload[2:].decode("utf-8", errors="replace")
 
-    max_faces goes in the query (6.1), or with by_message in a `limit` message sent right
-    after `hello` (6.4); rate is the `rate` query parameter.
-    """
-    query = []
-    if max_faces is not None and not by_message:
-        query.append("max_faces=%d" % max_faces)
-    if rate is not None:
-        query.append("rate=%d" % rate)
-    if query:
-        url += ("&" if "?" in url else "?") + "&".join(query)
+
+class Stream:
+    """One stream of a session (6.2): hello, the binary frames, end (or the server's close)."""
+
+    def __init__(self):
+        self.data, self.frames = bytearray(), []
+        self.hello = self.end = self.close = None  # close: (code, reason)
+        self.t_hello = self.t_last = None
+
+
+def read_stream(ws, on_frame=None, on_hello=None):
+    """Reads one stream up to its `end`, or to the server's close (answered with 1000).
+    on_hello(ws, stream) runs after `hello`, on_frame(ws, stream) after every binary frame."""
+    s = Stream()
+    while True:
+        opcode, payload = ws.next_message()
+        if opcode == 1:
+            msg = json.loads(payload.decode("utf-8"))
+            if msg.get("type") == "hello" and s.hello is None:
+                s.hello, s.t_hello = msg, time.monotonic()
+                if on_hello:
+                    on_hello(ws, s)
+            elif msg.get("type") == "end" and s.hello is not None:
+                s.end = msg
+                return s
+            else:
+                raise FormatError("unexpected server message %r" % msg)
+        elif opcode == 2:
+            if s.hello is None:
+                raise FormatError("binary frame before hello")
+            add_frame(s, payload)
+            if on_frame:
+                on_frame(ws, s)
+        elif opcode == 8:
+            s.close = close_frame(payload)
+            ws.close(1000)  # echo the close (RFC 6455 5.5.1)
+            return s
+        else:
+            raise FormatError("unexpected WebSocket opcode %d" % opcode)
+
+
+def add_frame(s, payload):
+    s.data += payload
+    s.frames.append(len(payload))
+    s.t_last = time.monotonic()
+
+
+def wait_close(ws, s):
+    """After `end` without keep_open the server closes (6.2): reads its close, answers it."""
+    opcode, payload = ws.next_message()
+    if opcode != 8:
+        raise FormatError("message after end (opcode %d), expected the close" % opcode)
+    s.close = close_frame(payload)
+    ws.close(1000)
+
+
+def with_query(url, params):
+    """url with params (a dict; None values left out) appended to its query."""
+    query = "&".join("%s=%s" % (k, v) for k, v in params.items() if v is not None)
+    return url + ("&" if "?" in url else "?") + query if query else url
+
+
+def stream_bytes(url):
+    """Streams a model on its own connection; returns (binary bytes, hello, end, close code,
+    frame sizes)."""
     ws = WebSocket(url)
-    data, hello, end, close_code, frames = bytearray(), None, None, None, []
     try:
-        for opcode, payload in ws.messages():
-            if opcode == 1:
-                msg = json.loads(payload.decode("utf-8"))
-                if msg.get("type") == "hello":
-                    hello = msg
-                    if by_message and max_faces is not None:
-                        limit = json.dumps({"type": "limit", "max_faces": max_faces})
-                        ws.send(1, limit.encode())
-                elif msg.get("type") == "end":
-                    end = msg
-                else:
-                    raise FormatError("unexpected server message %r" % msg)
-            elif opcode == 2:
-                if hello is None:
-                    raise FormatError("binary frame before hello")
-                data += payload
-                frames.append(len(payload))
-            elif opcode == 8:
-                close_code = struct.unpack(">H", payload[:2])[0] if len(payload) >= 2 else 1005
-                ws.close(1000)  # echo the close (RFC 6455 5.5.1)
-                break
+        s = read_stream(ws)
+        if s.end is not None:
+            wait_close(ws, s)
     finally:
         ws.sock.close()
-    return bytes(data), hello, end, close_code, frames
+    return bytes(s.data), s.hello, s.end, s.close[0] if s.close else None, s.frames
 
 
 def chunk_ends(data):
@@ -1233,23 +1315,205 @@ def check_hello(out, hello, end, total):
         raise FormatError("end next_batch differs from the batches received")
 
 
+# Messages a client can send to provoke the errors of 6.5 (opcode, payload, close code the
+# document gives; None: not an error, the stream must run on as usual).
+SEND_KINDS = {
+    "unknown-type": (1, b'{"type":"no_such_message"}', 1008),
+    "bad-json": (1, b'{"type":"pause"', 1007),
+    "no-type": (1, b'{"bytes_per_s":1000}', 1007),
+    "wrong-field": (1, b'{"type":"rate","bytes_per_s":"fast"}', 1008),
+    "binary": (2, b"\x89PMS\r\n\x1a\n", 1003),
+    "oversized": (1, None, 1009),   # 4097 bytes
+    "max-size": (1, None, None),    # 4096 bytes: the largest message allowed
+    "stream": (1, b'{"type":"stream"}', 1008),  # without keep_open=1
+}
+STREAM_NEEDS_KEEP_OPEN = "stream needs a connection opened with keep_open=1"
+
+
+def padded_message(size):
+    """A `resume` message (harmless when not paused) padded to exactly size bytes."""
+    base = len(json.dumps({"type": "resume", "pad": ""}))
+    return json.dumps({"type": "resume", "pad": "x" * (size - base)}).encode()
+
+
+def send_kind(ws, kind):
+    opcode, payload, _ = SEND_KINDS[kind]
+    if payload is None:
+        payload = padded_message(4097 if kind == "oversized" else 4096)
+    ws.send(opcode, payload)
+
+
+def base_end(data):
+    """Bytes up to the end of BASE (signature, HEAD and BASE are always sent, 6.1)."""
+    ends = chunk_ends(data)
+    return ends[2] if len(ends) > 2 else len(data)
+
+
+def verify_stream(s, args, from_batch=0, stopped=False):
+    """One stream (6.2) checked and decoded: whole-chunk frames, hello and end against the
+    bytes, the end reason, and the limits and rate the stream was asked for."""
+    data = bytes(s.data)
+    check_session(data, s.hello, s.end, 1000 if s.close is None else s.close[0], s.frames,
+                  from_batch)
+    out = decode_stream(data)
+    out.frames = s.frames
+    check_hello(out, s.hello, s.end, len(data))
+    if s.end.get("batches_sent") != len(out.batches):
+        raise FormatError("end batches_sent differs from the batches received")
+    reason = s.end.get("reason")
+    limited = args.faces is not None or args.max_bytes is not None
+    expected = ("complete" if out.complete else "stopped" if stopped
+                else "limit" if limited else None)
+    if reason != expected:
+        raise FormatError("end reason %r, expected %r" % (reason, expected))
+    if args.faces is not None and out.batches and reason == "limit":
+        check_faces_limit(out, args.faces)
+    if args.max_bytes is not None and len(data) > max(args.max_bytes, base_end(data)):
+        raise FormatError("max_bytes %d: the stream sent %d bytes" % (args.max_bytes, len(data)))
+    if args.rate:
+        if not 0 < s.hello.get("rate", 0) <= args.rate:
+            raise FormatError("hello rate %r, asked for %d" % (s.hello.get("rate"), args.rate))
+        took, budget = s.t_last - s.t_hello, len(data) / s.hello["rate"]
+        if took < 0.9 * budget - 0.02:
+            raise FormatError("rate %d: %d bytes in %.3f s" % (s.hello["rate"], len(data), took))
+    return out
+
+
 def cmd_stream(args):
     t0 = time.monotonic()
-    data, hello, end, close_code, frames = stream_bytes(args.url, args.faces, args.rate,
-                                                        args.limit_message)
-    check_session(data, hello, end, close_code, frames, 0)
-    out = decode_stream(data)
-    out.frames = frames
-    check_hello(out, hello, end, len(data))
-    if end.get("batches_sent") != len(out.batches):
-        raise FormatError("end batches_sent differs from the batches received")
-    if args.faces is not None and out.batches:
-        check_faces_limit(out, args.faces)
+    if args.send:
+        return send_and_check(args)
+    limits = {"max_faces": args.faces, "max_bytes": args.max_bytes}
+    given = {k: v for k, v in limits.items() if v is not None}
+    hooks = StreamHooks(args)
+    query = dict({} if args.limit_message else given, rate=args.rate,
+                 keep_open=1 if args.again else None)
+    ws = WebSocket(with_query(args.url, query))
+    reports = []
+    try:
+        for k in range(args.again + 1):
+            if k:
+                msg = dict(type="stream", **({} if args.limit_message else given))
+                if args.rate is not None:
+                    msg["rate"] = args.rate
+                ws.send_json(msg)
+            s = read_stream(ws, hooks.on_frame, hooks.on_hello)
+            if s.end is not None and not args.again:
+                wait_close(ws, s)
+            out = verify_stream(s, args, stopped=hooks.stopped is not None)
+            hooks.check(s)
+            reports.append({"bytes": len(s.data), "frames": len(s.frames),
+                            "reason": s.end["reason"], "next_batch": s.end["next_batch"],
+                            "faces": len(out.mesh.faces), "checksum_ok": out.complete,
+                            "seconds": round(s.t_last - s.t_hello, 3),
+                            "paused_frames": hooks.paused, "frames_after_stop": hooks.after_stop})
+            print("stream %d: %d bytes in %d frames, %.2f s, end %s"
+                  % (k + 1, len(s.data), len(s.frames), s.t_last - s.t_hello,
+                     s.end.get("reason")))
+            hooks.reset()
+        if args.again:
+            ws.close(1000)  # the server answers the close and drops the connection (6.7)
+            opcode, payload = ws.next_message()
+            if opcode != 8 or close_frame(payload)[0] != 1000:
+                raise FormatError("keep_open: our close answered with opcode %d %r"
+                                  % (opcode, payload))
+    finally:
+        ws.sock.close()
+    data = bytes(s.data)
+    if len(set((r["bytes"], r["faces"]) for r in reports)) > 1 and \
+            not (args.stop_after or args.pause_after):
+        raise FormatError("streams on one connection differ: %r" % reports)
     print("stream: %d bytes in %d frames, %.2f s, end %s"
-          % (len(data), len(frames), time.monotonic() - t0, end.get("reason")))
+          % (len(data), len(s.frames), time.monotonic() - t0, s.end.get("reason")))
     if args.resume and not out.complete:
         out, data = resume(args.url, data, out)
+    out.streams = reports
     return finish(out, args)
+
+
+class StreamHooks:
+    """--stop-after and --pause-after: control messages sent while a stream runs (6.4)."""
+
+    def __init__(self, args):
+        self.args = args
+        self.reset()
+
+    def reset(self):
+        self.stopped = None   # frames received when `stop` was sent
+        self.paused = None    # frames received during the pause
+        self.after_stop = None
+
+    def on_hello(self, ws, s):
+        if self.args.limit_message:
+            given = {k: v for k, v in (("max_faces", self.args.faces),
+                                       ("max_bytes", self.args.max_bytes)) if v is not None}
+            if given:
+                ws.send_json(dict(type="limit", **given))
+
+    def on_frame(self, ws, s):
+        n = len(s.frames)
+        if self.args.stop_after and n == self.args.stop_after:
+            ws.send_json({"type": "stop"})
+            self.stopped = n
+        if self.args.pause_after and n == self.args.pause_after:
+            ws.send_json({"type": "pause"})
+            deadline, self.paused = time.monotonic() + self.args.pause_for, 0
+            while True:
+                m = ws.next_message(max(0.0, deadline - time.monotonic()))
+                if m is None:
+                    break
+                if m[0] != 2:
+                    raise FormatError("paused stream: got opcode %d %r" % m)
+                add_frame(s, m[1])
+                self.paused += 1
+            ws.send_json({"type": "resume"})
+
+    def check(self, s):
+        if self.stopped is not None:
+            # "the server ends the stream after the frame in progress" (6.4)
+            self.after_stop = len(s.frames) - self.stopped
+            if self.after_stop > 1:
+                raise FormatError("stop: %d frames after it" % self.after_stop)
+        if self.paused is not None and self.paused > 1:
+            # "sends nothing more until resume (the frame being written completes)"
+            raise FormatError("pause: %d frames during %.2f s of pause"
+                              % (self.paused, self.args.pause_for))
+
+
+def send_and_check(args):
+    """--send KIND: a message of 6.5 right after hello; the server closes with the code the
+    document gives (or, for an allowed message, streams on as usual)."""
+    _, _, code = SEND_KINDS[args.send]
+    ws = WebSocket(with_query(args.url, {"rate": args.rate}))
+    try:
+        s = read_stream(ws, on_hello=lambda ws, s: send_kind(ws, args.send))
+        if s.end is not None:
+            if code is not None:
+                # an end may come first only if the stream finished before the message arrived
+                raise FormatError("%s: stream ended %r, expected close %d"
+                                  % (args.send, s.end.get("reason"), code))
+            wait_close(ws, s)
+    finally:
+        ws.sock.close()
+    if code is None:
+        out = verify_stream(s, args)
+        print("%s: stream verified, end %s" % (args.send, s.end.get("reason")))
+        return finish(out, args)
+    got, reason = s.close if s.close else (None, "")
+    if got != code:
+        raise FormatError("%s: server closed with %s %r, PROTOCOL.md 6.5 says %d"
+                          % (args.send, got, reason, code))
+    if not reason and code != 1009:  # 6.5: a reason text (1009 comes from the WebSocket layer)
+        raise FormatError("%s: close %d without a reason text" % (args.send, got))
+    if args.send == "stream" and reason != STREAM_NEEDS_KEEP_OPEN:
+        raise FormatError("stream without keep_open: close reason %r, 6.7 says %r"
+                          % (reason, STREAM_NEEDS_KEEP_OPEN))
+    check_frames(bytes(s.data), s.frames)
+    print("%s: closed with %d %s after %d bytes" % (args.send, got, reason or "(no reason)",
+                                                      len(s.data)))
+    if args.json:
+        print(json.dumps({"close": got, "reason": reason, "bytes": len(s.data)}))
+    return 0
 
 
 def resume(url, data, out):
@@ -1257,7 +1521,7 @@ def resume(url, data, out):
     k = len(out.batches)
     query = "from_batch=%d&checksum=%08x" % (k, out.head["finest_checksum"])
     more, hello, end, close_code, frames = stream_bytes(
-        url + ("&" if "?" in url else "?") + query, None)
+        url + ("&" if "?" in url else "?") + query)
     check_session(more, hello, end, close_code, frames, k)
     data += more
     out = decode_stream(data)
@@ -1279,6 +1543,114 @@ def check_faces_limit(out, n):
 
 
 # ---------------------------------------------------------------------------------------------
+# HTTP delivery (6.6)
+
+def http_get(netloc, path, headers=None):
+    """(status, headers with lower-case names, body) of GET path."""
+    conn = http.client.HTTPConnection(netloc, timeout=30)
+    try:
+        conn.request("GET", path, headers=headers or {})
+        r = conn.getresponse()
+        return r.status, {k.lower(): v for k, v in r.getheaders()}, r.read()
+    finally:
+        conn.close()
+
+
+def http_json(netloc, path):
+    status, headers, body = http_get(netloc, path)
+    if status != 200:
+        raise FormatError("GET %s: HTTP %d %s" % (path, status, body[:200]))
+    if not headers.get("content-type", "").startswith("application/json"):
+        raise FormatError("GET %s: Content-Type %r" % (path, headers.get("content-type")))
+    return json.loads(body.decode("utf-8"))
+
+
+def check_model_entry(entry, out, data, etag, where):
+    """The fields 6.6 gives a model in the list and the detail, against the decoded file."""
+    h = out.head
+    expected = {"id": entry.get("id"), "bytes": len(data), "batches": h["batch_count"],
+                "finest_checksum": "%08x" % h["finest_checksum"],
+                "base_vertices": h["base_vertices"], "base_faces": h["base_faces"],
+                "full_vertices": h["full_vertices"], "full_faces": h["full_faces"],
+                "vsplits": h["vsplit_count"], "base_bytes": base_end(data), "etag": etag}
+    for k, v in expected.items():
+        if entry.get(k) != v:
+            raise FormatError("%s: %s is %r, the file says %r" % (where, k, entry.get(k), v))
+
+
+def rate_distortion(out, data):
+    """The rate-distortion table 6.6 describes, computed from the decoded file: one row for
+    the base mesh and one per batch."""
+    h, ends = out.head, chunk_ends(data)
+    vspl_ends = [end for end, start in zip(ends[1:], ends) if data[start:start + 4] == b"VSPL"]
+    rows = [{"batches": 0, "bytes": base_end(data), "vertices": h["base_vertices"],
+             "faces": h["base_faces"], "error": f32_from_bits(h["base_error_model_bits"]),
+             "error_quadric": f32_from_bits(h["base_error_bits"])}]
+    for k, (b, end) in enumerate(zip(out.batches, vspl_ends)):
+        rows.append({"batches": k + 1, "bytes": end, "vertices": b["vertices_after"],
+                     "faces": b["faces_after"], "error": b["error_model_after"],
+                     "error_quadric": b["error_after"]})
+    return rows
+
+
+def cmd_http(args):
+    """GET /v1/models, /v1/models/{id} and /v1/models/{id}.pm (whole, If-None-Match, and a
+    Range ending on a batch boundary), checked against each other and the decoded file."""
+    u = urllib.parse.urlsplit(args.url)
+    model = u.path.rstrip("/").rsplit("/", 1)[-1]
+    if u.scheme != "http" or not u.path.startswith("/v1/models/"):
+        raise FormatError("expected http://HOST:PORT/v1/models/ID")
+    pm_path = "/v1/models/%s.pm" % model
+    status, headers, data = http_get(u.netloc, pm_path)
+    if status != 200:
+        raise FormatError("GET %s: HTTP %d" % (pm_path, status))
+    etag = headers.get("etag")
+    if not etag or headers.get("content-length") != str(len(data)):
+        raise FormatError("GET %s: ETag %r, Content-Length %r" % (pm_path, etag,
+                                                                headers.get("content-length")))
+    out = decode_stream(data)
+    if not out.complete or not verify_checksum(out):
+        raise FormatError("GET %s: not a complete stream" % pm_path)
+    listing = http_json(u.netloc, "/v1/models")
+    entries = [m for m in listing.get("models", []) if m.get("id") == model]
+    if len(entries) != 1:
+        raise FormatError("/v1/models lists %s %d times" % (model, len(entries)))
+    check_model_entry(entries[0], out, data, etag, "/v1/models")
+    detail = http_json(u.netloc, u.path)
+    check_model_entry(detail, out, data, etag, u.path)
+    if detail.get("version") != "%d.%d" % (out.head["version_major"], out.head["version_minor"]):
+        raise FormatError("%s: version %r" % (u.path, detail.get("version")))
+    table, expected = detail.get("rate_distortion"), rate_distortion(out, data)
+    if table != expected:
+        raise FormatError("%s: rate_distortion differs from the file\nserver %r\nfile   %r"
+                          % (u.path, table, expected))
+    print("http: %s and %s agree with %s (%d rows)" % ("/v1/models", u.path, pm_path,
+                                                      len(table)))
+    status, headers, body = http_get(u.netloc, pm_path, {"If-None-Match": etag})
+    if status != 304 or body:
+        raise FormatError("If-None-Match %s: HTTP %d, %d bytes" % (etag, status, len(body)))
+    k = out.head["batch_count"] // 2 if args.batches is None else args.batches
+    end = table[k]["bytes"]
+    status, headers, part = http_get(u.netloc, pm_path, {"Range": "bytes=0-%d" % (end - 1)})
+    content_range = "bytes 0-%d/%d" % (end - 1, len(data))
+    if status != 206 or headers.get("content-range") != content_range or len(part) != end:
+        raise FormatError("Range bytes=0-%d: HTTP %d, Content-Range %r, %d bytes"
+                          % (end - 1, status, headers.get("content-range"), len(part)))
+    partial = decode_stream(part)
+    if partial.complete or len(partial.batches) != k or \
+            len(partial.mesh.faces) != table[k]["faces"]:
+        raise FormatError("Range to batch %d: decoded %d batches, %d faces"
+                          % (k, len(partial.batches), len(partial.mesh.faces)))
+    status, headers, rest = http_get(u.netloc, pm_path, {"Range": "bytes=%d-" % end})
+    if status != 206 or part + rest != data:
+        raise FormatError("Range bytes=%d-: HTTP %d, %d bytes" % (end, status, len(rest)))
+    print("http: If-None-Match 304; Range to batch %d: %d bytes, %d faces, partial; the rest "
+          "completes it" % (k, len(part), len(partial.mesh.faces)))
+    out.frames = []
+    return finish(out, args)
+
+
+# ---------------------------------------------------------------------------------------------
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -1292,13 +1664,31 @@ def main(argv=None):
                     help="send --faces as a `limit` message after hello, not in the query")
     st.add_argument("--resume", action="store_true",
                     help="after a partial stream, resume it to the end (from_batch, 6.3)")
+    st.add_argument("--max-bytes", type=int, help="ask for max_bytes=B (query or --limit-message)")
+    st.add_argument("--again", type=int, default=0, metavar="N",
+                    help="keep_open=1 and N `stream` messages: N+1 streams on one connection "
+                         "(6.7), each with the same limits and rate")
+    st.add_argument("--stop-after", type=int, metavar="F", help="send `stop` after F frames")
+    st.add_argument("--pause-after", type=int, metavar="F",
+                    help="send `pause` after F frames, then `resume` after --pause-for")
+    st.add_argument("--pause-for", type=float, default=0.5, metavar="S",
+                    help="seconds of pause (default 0.5)")
+    st.add_argument("--send", choices=sorted(SEND_KINDS),
+                    help="send a bad (or a largest allowed) message after hello and check the "
+                         "close code of 6.5")
+    ht = sub.add_parser("http", help="check the HTTP endpoints of a model (6.6)")
+    ht.add_argument("url", help="http://HOST:PORT/v1/models/ID")
+    ht.add_argument("--batches", type=int, metavar="K",
+                    help="Range request to the end of batch K (default: half the batches)")
+    ht.add_argument("--json", action="store_true", help="also print a JSON line")
+    ht.set_defaults(dump=None)
     for p in (dec, st):
         p.add_argument("--faces", type=int, help="stop at N faces (batch boundary)")
         p.add_argument("--dump", help="write the decoded mesh as text")
         p.add_argument("--json", action="store_true", help="also print a JSON line")
     args = parser.parse_args(argv)
     try:
-        return cmd_decode(args) if args.command == "decode" else cmd_stream(args)
+        return {"decode": cmd_decode, "stream": cmd_stream, "http": cmd_http}[args.command](args)
     except FormatError as e:
         print("pm_reference: error: %s" % e, file=sys.stderr)
         return 1

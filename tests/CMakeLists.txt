@@ -53,7 +53,7 @@ add_dependencies(server_tests pmstream-server)
 # needs PMSTREAM_TEST_MESHES and is reported as skipped without it.
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
-  foreach(case sample partial corrupt corpus stream)
+  foreach(case sample partial corrupt corpus stream controls)
     add_test(NAME pm_reference_${case}
              COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/reference_decoder_test.py
                      ${case}

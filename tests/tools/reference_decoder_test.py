@@ -2,9 +2,9 @@
 """Conformance tests: scripts/pm_reference.py (PROTOCOL.md alone) against the C++ tools.
 
 Usage: reference_decoder_test.py CASE --build EXE --client EXE --server EXE --sample PLY
-CASE is one of: sample, partial, corrupt, corpus, stream. Each builds .pm files with the real
-pmstream-build, decodes them with the reference decoder and compares with pmstream-client
-(or streams them from a real pmstream-server). Exit 0 pass, 1 fail, 77 skipped (corpus
+CASE is one of: sample, partial, corrupt, corpus, stream, controls. Each builds .pm files
+with the real pmstream-build, decodes them with the reference decoder and compares with
+pmstream-client (or streams them from, or fetches them over HTTP of, a real pmstream-server). Exit 0 pass, 1 fail, 77 skipped (corpus
 without PMSTREAM_TEST_MESHES).
 """
 
@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.request
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REFERENCE = os.path.join(HERE, "..", "..", "scripts", "pm_reference.py")
@@ -359,6 +360,167 @@ def case_stream(tools, tmp):
         stop_server(proc)
 
 
+def stream_json(*args):
+    """Runs `pm_reference.py stream ARGS --json`; returns (its JSON line, stdout)."""
+    r = reference("stream", *args, "--json")
+    lines = r.stdout.decode().splitlines()
+    return json.loads(lines[-1]), r.stdout.decode()
+
+
+def batch_ends(pm):
+    """Byte offsets where BASE and every VSPL end (a batch boundary: row n after n batches)."""
+    c = chunks(open(pm, "rb").read())
+    return [pos + 12 + length for t, pos, length in c if t in ("BASE", "VSPL")]
+
+
+def case_controls(tools, tmp):
+    """PROTOCOL.md 6.4 to 6.7 against a real pmstream-server: more streams on one connection,
+    stop, pause / resume, max_bytes, the client errors of 6.5 and the HTTP endpoints."""
+    models = os.path.join(tmp, "models")
+    os.makedirs(models)
+    pm = build_pm(tools, tools.sample, os.path.join(models, "sample.pm"), [])
+    faces = [row[1] for row in info_batches(client_info(tools, pm))]
+    ends = batch_ends(pm)  # ends[0]: end of BASE, ends[k]: end of batch k
+    size = os.path.getsize(pm)
+    log = os.path.join(tmp, "server.log")
+    proc, port = start_server(tools, models, log)
+    url = "ws://127.0.0.1:%d/v1/stream/sample" % port
+    try:
+        controls_keep_open(url, faces, ends, size, port, log)
+        controls_messages(tools, url, pm, faces, ends, size, tmp)
+        controls_errors(url, proc)
+        controls_http(port, faces)
+    finally:
+        stop_server(proc)
+
+
+def controls_keep_open(url, faces, ends, size, port, log):
+    """6.7: keep_open=1, then `stream` messages: every stream delimited by its own hello and
+    end, decoded and verified on its own, with the request's limits and rate each time."""
+    got, _ = stream_json(url, "--again", "2")
+    streams = got["streams"]
+    if len(streams) != 3 or not all(s["checksum_ok"] and s["bytes"] == size for s in streams):
+        raise Failure("keep_open, 3 full streams: %r" % streams)
+    print("ok  keep_open: 3 full streams on one connection, each checksum ok")
+    n, rate = faces[2] + 1, 40000
+    got, _ = stream_json(url, "--again", "2", "--faces", str(n), "--rate", str(rate))
+    streams = got["streams"]
+    if len(streams) != 3 or any(s["faces"] != faces[3] or s["reason"] != "limit" or
+                                s["seconds"] < 0.9 * s["bytes"] / rate - 0.02
+                                for s in streams):
+        raise Failure("keep_open with max_faces %d rate %d: %r" % (n, rate, streams))
+    print("ok  keep_open: max_faces %d and rate %d per stream, 3 x %d faces in %s s"
+          % (n, rate, faces[3], [s["seconds"] for s in streams]))
+    # max_bytes counts this stream's bytes only: every stream ends at the same boundary.
+    b = ends[4] + 1
+    got, _ = stream_json(url, "--again", "1", "--max-bytes", str(b))
+    if [s["bytes"] for s in got["streams"]] != [ends[4]] * 2:
+        raise Failure("keep_open with max_bytes %d: %r, expected 2 x %d"
+                      % (b, got["streams"], ends[4]))
+    print("ok  keep_open: max_bytes %d per stream, 2 x %d bytes" % (b, ends[4]))
+    # One event=session_end per stream (field stream: 1-based index), and the reused streams
+    # are counted in pmstream_streams_reused_total (6.7): 2 + 2 + 1 so far.
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        metrics = urllib.request.urlopen("http://127.0.0.1:%d/metrics" % port).read().decode()
+        m = re.search(r"^pmstream_streams_reused_total(?:\{[^}]*\})? (\d+)", metrics, re.M)
+        indices = re.findall(r"event=session_end.* stream=(\d+)", open(log).read())
+        if m and int(m.group(1)) == 5 and sorted(indices).count("3") == 2:
+            break
+        time.sleep(0.1)
+    else:
+        raise Failure("pmstream_streams_reused_total %s, session_end stream= %r"
+                      % (m and m.group(1), indices))
+    print("ok  keep_open: pmstream_streams_reused_total 5, one session_end per stream")
+
+
+def controls_messages(tools, url, pm, faces, ends, size, tmp):
+    """6.4: stop, pause / resume, and max_bytes in the query and in a `limit` message."""
+    dump, obj = os.path.join(tmp, "c.txt"), os.path.join(tmp, "c.obj")
+    # stop: end with `stopped` after the frame in progress; what arrived is a partial stream
+    # of whole batches, the client's LOD at that batch boundary.
+    # (Capped so that the next frame waits for credit, not written, when `stop` arrives.)
+    got, _ = stream_json(url, "--stop-after", "2", "--rate", "5000", "--dump", dump)
+    s = got["streams"][0]
+    k = len(got["batches"])
+    if s["reason"] != "stopped" or got["complete"] or not 1 <= k < len(faces) or \
+            got["faces"] != faces[k - 1] or s["bytes"] != ends[k]:
+        raise Failure("stop after 2 frames: %r, %d batches" % (s, k))
+    run([tools.client, "decode", pm, "--faces", str(got["faces"]), "-o", obj])
+    compare_meshes(read_dump(dump), read_obj(obj), pm_step(pm) * 0.25, "stopped stream")
+    print("ok  stop after 2 frames: end stopped, %d frame(s) after it, %d batches, %d faces = "
+          "the client's LOD" % (s["frames_after_stop"], k, got["faces"]))
+    # pause: nothing (but the frame being written) for 0.6 s, then resume to the end.
+    pause, rate = 0.6, 12000
+    got, _ = stream_json(url, "--pause-after", "2", "--pause-for", str(pause),
+                         "--rate", str(rate))
+    s = got["streams"][0]
+    if not got["checksum_ok"] or s["frames"] <= 2 + s["paused_frames"] or \
+            s["seconds"] < pause + 0.9 * size / rate - 0.05:
+        raise Failure("pause / resume: %r" % s)
+    print("ok  pause %.1f s after 2 frames: %d frame(s) during it, then resumed to the end "
+          "in %.2f s, checksum ok" % (pause, s["paused_frames"], s["seconds"]))
+    # max_bytes=B: stop before a chunk that would make the bytes exceed B; signature, HEAD
+    # and BASE are always sent.
+    for b in (ends[4], ends[4] + 1, ends[5] - 1, 50, size - 1, size):
+        expected = max([e for e in ends if e <= b] or [ends[0]])
+        if b >= size:
+            expected = size
+        got, _ = stream_json(url, "--max-bytes", str(b), "--dump", dump)
+        s = got["streams"][0]
+        batches = ends.index(expected) if expected in ends else len(faces)
+        lod = faces[batches - 1] if batches else None
+        if s["bytes"] != expected or (lod is not None and got["faces"] != lod) or \
+                s["reason"] != ("complete" if expected == size else "limit"):
+            raise Failure("max_bytes %d: %r, expected %d bytes" % (b, s, expected))
+        if lod is not None and expected < size:
+            run([tools.client, "decode", pm, "--faces", str(lod), "-o", obj])
+            compare_meshes(read_dump(dump), read_obj(obj), pm_step(pm) * 0.25,
+                           "max_bytes %d" % b)
+        print("ok  max_bytes %d: %d bytes, end %s, %d faces" % (b, s["bytes"], s["reason"],
+                                                               got["faces"]))
+    b = ends[4] + 1
+    got, _ = stream_json(url, "--max-bytes", str(b), "--limit-message", "--rate", "10000")
+    if got["streams"][0]["bytes"] != ends[4] or got["streams"][0]["reason"] != "limit":
+        raise Failure("limit message max_bytes %d: %r" % (b, got["streams"]))
+    print("ok  limit message max_bytes %d: %d bytes" % (b, ends[4]))
+
+
+def controls_errors(url, proc):
+    """6.5: each bad message closes with its code (the reference checks code and reason);
+    a 4096-byte message is allowed; the server then still serves a full stream."""
+    kinds = ["unknown-type", "bad-json", "no-type", "wrong-field", "binary", "oversized",
+             "max-size", "stream"]
+    for kind in kinds:
+        r = reference("stream", url, "--send", kind, "--rate", "20000")
+        print("ok  %s" % r.stdout.decode().splitlines()[0])
+    if proc.poll() is not None:
+        raise Failure("pmstream-server exited after the bad messages")
+    got, _ = stream_json(url)
+    if not got["checksum_ok"]:
+        raise Failure("full stream after the bad messages not verified")
+    print("ok  full stream after the bad messages: checksum ok")
+
+
+def controls_http(port, faces):
+    """6.6: /v1/models, /v1/models/{id} (its rate-distortion table against the decoded file),
+    the .pm with If-None-Match and with a Range ending on a batch boundary."""
+    for k in (4, 0):
+        r = reference("http", "http://127.0.0.1:%d/v1/models/sample" % port,
+                      "--batches", str(k))
+        lines = r.stdout.decode().splitlines()
+        if "Range to batch %d" % k not in lines[1] or \
+                ("%d faces" % (faces[k - 1] if k else 4)) not in lines[1]:
+            raise Failure("http --batches %d: %s" % (k, lines))
+        if k:
+            print("ok  %s" % lines[0])
+        print("ok  %s" % lines[1])
+    r = reference("http", "http://127.0.0.1:%d/v1/models/nosuchmodel" % port, expect=1)
+    if b"404" not in r.stderr:
+        raise Failure("unknown model over HTTP not a 404: %s" % r.stderr)
+    print("ok  unknown model over HTTP: %s" % r.stderr.decode().strip())
+
+
 def stop_server(proc):
     proc.send_signal(signal.SIGTERM)
     try:
@@ -369,7 +531,7 @@ def stop_server(proc):
 
 
 CASES = {"sample": case_sample, "partial": case_partial, "corrupt": case_corrupt,
-         "corpus": case_corpus, "stream": case_stream}
+         "corpus": case_corpus, "stream": case_stream, "controls": case_controls}
 
 
 def main():
