@@ -3,6 +3,7 @@
 //   pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict]
 //                  [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]
 //                  [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]
+//                  [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N]
 //
 // For each mesh: the .pm stream (Draco base + coded vsplits; --snap: with
 // EncodeOptions::snap_placements; --lattice: BuildOptions::lattice_placement on or off, by
@@ -14,7 +15,10 @@
 // draco_encoder file (medians); and the rate-distortion table: at byte budgets from 2 % to
 // 100 % of the Draco -qp B -cl 7 file, the RMS error (bench/metro.h) of the LOD the stream
 // gives versus the finest LOD of a Draco-encoded meshoptimizer chain (1, 4, 16, 64, 100 % of
-// the faces, sent coarse to fine) that fits. --fidelity instead compares builder options
+// the faces, sent coarse to fine) that fits, at fixed budgets and at each budget where the
+// chain gains a LOD (which together decide "every budget"). --first-batch, --growth and
+// --max-batch set the batch plan (EncodeOptions); --base-faces the base (default: as
+// pmstream-build, default_base_faces). --fidelity instead compares builder options
 // (strict order or independent rounds, full (free or lattice), segment or half-edge
 // placement) by RMS error at fixed vertex counts and by stream size.
 #include <draco/compression/decode.h>
@@ -42,6 +46,7 @@
 #include "common/quantize.h"
 #include "proto/pm_file.h"
 #include "proto/vsplit_encoder.h"
+#include "server/precompute/precompute.h"
 
 namespace pm {
 namespace {
@@ -60,6 +65,9 @@ struct Args {
   bool lattice = BuildOptions{}.lattice_placement;
   int lattice_shift = BuildOptions{}.lattice_shift;
   double lattice_tolerance = BuildOptions{}.lattice_tolerance;
+  // BuildOptions::base_faces (--base-faces N|auto); auto: default_base_faces, as pmstream-build
+  int64_t base_faces = -1;
+  EncodeOptions encode;  // the batch plan (--first-batch, --growth, --max-batch) and --snap
 };
 
 double bpv(uint64_t bytes, uint32_t vertices) { return 8.0 * double(bytes) / double(vertices); }
@@ -204,7 +212,7 @@ VsplitEncoder::FieldBits position_breakdown(const ProgressiveMesh& pm) {
   std::vector<uint8_t> scratch;
   uint32_t first = 0;
   float error = pm.base_error, error_model = pm.base_error_model;
-  for (uint32_t count : plan_batches(uint32_t(pm.vsplits.size()), {})) {
+  for (uint32_t count : plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), {})) {
     scratch.clear();
     if (!coder.encode_batch(pm.vsplits, first, count, error, error_model, &scratch).is_ok()) break;
     error = pm.vsplits[first + count - 1].error;
@@ -232,6 +240,8 @@ int run_mesh(const std::string& path, const Args& args) {
   build.lattice_placement = args.lattice;
   build.lattice_shift = args.lattice_shift;
   build.lattice_tolerance = args.lattice_tolerance;
+  build.base_faces = args.base_faces >= 0 ? uint32_t(args.base_faces)
+                                          : default_base_faces(grid.face_count());
   Stopwatch sw;
   sw.start();
   Result<ProgressiveMesh> pm = build_progressive_mesh(grid, *q, build);
@@ -241,7 +251,7 @@ int run_mesh(const std::string& path, const Args& args) {
   ProgressiveMesh prepared;
   uint32_t checksum = 0;
   EncodeReport report;
-  EncodeOptions encode;
+  EncodeOptions encode = args.encode;
   encode.snap_placements = args.snap;
   Result<std::vector<uint8_t>> bytes = encode_pm_file(*pm, encode, &prepared, &checksum, &report);
   if (!bytes.is_ok()) {
@@ -267,7 +277,8 @@ int run_mesh(const std::string& path, const Args& args) {
               (unsigned long long)report.base_chunk_bytes, prepared.base_vertices(),
               (unsigned long long)report.vsplit_chunk_bytes,
               bpv(report.vsplit_chunk_bytes, uint32_t(prepared.vsplits.size())),
-              report.coded_batches, plan_batches(uint32_t(prepared.vsplits.size()), {}).size());
+              report.coded_batches,
+              plan_batches(prepared.base_vertices(), uint32_t(prepared.vsplits.size()), encode).size());
   const double ns = double(prepared.vsplits.size());
   std::printf("coded record bits per split: vs %.2f, vl/vr %.2f, positions %.2f, errors %.2f\n",
               report.vs_bits / ns, report.wing_bits / ns, report.position_bits / ns,
@@ -316,7 +327,8 @@ int run_mesh(const std::string& path, const Args& args) {
     }
   }
   {
-    const std::vector<uint32_t> plan = plan_batches(uint32_t(prepared.vsplits.size()), {});
+    const std::vector<uint32_t> plan =
+        plan_batches(prepared.base_vertices(), uint32_t(prepared.vsplits.size()), encode);
     for (size_t i = 0; i < plan.size() && i + 1 < splits_after.size(); ++i) {
       splits += plan[i];
       splits_after[i + 1] = splits;
@@ -349,8 +361,22 @@ int run_mesh(const std::string& path, const Args& args) {
   if (!lod.reset(prepared.base).is_ok()) return 1;
   size_t applied = 0;
   int wins = 0, rows = 0;
+  // The fixed budgets, then every budget at which the chain gains a LOD: between two such
+  // budgets the chain's LOD stays while ours can only get finer, so winning at each of them
+  // (and at 2 %) is winning at every budget from 2 % to 100 % (if our RMS falls as LODs grow).
+  std::vector<uint64_t> budgets;
   for (double pct : {2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0}) {
-    const uint64_t budget = uint64_t(pct / 100.0 * double(reference.size()));
+    budgets.push_back(uint64_t(pct / 100.0 * double(reference.size())));
+  }
+  const size_t fixed_budgets = budgets.size();
+  for (uint64_t c : chain_bytes) {
+    const uint64_t at = std::max(c, budgets.front());
+    if (at <= budgets[fixed_budgets - 1]) budgets.push_back(at);
+  }
+  int step_wins = 0, step_rows = 0;
+  for (size_t b = 0; b < budgets.size(); ++b) {
+    const uint64_t budget = budgets[b];
+    const double pct = 100.0 * double(budget) / double(reference.size());
     size_t k = 0;
     bool any = false;
     for (size_t i = 0; i < prefix_end.size(); ++i) {
@@ -362,6 +388,10 @@ int run_mesh(const std::string& path, const Args& args) {
     double ours_rms = INFINITY;
     uint32_t ours_v = 0;
     if (any) {
+      if (applied > splits_after[k]) {  // a chain step below a fixed budget: start again
+        if (!lod.reset(prepared.base).is_ok()) return 1;
+        applied = 0;
+      }
       while (applied < splits_after[k]) (void)lod.refine(prepared.vsplits[applied++]);
       const Mesh m = dequantize(lod.to_mesh(), prepared.quantizer);
       ours_rms = metro.compare(m).rms();
@@ -373,13 +403,21 @@ int run_mesh(const std::string& path, const Args& args) {
     }
     const double chain = best >= 0 ? chain_rms[size_t(best)] : INFINITY;
     const bool better = ours_rms <= chain;
-    wins += better;
-    ++rows;
-    std::printf("| %.0f %% | %llu | %u | %.3g | %s | %.3g | %s |\n", pct, (unsigned long long)budget,
-                ours_v, ours_rms,
+    if (b < fixed_budgets) {
+      wins += better;
+      ++rows;
+    } else {
+      step_wins += better;
+      ++step_rows;
+    }
+    std::printf("| %s%.1f %% | %llu | %u | %.3g | %s | %.3g | %s |\n",
+                b < fixed_budgets ? "" : "chain step ", pct, (unsigned long long)budget, ours_v,
+                ours_rms,
                 best >= 0 ? (std::to_string(int(fractions[size_t(best)] * 100)) + " %").c_str() : "none",
                 chain, better ? "yes" : "no");
   }
+  std::printf("pmstream at least as accurate at %d of %d chain steps (every budget 2-100 %%: %s)\n",
+              step_wins, step_rows, step_wins == step_rows ? "yes" : "no");
   std::printf("pmstream at least as accurate at %d of %d budgets\n", wins, rows);
   return 0;
 }
@@ -418,15 +456,24 @@ int main(int argc, char** argv) {
       args.lattice_shift = std::atoi(argv[++i]);
     } else if (a == "--lattice-tolerance" && i + 1 < argc) {
       args.lattice_tolerance = std::atof(argv[++i]);
+    } else if (a == "--base-faces" && i + 1 < argc) {
+      const std::string v = argv[++i];
+      args.base_faces = v == "auto" ? -1 : std::atoll(v.c_str());
+    } else if (a == "--first-batch" && i + 1 < argc) {
+      args.encode.first_batch = uint32_t(std::atoi(argv[++i]));
+    } else if (a == "--growth" && i + 1 < argc) {
+      args.encode.growth = std::atof(argv[++i]);
+    } else if (a == "--max-batch" && i + 1 < argc) {
+      args.encode.max_batch = uint32_t(std::atoi(argv[++i]));
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]\n");
+      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T] [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N]\n");
       return 2;
     } else {
       args.meshes.push_back(a);
     }
   }
   if (args.meshes.empty()) {
-    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]\n");
+    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T] [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N]\n");
     return 2;
   }
   int status = 0;

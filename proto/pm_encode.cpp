@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <bit>
 #include <cassert>
+#include <cmath>
 #include <string>
 #include <utility>
 
@@ -130,7 +131,8 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
            decoded->indices == pm.base.indices);
   }
 #endif
-  const std::vector<uint32_t> batches = plan_batches(uint32_t(pm.vsplits.size()), options);
+  const std::vector<uint32_t> batches =
+      plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), options);
   PmHeader header = make_header(pm, finest_checksum, uint32_t(batches.size()));
 
   const size_t base_bytes =
@@ -218,15 +220,21 @@ void round_errors_for_coding(ProgressiveMesh& pm) {
   }
 }
 
-std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options) {
-  assert(options.first_batch >= 1 && options.growth >= 1 && options.max_batch >= 1);
+std::vector<uint32_t> plan_batches(uint32_t base_vertices, uint32_t vsplit_count,
+                                   const EncodeOptions& options) {
+  assert(options.first_batch >= 1 && options.max_batch >= 1 && options.growth >= 1 &&
+         std::isfinite(options.growth));
+  const uint64_t smallest = std::min(options.first_batch, options.max_batch);
   std::vector<uint32_t> sizes;
-  uint64_t next = std::min(options.first_batch, options.max_batch);
+  uint64_t vertices = base_vertices;
   for (uint32_t done = 0; done < vsplit_count;) {
-    const uint32_t n = uint32_t(std::min<uint64_t>(next, vsplit_count - done));
-    sizes.push_back(n);
-    done += n;
-    next = std::min<uint64_t>(next * options.growth, options.max_batch);
+    const double step = (options.growth - 1.0) * double(vertices);
+    uint64_t n = step >= double(options.max_batch) ? options.max_batch
+                                                    : std::max(smallest, uint64_t(step));
+    n = std::min<uint64_t>(n, vsplit_count - done);
+    sizes.push_back(uint32_t(n));
+    done += uint32_t(n);
+    vertices += n;
   }
   return sizes;
 }
@@ -299,8 +307,9 @@ Result<std::vector<uint8_t>> encode_pm_with_checksum(const ProgressiveMesh& pm,
 Result<std::vector<uint8_t>> encode_pm_file(ProgressiveMesh pm, const EncodeOptions& options,
                                             ProgressiveMesh* prepared, uint32_t* finest_checksum,
                                             EncodeReport* report) {
-  if (options.first_batch < 1 || options.growth < 1 || options.max_batch < 1) {
-    return Status::invalid_argument("batch sizes must be >= 1");
+  if (options.first_batch < 1 || options.max_batch < 1 || !(options.growth >= 1) ||
+      !std::isfinite(options.growth)) {
+    return Status::invalid_argument("batch sizes must be >= 1 and batch growth finite and >= 1");
   }
   PM_RETURN_IF_ERROR(validate_pm(pm));
   PM_ASSIGN_OR_RETURN(const EncodedBase base, prepare_for_encoding(pm, options));

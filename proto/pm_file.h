@@ -33,11 +33,15 @@ enum class VsplitEncoding : uint8_t {
 };
 
 struct EncodeOptions {
-  // Batch sizes (vsplit records per VSPL chunk): first_batch, then each batch `growth` times
-  // the previous one, capped at max_batch. Small first batches give a client fast first
-  // progress; large later ones cut framing overhead. All must be >= 1.
+  // Batch sizes (vsplit records per VSPL chunk). Each batch may raise the vertex count by
+  // `growth` times (a batch adds up to (growth - 1) times the vertices before it), with at
+  // least first_batch and at most max_batch records. Growing with the mesh rather than with
+  // the previous batch keeps the steps of the rate-distortion curve the same relative size
+  // at every level, whatever the base's size: at any byte budget a client has a LOD within
+  // one step of what the bytes could buy (bench/RESULTS.md). first_batch and max_batch must
+  // be >= 1, growth >= 1 (1: every batch first_batch records).
   uint32_t first_batch = 16;
-  uint32_t growth = 2;
+  double growth = 1.5;
   uint32_t max_batch = 1024;  // coded: about 7 KB a batch (full collapses, 14 bits)
   // How the BASE chunk is encoded, applied by prepare_for_encoding and encode_pm_file (Draco
   // renumbers the base, so the PM must be renumbered to follow it before the checksum).
@@ -57,8 +61,10 @@ struct EncodeOptions {
   bool snap_placements = false;
 };
 
-// The batch sizes encode_pm uses for vsplit_count records (empty when vsplit_count is 0).
-std::vector<uint32_t> plan_batches(uint32_t vsplit_count, const EncodeOptions& options);
+// The batch sizes encode_pm uses for vsplit_count records after a base of base_vertices
+// (empty when vsplit_count is 0).
+std::vector<uint32_t> plan_batches(uint32_t base_vertices, uint32_t vsplit_count,
+                                   const EncodeOptions& options);
 
 // Errors kept to 8 significant bits (sign, exponent and 7 mantissa bits of the float: 0.8 %
 // relative precision), which the coded encoding stores in about a bit a record.

@@ -31,8 +31,9 @@ std::string build_usage() {
          "Options:\n"
          "  -o, --output OUT.pm   output file (required)\n"
          "  --bits B              quantization bits per coordinate, 8..24 (default 14)\n"
-         "  --base-faces N        stop simplifying at N faces or fewer (default 0: as far as the\n"
-         "                        mesh can go)\n"
+         "  --base-faces N|auto   stop simplifying at N faces or fewer; 0: as far as the mesh\n"
+         "                        can go; auto (default): 1/200 of the faces, 128 to 4096 (the\n"
+         "                        coarsest splits cost more to send than a Draco base)\n"
          "  --metric area|average quadric weighting: area-weighted sum (default) or Chen-Hu\n"
          "                        area-weighted average\n"
          "  --mode full|half|segment\n"
@@ -107,11 +108,15 @@ Result<BuildArgs> parse_build_args(const std::vector<std::string>& args) {
     } else if (name == "--base-faces") {
       PM_RETURN_IF_ERROR(take_value());
       int64_t n = 0;
-      if (!parse_int(value, 0, std::numeric_limits<uint32_t>::max(), &n)) {
-        return Status::invalid_argument("--base-faces must be a non-negative integer (got '" +
-                                        value + "')");
+      if (value == "auto") {
+        out.precompute.auto_base_faces = true;
+      } else if (parse_int(value, 0, std::numeric_limits<uint32_t>::max(), &n)) {
+        out.precompute.auto_base_faces = false;
+        out.precompute.build.base_faces = uint32_t(n);
+      } else {
+        return Status::invalid_argument(
+            "--base-faces must be a non-negative integer or auto (got '" + value + "')");
       }
-      out.precompute.build.base_faces = uint32_t(n);
     } else if (name == "--metric") {
       PM_RETURN_IF_ERROR(take_value());
       if (value == "area") {

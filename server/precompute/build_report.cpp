@@ -84,8 +84,9 @@ std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& 
   out << "options     metric " << metric_name(o.build.metric) << ", mode "
       << mode_name(o.build.mode) << ", base encoding " << encoding_name(o.encode.base_encoding)
       << ", vsplit encoding " << vsplit_encoding_name(o.encode.vsplit_encoding) << ", base faces "
-      << (o.build.base_faces == 0 ? std::string("as few as possible")
-                                  : "<= " + std::to_string(o.build.base_faces))
+      << (r.base_faces_asked == 0 ? std::string("as few as possible")
+                                  : "<= " + std::to_string(r.base_faces_asked))
+      << (o.auto_base_faces ? " (auto)" : "")
       << "\n";
   out << "base mesh   " << r.base_vertices << " vertices, " << r.base_faces << " faces, error "
       << fmt("%.6g", r.base_error)
@@ -124,7 +125,8 @@ nlohmann::json build_report_json(const BuildArgs& args, const PrecomputeReport& 
       {"clean", clean},
       {"options",
        {{"bits", o.bits},
-        {"base_faces", o.build.base_faces},
+        {"base_faces", r.base_faces_asked},
+        {"base_faces_auto", o.auto_base_faces},
         {"metric", metric_name(o.build.metric)},
         {"mode", mode_name(o.build.mode)},
         {"fast", o.build.memoryless_weight == 0 && !o.build.preserve_volume && !o.build.snap_search},

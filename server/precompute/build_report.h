@@ -18,7 +18,8 @@ std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& 
                                  uint64_t peak_memory_bytes);
 
 // The --json object. Keys: input, output, input_vertices, input_faces, cleaned_vertices,
-// cleaned_faces, clean {welded_vertices, ...}, options {bits, base_faces, metric, mode,
+// cleaned_faces, clean {welded_vertices, ...}, options {bits, base_faces (asked of the
+// builder), base_faces_auto, metric, mode,
 // base_encoding}, base_vertices, base_faces, base_encoding, base_chunk_bytes, vsplits,
 // full_vertices, full_faces, batches, collapses, rejected_link, rejected_geometry, base_error,
 // base_error_model, quantization_step, finest_checksum, bytes, bytes_per_vsplit, seconds,

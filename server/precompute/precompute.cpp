@@ -1,5 +1,6 @@
 #include "server/precompute/precompute.h"
 
+#include <algorithm>
 #include <chrono>
 #include <utility>
 
@@ -18,6 +19,10 @@ double seconds_since(Clock::time_point start) {
 }
 
 }  // namespace
+
+uint32_t default_base_faces(uint32_t faces) {
+  return std::min(std::clamp(faces / 200, 128u, 4096u), faces / 4);
+}
 
 Status run_precompute(const PrecomputeOptions& options, PrecomputeReport* report,
                       const PrecomputeProgress& progress) {
@@ -55,6 +60,8 @@ Status run_precompute(const PrecomputeOptions& options, PrecomputeReport* report
   tick("build", 0);
   t = Clock::now();
   BuildOptions build = options.build;
+  if (options.auto_base_faces) build.base_faces = default_base_faces(grid.face_count());
+  r.base_faces_asked = build.base_faces;
   build.progress = [&](double f) { tick("build", f); };
   Result<ProgressiveMesh> pm = build_progressive_mesh(grid, *quantizer, build, &r.build);
   if (!pm) return pm.status().with_context(options.input);
@@ -103,7 +110,7 @@ Status run_precompute(const PrecomputeOptions& options, PrecomputeReport* report
   const std::vector<uint8_t>& bytes = *written;
   r.base_encoding = encoded.base_encoding;
   r.base_chunk_bytes = encoded.base_chunk_bytes;
-  r.batches = uint32_t(plan_batches(r.vsplits, options.encode).size());
+  r.batches = uint32_t(plan_batches(r.base_vertices, r.vsplits, options.encode).size());
   r.bytes = bytes.size();
   r.seconds.encode = seconds_since(t);
 

@@ -14,10 +14,21 @@
 
 namespace pm {
 
+// The base mesh pmstream-build stops at unless told otherwise: 1/200 of the cleaned mesh's
+// faces, at least 128 and at most 4096, and never more than a quarter of the mesh. The
+// coarsest vertex splits are the dearest to send (100-130 bits each on bunny and fandisk, where
+// Draco codes a base of 100-200 vertices in 45-55 bits a vertex), so a slightly finer base
+// gets a client a better first mesh for fewer bytes, and the stream is smaller; the cap keeps
+// the base of a large model at a few kilobytes (bench/RESULTS.md, rate-distortion).
+uint32_t default_base_faces(uint32_t faces);
+
 struct PrecomputeOptions {
   std::string input;   // mesh file (.obj .ply .stl .gltf .glb)
   std::string output;  // .pm file, written atomically (see write_pm_file)
   int bits = kDefaultQuantBits;
+  // true: build.base_faces = default_base_faces(faces of the cleaned mesh); false: as set
+  // (0: simplify as far as the mesh can go).
+  bool auto_base_faces = true;
   BuildOptions build;    // its progress callback is ignored: use run_precompute's
   EncodeOptions encode;  // batch plan and base mesh encoding (Draco by default)
 };
@@ -41,6 +52,7 @@ struct PrecomputeReport {
   CleanReport clean;  // input_* and output_* are the input and cleaned counts
   BuildStats build;
   Quantizer quantizer;
+  uint32_t base_faces_asked = 0;  // the builder's base_faces (0: as far as the mesh can go)
   uint32_t base_vertices = 0;
   uint32_t base_faces = 0;
   uint32_t vsplits = 0;

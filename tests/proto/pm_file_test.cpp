@@ -111,24 +111,40 @@ void drain(PmStreamDecoder& d, Collected& c) {
 // --- Encoding and layout -------------------------------------------------------------------
 
 TEST(PmFileTest, BatchPlanStartsSmallGrowsAndCaps) {
-  EXPECT_EQ(plan_batches(0, kTestOptions), std::vector<uint32_t>{});
-  EXPECT_EQ(plan_batches(3, kTestOptions), (std::vector<uint32_t>{3}));
-  EXPECT_EQ(plan_batches(37, kTestOptions), (std::vector<uint32_t>{4, 8, 16, 9}));
-  EXPECT_EQ(plan_batches(60, kTestOptions), (std::vector<uint32_t>{4, 8, 16, 16, 16}));
-  const std::vector<uint32_t> d = plan_batches(20000, EncodeOptions{});
-  ASSERT_GE(d.size(), 8u);
-  EXPECT_EQ(d[0], 16u);
-  EXPECT_EQ(d[1], 32u);
-  EXPECT_EQ(d[6], 1024u);
-  EXPECT_EQ(d[7], 1024u);
+  // After a base of 4 vertices (the test stream's tetrahedron).
+  EXPECT_EQ(plan_batches(4, 0, kTestOptions), std::vector<uint32_t>{});
+  EXPECT_EQ(plan_batches(4, 3, kTestOptions), (std::vector<uint32_t>{3}));
+  EXPECT_EQ(plan_batches(4, 37, kTestOptions), (std::vector<uint32_t>{4, 8, 16, 9}));
+  EXPECT_EQ(plan_batches(4, 60, kTestOptions), (std::vector<uint32_t>{4, 8, 16, 16, 16}));
+  // The default: at least 16, then half the vertices so far (rounded down), capped at 1024.
+  const std::vector<uint32_t> d = plan_batches(4, 20000, EncodeOptions{});
+  ASSERT_GE(d.size(), 14u);
+  EXPECT_EQ(std::vector<uint32_t>(d.begin(), d.begin() + 14),
+            (std::vector<uint32_t>{16, 16, 18, 27, 40, 60, 90, 135, 203, 304, 456, 684, 1024, 1024}));
   uint64_t sum = 0;
   for (uint32_t n : d) sum += n;
   EXPECT_EQ(sum, 20000u);
+  // The steps follow the mesh, not the batch count: a large base starts with large batches.
+  EXPECT_EQ(plan_batches(100, 100, EncodeOptions{}), (std::vector<uint32_t>{50, 50}));
+  EXPECT_EQ(plan_batches(10000, 5000, EncodeOptions{}),
+            (std::vector<uint32_t>{1024, 1024, 1024, 1024, 904}));
   // growth 1 keeps a constant size; first_batch above the cap is capped.
-  EXPECT_EQ(plan_batches(5, {.first_batch = 2, .growth = 1, .max_batch = 9}),
+  EXPECT_EQ(plan_batches(4, 5, {.first_batch = 2, .growth = 1, .max_batch = 9}),
             (std::vector<uint32_t>{2, 2, 1}));
-  EXPECT_EQ(plan_batches(5, {.first_batch = 8, .growth = 2, .max_batch = 3}),
+  EXPECT_EQ(plan_batches(4, 5, {.first_batch = 8, .growth = 2, .max_batch = 3}),
             (std::vector<uint32_t>{3, 2}));
+}
+
+TEST(PmFileTest, RefusesBatchOptionsThatMakeNoProgress) {
+  const ProgressiveMesh pm = test::format_valid_pm(kTestVsplits);
+  for (const EncodeOptions& bad :
+       {EncodeOptions{.first_batch = 0}, EncodeOptions{.growth = 0.5},
+        EncodeOptions{.growth = std::nan("")},
+        EncodeOptions{.growth = HUGE_VAL}, EncodeOptions{.max_batch = 0}}) {
+    auto r = encode_pm_file(pm, bad);
+    ASSERT_FALSE(r.is_ok());
+    EXPECT_NE(r.status().message().find("batch"), std::string::npos) << r.status().message();
+  }
 }
 
 TEST(PmFileTest, LayoutMatchesProtocolDocument) {

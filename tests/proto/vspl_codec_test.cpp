@@ -356,7 +356,7 @@ size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding) {
   enc.set_encoding(encoding);
   VsplitDecoder dec;
   if (!enc.reset(pm.base).is_ok() || !dec.reset(pm.base).is_ok()) return 0;
-  const std::vector<uint32_t> plan = plan_batches(uint32_t(pm.vsplits.size()), {});
+  const std::vector<uint32_t> plan = plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), {});
   const PmHeader header = make_header(pm, 0, uint32_t(plan.size()));
   size_t total = 0;
   uint32_t first = 0;

@@ -11,7 +11,7 @@ TEST(BuildArgsTest, DefaultsMatchTheDocs) {
   EXPECT_EQ(a->precompute.input, "in.ply");
   EXPECT_EQ(a->precompute.output, "out.pm");
   EXPECT_EQ(a->precompute.bits, 14);
-  EXPECT_EQ(a->precompute.build.base_faces, 0u);
+  EXPECT_TRUE(a->precompute.auto_base_faces);
   EXPECT_EQ(a->precompute.build.metric, QuadricMetric::kArea);
   EXPECT_EQ(a->precompute.build.mode, CollapseMode::kFull);
   EXPECT_FALSE(a->json);
@@ -25,11 +25,35 @@ TEST(BuildArgsTest, ParsesEveryOptionInBothForms) {
   ASSERT_TRUE(a) << a.status().message();
   EXPECT_EQ(a->precompute.output, "out.pm");
   EXPECT_EQ(a->precompute.bits, 24);
+  EXPECT_FALSE(a->precompute.auto_base_faces);
   EXPECT_EQ(a->precompute.build.base_faces, 50u);
   EXPECT_EQ(a->precompute.build.metric, QuadricMetric::kAreaAverage);
   EXPECT_EQ(a->precompute.build.mode, CollapseMode::kHalfEdge);
   EXPECT_TRUE(a->json);
   EXPECT_TRUE(a->quiet);
+}
+
+TEST(BuildArgsTest, BaseFacesTakesZeroOrAuto) {
+  Result<BuildArgs> coarsest = parse_build_args({"in.ply", "-o", "out.pm", "--base-faces", "0"});
+  ASSERT_TRUE(coarsest) << coarsest.status().message();
+  EXPECT_FALSE(coarsest->precompute.auto_base_faces);
+  EXPECT_EQ(coarsest->precompute.build.base_faces, 0u);
+  Result<BuildArgs> automatic =
+      parse_build_args({"in.ply", "-o", "out.pm", "--base-faces", "7", "--base-faces=auto"});
+  ASSERT_TRUE(automatic) << automatic.status().message();
+  EXPECT_TRUE(automatic->precompute.auto_base_faces);
+  Result<BuildArgs> bad = parse_build_args({"in.ply", "-o", "out.pm", "--base-faces", "some"});
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.status().message().find("--base-faces"), std::string::npos);
+}
+
+TEST(BuildArgsTest, DefaultBaseFacesFollowTheMeshWithinBounds) {
+  EXPECT_EQ(default_base_faces(69451), 347u);     // bunny: 1/200
+  EXPECT_EQ(default_base_faces(12946), 128u);     // fandisk: the floor
+  EXPECT_EQ(default_base_faces(1000000), 4096u);  // knot-1m: the cap
+  EXPECT_EQ(default_base_faces(300), 75u);        // small meshes: at most a quarter
+  EXPECT_EQ(default_base_faces(12), 3u);
+  EXPECT_EQ(default_base_faces(0), 0u);
 }
 
 TEST(BuildArgsTest, FastTurnsOffTheQualityTermsOnly) {

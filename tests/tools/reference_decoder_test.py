@@ -379,7 +379,8 @@ def case_controls(tools, tmp):
     models = os.path.join(tmp, "models")
     os.makedirs(models)
     pm = build_pm(tools, tools.sample, os.path.join(models, "sample.pm"), [])
-    faces = [row[1] for row in info_batches(client_info(tools, pm))]
+    info = client_info(tools, pm)
+    faces = [row[1] for row in info_batches(info)]
     ends = batch_ends(pm)  # ends[0]: end of BASE, ends[k]: end of batch k
     size = os.path.getsize(pm)
     log = os.path.join(tmp, "server.log")
@@ -389,7 +390,7 @@ def case_controls(tools, tmp):
         controls_keep_open(url, faces, ends, size, port, log)
         controls_messages(tools, url, pm, faces, ends, size, tmp)
         controls_errors(url, proc)
-        controls_http(port, faces)
+        controls_http(port, info["header"]["base_faces"], faces)
     finally:
         stop_server(proc)
 
@@ -439,16 +440,18 @@ def controls_messages(tools, url, pm, faces, ends, size, tmp):
     dump, obj = os.path.join(tmp, "c.txt"), os.path.join(tmp, "c.obj")
     # stop: end with `stopped` after the frame in progress; what arrived is a partial stream
     # of whole batches, the client's LOD at that batch boundary.
-    # (Capped so that the next frame waits for credit, not written, when `stop` arrives.)
-    got, _ = stream_json(url, "--stop-after", "2", "--rate", "5000", "--dump", dump)
+    # (Capped so that the next frame waits for credit, not written, when `stop` arrives. The
+    # cap may split the opening chunks over two frames, so the third frame is the first that
+    # surely holds a batch.)
+    got, _ = stream_json(url, "--stop-after", "3", "--rate", "5000", "--dump", dump)
     s = got["streams"][0]
     k = len(got["batches"])
     if s["reason"] != "stopped" or got["complete"] or not 1 <= k < len(faces) or \
             got["faces"] != faces[k - 1] or s["bytes"] != ends[k]:
-        raise Failure("stop after 2 frames: %r, %d batches" % (s, k))
+        raise Failure("stop after 3 frames: %r, %d batches" % (s, k))
     run([tools.client, "decode", pm, "--faces", str(got["faces"]), "-o", obj])
     compare_meshes(read_dump(dump), read_obj(obj), pm_step(pm) * 0.25, "stopped stream")
-    print("ok  stop after 2 frames: end stopped, %d frame(s) after it, %d batches, %d faces = "
+    print("ok  stop after 3 frames: end stopped, %d frame(s) after it, %d batches, %d faces = "
           "the client's LOD" % (s["frames_after_stop"], k, got["faces"]))
     # pause: nothing (but the frame being written) for 0.6 s, then resume to the end.
     pause, rate = 0.6, 12000
@@ -502,7 +505,7 @@ def controls_errors(url, proc):
     print("ok  full stream after the bad messages: checksum ok")
 
 
-def controls_http(port, faces):
+def controls_http(port, base_faces, faces):
     """6.6: /v1/models, /v1/models/{id} (its rate-distortion table against the decoded file),
     the .pm with If-None-Match and with a Range ending on a batch boundary."""
     for k in (4, 0):
@@ -510,7 +513,7 @@ def controls_http(port, faces):
                       "--batches", str(k))
         lines = r.stdout.decode().splitlines()
         if "Range to batch %d" % k not in lines[1] or \
-                ("%d faces" % (faces[k - 1] if k else 4)) not in lines[1]:
+                ("%d faces" % (faces[k - 1] if k else base_faces)) not in lines[1]:
             raise Failure("http --batches %d: %s" % (k, lines))
         if k:
             print("ok  %s" % lines[0])

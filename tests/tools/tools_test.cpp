@@ -10,6 +10,7 @@
 
 #include "common/mesh_io.h"
 #include "proto/pm_file.h"
+#include "server/precompute/precompute.h"
 #include "test_meshes.h"
 #include "tools/tool_runner.h"
 
@@ -132,6 +133,19 @@ TEST_F(ToolsTest, BuildHonoursOptions) {
   EXPECT_EQ(info["header"]["bits"], 10);
   EXPECT_EQ(info["base_encoding"], "raw");
   EXPECT_EQ(info["bytes"]["base"], j["base_chunk_bytes"]);
+}
+
+TEST_F(ToolsTest, BuildPicksTheBaseSizeUnlessTold) {
+  const json automatic = build_sample();
+  const uint32_t target = default_base_faces(automatic["cleaned_faces"].get<uint32_t>());
+  EXPECT_EQ(automatic["options"]["base_faces"], target);
+  EXPECT_EQ(automatic["options"]["base_faces_auto"], true);
+  EXPECT_LE(automatic["base_faces"].get<uint32_t>(), target);
+  EXPECT_GT(automatic["base_faces"].get<uint32_t>(), target / 2);
+  const json coarsest = build_sample({"--base-faces", "0"});
+  EXPECT_EQ(coarsest["options"]["base_faces_auto"], false);
+  EXPECT_LT(coarsest["base_faces"].get<uint32_t>(), target / 2);
+  EXPECT_GT(coarsest["vsplits"].get<uint32_t>(), automatic["vsplits"].get<uint32_t>());
 }
 
 TEST_F(ToolsTest, BuildStoresTheBaseWithDracoByDefault) {
