@@ -1,7 +1,8 @@
 // Wavefront OBJ reader: `v` and `f` only. Face corners may be `v`, `v/vt`, `v//vn` or `v/vt/vn`;
 // indices are 1-based, or negative to count back from the last vertex read. Polygons are
-// fan-triangulated. Other statements (vt, vn, g, o, s, usemtl, l, p, ...) are ignored.
-// Not supported: `\` line continuation.
+// fan-triangulated. Other statements (vt, vn, g, o, s, usemtl, l, p, ...) are ignored. A `\`
+// at the end of a line continues the statement on the next line; a UTF-8 byte order mark is
+// skipped.
 #include <string>
 #include <vector>
 
@@ -24,7 +25,10 @@ Result<Mesh> parse_obj(std::string_view data) {
   Mesh mesh;
   std::vector<ForwardRef> forward_refs;  // rare: almost every file defines vertices first
   uint64_t face = 0;
-  TextCursor cur(data);
+  // Some Windows tools write a byte order mark; read as part of the first keyword, it would
+  // drop the first vertex and shift every index after it.
+  if (data.substr(0, 3) == "\xEF\xBB\xBF") data.remove_prefix(3);
+  TextCursor cur(data, 1, /*line_continuation=*/true);
   for (; !cur.at_end(); cur.next_line()) {
     const std::string_view keyword = cur.token();
     if (keyword == "v") {

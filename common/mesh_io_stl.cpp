@@ -2,8 +2,11 @@
 // is a triangle soup: vertex 3t..3t+2 belong to triangle t (the clean-up step welds them).
 //
 // Binary vs ASCII: many binary files also begin with "solid", so a file is binary when its size
-// is exactly 84 + 50 * (triangle count in the header), or when it does not begin with "solid".
+// is exactly 84 + 50 * (triangle count in the header), when it does not begin with "solid", or
+// when its first 84 bytes hold a NUL (text has none; a binary count below 2^24 does). ASCII
+// keywords are read in any case, after an optional UTF-8 byte order mark.
 #include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <string>
 
@@ -26,6 +29,14 @@ float load_f32_le(const char* p) {
   float f;
   std::memcpy(&f, &bits, 4);
   return f;
+}
+
+// Some CAD exporters write the keywords in capitals.
+bool is_keyword(std::string_view token, std::string_view keyword) {
+  return token.size() == keyword.size() &&
+         std::equal(token.begin(), token.end(), keyword.begin(), [](char a, char b) {
+           return std::tolower(static_cast<unsigned char>(a)) == b;
+         });
 }
 
 Result<Mesh> parse_binary_stl(std::string_view data) {
@@ -63,16 +74,17 @@ Result<Mesh> parse_ascii_stl(std::string_view data) {
   bool in_facet = false;
   for (; !cur.at_end(); cur.next_line()) {
     const std::string_view keyword = cur.token();
-    if (keyword.empty() || keyword == "solid" || keyword == "endsolid") continue;
-    if (keyword == "facet") {
+    if (keyword.empty() || is_keyword(keyword, "solid") || is_keyword(keyword, "endsolid"))
+      continue;
+    if (is_keyword(keyword, "facet")) {
       if (in_facet) return Status::parse_error(cur.line_prefix() + ": 'facet' inside a facet");
       in_facet = true;
-    } else if (keyword == "outer") {
+    } else if (is_keyword(keyword, "outer")) {
       if (!in_facet || corners >= 0) {
         return Status::parse_error(cur.line_prefix() + ": 'outer loop' outside a facet");
       }
       corners = 0;
-    } else if (keyword == "vertex") {
+    } else if (is_keyword(keyword, "vertex")) {
       if (corners < 0) return Status::parse_error(cur.line_prefix() + ": 'vertex' outside a loop");
       float xyz[3];
       for (float& c : xyz) {
@@ -89,14 +101,14 @@ Result<Mesh> parse_ascii_stl(std::string_view data) {
       if (corners >= 2)
         mesh.indices.insert(mesh.indices.end(), {first, uint32_t(v) - 1, uint32_t(v)});
       ++corners;
-    } else if (keyword == "endloop") {
+    } else if (is_keyword(keyword, "endloop")) {
       if (corners < 3) {
         return Status::parse_error(cur.line_prefix() + ": facet " + std::to_string(facet) +
                                    " has " + std::to_string(std::max(corners, 0)) +
                                    " vertices, needs at least 3");
       }
       corners = -1;
-    } else if (keyword == "endfacet") {
+    } else if (is_keyword(keyword, "endfacet")) {
       if (!in_facet || corners >= 0) {
         return Status::parse_error(cur.line_prefix() + ": 'endfacet' without a closed loop");
       }
@@ -117,13 +129,19 @@ Result<Mesh> parse_ascii_stl(std::string_view data) {
 }  // namespace
 
 Result<Mesh> parse_stl(std::string_view data) {
-  const size_t start = data.find_first_not_of(" \t\r\n");
-  const bool says_solid = start != std::string_view::npos && data.substr(start, 5) == "solid";
+  std::string_view text = data;
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  const size_t start = text.find_first_not_of(" \t\r\n");
+  const bool says_solid =
+      start != std::string_view::npos && is_keyword(text.substr(start, 5), "solid");
   const bool binary_size_matches =
       data.size() >= kHeaderSize &&
       data.size() == kHeaderSize + uint64_t(load_u32_le(data.data() + 80)) * kTriangleSize;
-  if (!says_solid || binary_size_matches) return parse_binary_stl(data);
-  return parse_ascii_stl(data);
+  // A binary file that begins with "solid" but is cut short or padded would otherwise be read
+  // as text, and its bytes reported as bad keywords (or as no faces at all).
+  const bool has_nul = data.substr(0, kHeaderSize).find('\0') != std::string_view::npos;
+  if (!says_solid || binary_size_matches || has_nul) return parse_binary_stl(data);
+  return parse_ascii_stl(text);
 }
 
 }  // namespace pm::mesh_io

@@ -14,8 +14,9 @@ namespace pm::mesh_io {
 
 class TextCursor {
  public:
-  explicit TextCursor(std::string_view text, size_t first_line = 1)
-      : text_(text), line_(first_line) {}
+  // line_continuation: a backslash that ends a line joins the next line to it (OBJ).
+  explicit TextCursor(std::string_view text, size_t first_line = 1, bool line_continuation = false)
+      : text_(text), line_(first_line), continuation_(line_continuation) {}
 
   bool at_end() const { return pos_ >= text_.size(); }
   size_t line() const { return line_; }
@@ -30,7 +31,7 @@ class TextCursor {
   std::string_view token() {
     skip_blanks();
     const size_t start = pos_;
-    while (pos_ < text_.size() && !is_space(text_[pos_])) ++pos_;
+    while (pos_ < text_.size() && !is_space(text_[pos_]) && !continues_at(pos_)) ++pos_;
     return text_.substr(start, pos_ - start);
   }
 
@@ -45,9 +46,15 @@ class TextCursor {
     return token();
   }
 
-  // Skips the rest of the current line, including its newline.
+  // Skips the rest of the current line (continuations included), including its newline.
   void next_line() {
-    while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+    while (pos_ < text_.size() && text_[pos_] != '\n') {
+      if (continues_at(pos_)) {
+        skip_blanks();  // crosses the joined line end
+      } else {
+        ++pos_;
+      }
+    }
     if (pos_ < text_.size()) {
       ++pos_;
       ++line_;
@@ -59,12 +66,32 @@ class TextCursor {
     return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
   }
   void skip_blanks() {
-    while (pos_ < text_.size() && is_space(text_[pos_]) && text_[pos_] != '\n') ++pos_;
+    for (;;) {
+      while (pos_ < text_.size() && is_space(text_[pos_]) && text_[pos_] != '\n') ++pos_;
+      if (!continues_at(pos_)) return;
+      // Past the backslash, the blanks after it and the newline: the next line goes on this one.
+      pos_ = text_.find('\n', pos_);
+      if (pos_ == std::string_view::npos) {
+        pos_ = text_.size();
+        return;
+      }
+      ++pos_;
+      ++line_;
+    }
+  }
+  // Whether a line continuation starts at p: a backslash with only blanks after it on its line.
+  bool continues_at(size_t p) const {
+    if (!continuation_ || p >= text_.size() || text_[p] != '\\') return false;
+    for (++p; p < text_.size() && text_[p] != '\n'; ++p) {
+      if (!is_space(text_[p])) return false;
+    }
+    return true;
   }
 
   std::string_view text_;
   size_t pos_ = 0;
   size_t line_;
+  bool continuation_;
 };
 
 // Parses a whole token as a number; false if the token is not exactly one number. Accepts a

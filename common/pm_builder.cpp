@@ -40,6 +40,8 @@ constexpr double kMaxTargetDistance = 1.5;
 constexpr double kRegularization = 1e-7;
 // A new triangle whose compactness (1 for equilateral) falls below this is a needle.
 constexpr double kMinCompactness = 1e-3;
+// Faces around a vertex beyond which its edges are not collapsed (see run()).
+constexpr size_t kMaxValence = 1024;
 // Lattice placement: the segment points tried each side of the one nearest the optimum's
 // projection, each with the 2x2x2 lattice box around the optimum. (Wider searches, 2 or 3
 // segment points each side or 4x4x4 boxes, lowered the RMS by 3-10 % on bunny and fandisk at
@@ -196,8 +198,9 @@ class Builder {
   }
   // Puts the fan of vertices[i] in fans[i], for i < n, as fan_of would. The walks take turns a
   // step at a time, so their cache misses overlap rather than wait for one another.
+  // A walk stops once its fan has more than `limit` corners.
   void gather_fans(const uint32_t* vertices, uint32_t n,
-                   std::vector<std::vector<uint32_t>>& fans);
+                   std::vector<std::vector<uint32_t>>& fans, size_t limit = SIZE_MAX);
   // True if wing vertex w would be left degenerate by losing one face: it has one face only on
   // a border, or three faces around it inside (edge link condition: the tetrahedron case).
   bool wing_too_small(uint32_t w) const {
@@ -595,10 +598,17 @@ bool Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uin
     const double area2 = dot(n1, n1);
     if (area2 == 0) return false;  // exact in the integer grid: a degenerate triangle
     if (dot(n0, n0) > 0 && dot(n0, n1) <= 0) return false;  // foldover
-    // Needle: compactness 4 sqrt(3) area / sum of squared edge lengths.
+    // Needle: compactness 4 sqrt(3) area / sum of squared edge lengths, below the threshold
+    // and below the face's own before the move. (Slivers in the input may become no worse:
+    // else a fan of thousands of thin triangles round one vertex could not simplify at all.)
     const Vec3 ab = sub(pb, pa);
     const double perim2 = dot(ea, ea) + dot(eb, eb) + dot(ab, ab);
-    if (2 * std::sqrt(3.0) * std::sqrt(area2) < kMinCompactness * perim2) return false;
+    const double area = std::sqrt(area2);
+    if (2 * std::sqrt(3.0) * area < kMinCompactness * perim2) {
+      const Vec3 pa0 = sub(pa, p), pb0 = sub(pb, p);
+      const double perim2_before = dot(pa0, pa0) + dot(pb0, pb0) + dot(ab, ab);
+      if (area * perim2_before < std::sqrt(dot(n0, n0)) * perim2) return false;
+    }
   }
   return true;
 }
@@ -743,7 +753,7 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
 }
 
 void Builder::gather_fans(const uint32_t* vertices, uint32_t n,
-                          std::vector<std::vector<uint32_t>>& fans) {
+                          std::vector<std::vector<uint32_t>>& fans, size_t limit) {
   if (fans.size() < n) fans.resize(n);
   walks_.clear();
   for (uint32_t i = 0; i < n; ++i) {
@@ -770,7 +780,7 @@ void Builder::gather_fans(const uint32_t* vertices, uint32_t n,
           next = turn_prev(opposite_.data(), w.first);
         }
       }
-      if (next == kInvalidIndex) {
+      if (next == kInvalidIndex || fans[w.fan].size() > limit) {
         w = walks_.back();
         walks_.pop_back();
         continue;
@@ -926,7 +936,15 @@ void Builder::run(BuildStats* stats) {
       // it per corner would cost 16 bytes a corner of memory traffic. The two fans are walked
       // side by side, as the edge is seldom in the cache.
       const uint32_t ends[2] = {a, b};
-      gather_fans(ends, 2, ring_fans_);
+      gather_fans(ends, 2, ring_fans_, kMaxValence);
+      // An end of very high valence waits until the collapses around it bring it down (or for
+      // the next sweep): else each pop of one of its edges, legal or not, walks its whole fan,
+      // and a fan of 20000 faces took minutes.
+      if (ring_fans_[0].size() > kMaxValence || ring_fans_[1].size() > kMaxValence) {
+        heap_.remove(c);
+        if (stats) ++stats->rejected_link;
+        continue;
+      }
       // What the legality checks, the collapse and the re-costing will read of the ring,
       // fetched while the plan is computed: positions, quadrics and star sums, and the heap
       // slots and plan pins of the fan faces' corners (a line per face), since the edges at
