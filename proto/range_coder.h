@@ -100,32 +100,45 @@ class RangeDecoder {
     if (code_ == 0xFFFFFFFFu) init_ok_ = false;
   }
 
-  uint32_t decode(BitModel& m) {
-    const uint32_t bound = (range_ >> kProbBits) * m.p;
+  // The decoder's functions are always inlined: a call that takes the decoder's address makes
+  // the compiler keep its state in memory (a store and a load per bit) in the whole caller.
+  // The bit decoders normalize with one `if`, not a loop: range >= 2^24 before a bit and
+  // probabilities stay in [31, 2017] (the adaptation cannot leave that interval), so after a
+  // context bit range >= 2^13 * 31 and after a direct bit >= 2^23; one byte brings either back
+  // above 2^24. (The same bytes are read as with the loop of PROTOCOL.md 3.6.1.)
+  [[gnu::always_inline]] uint32_t decode(BitModel& m) {
+    const uint32_t p = m.p;
+    const uint32_t bound = (range_ >> kProbBits) * p;
     uint32_t bit;
     if (code_ < bound) {
       range_ = bound;
-      m.p = uint16_t(m.p + ((kProbOne - m.p) >> kProbShift));
+      m.p = uint16_t(p + ((kProbOne - p) >> kProbShift));
       bit = 0;
     } else {
       code_ -= bound;
       range_ -= bound;
-      m.p = uint16_t(m.p - (m.p >> kProbShift));
+      m.p = uint16_t(p - (p >> kProbShift));
       bit = 1;
     }
-    normalize();
+    normalize_once();
     return bit;
   }
 
-  uint32_t decode_direct() {
+  // Without a branch on the bit (it is as likely 0 as 1, so a branch would be mispredicted
+  // half the time); exactly PROTOCOL.md's comparison, also for a corrupt stream.
+  [[gnu::always_inline]] uint32_t decode_direct() {
     range_ >>= 1;
-    uint32_t bit = 0;
-    if (code_ >= range_) {
-      code_ -= range_;
-      bit = 1;
-    }
-    normalize();
+    const uint32_t bit = code_ >= range_ ? 1u : 0u;
+    code_ -= range_ & (0u - bit);
+    normalize_once();
     return bit;
+  }
+
+  // `count` direct bits, the first one the most significant (count <= 32).
+  [[gnu::always_inline]] uint32_t decode_direct_bits(int count) {
+    uint32_t value = 0;
+    for (int i = 0; i < count; ++i) value = (value << 1) | decode_direct();
+    return value;
   }
 
   bool init_ok() const { return init_ok_; }
@@ -135,13 +148,13 @@ class RangeDecoder {
   bool consumed_exactly() const { return !overrun_ && pos_ == size_; }
 
  private:
-  uint8_t next_byte() {
-    if (pos_ < size_) return data_[pos_++];
+  [[gnu::always_inline]] uint8_t next_byte() {
+    if (pos_ < size_) [[likely]] return data_[pos_++];
     overrun_ = true;
     return 0;
   }
-  void normalize() {
-    while (range_ < kRangeTop) {
+  [[gnu::always_inline]] void normalize_once() {
+    if (range_ < kRangeTop) {
       range_ <<= 8;
       code_ = (code_ << 8) | next_byte();
     }
@@ -193,14 +206,18 @@ inline void encode_uint(RangeEncoder& rc, UIntModel& m, uint64_t u) {
   }
 }
 
-inline uint64_t decode_uint(RangeDecoder& rc, UIntModel& m) {
+[[gnu::always_inline]] inline uint64_t decode_uint(RangeDecoder& rc, UIntModel& m) {
   int e = 0;
   while (e < kMaxExponent - 1 && rc.decode(m.exp[e]) != 0) ++e;
-  uint64_t n = 1;
-  for (int i = e - 1; i >= 0; --i) {
-    const uint32_t bit = i == e - 1 ? rc.decode(m.mant[e]) : rc.decode_direct();
-    n = (n << 1) | bit;
+  if (e == 0) return 0;
+  // The leading one, the bit below it with mant[e], then e - 1 direct bits.
+  uint64_t n = 2 | rc.decode(m.mant[e]);
+  int rest = e - 1;
+  if (rest > 32) {
+    n = (n << (rest - 32)) | rc.decode_direct_bits(rest - 32);
+    rest = 32;
   }
+  n = (n << rest) | rc.decode_direct_bits(rest);
   return n - 1;
 }
 
@@ -211,7 +228,7 @@ inline void encode_sint(RangeEncoder& rc, SIntModel& m, int64_t v) {
   encode_uint(rc, m.magnitude, uint64_t(v < 0 ? -v : v) - 1);
 }
 
-inline int64_t decode_sint(RangeDecoder& rc, SIntModel& m) {
+[[gnu::always_inline]] inline int64_t decode_sint(RangeDecoder& rc, SIntModel& m) {
   if (rc.decode(m.zero) == 0) return 0;
   const bool negative = rc.decode(m.sign) != 0;
   const int64_t magnitude = int64_t(decode_uint(rc, m.magnitude)) + 1;
@@ -242,15 +259,14 @@ inline void encode_index(RangeEncoder& rc, IndexTreeModel& m, uint32_t size, uin
   }
 }
 
-inline uint32_t decode_index(RangeDecoder& rc, IndexTreeModel& m, uint32_t size) {
+[[gnu::always_inline]] inline uint32_t decode_index(RangeDecoder& rc, IndexTreeModel& m, uint32_t size) {
   const int bits = bit_length(size - 1);
-  uint32_t node = 1, value = 0;
-  for (int i = bits - 1; i >= 0; --i) {
-    const uint32_t bit = size <= kMaxTreeSize ? rc.decode(m.node[size][node]) : rc.decode_direct();
-    node = size <= kMaxTreeSize ? 2 * node + bit : node;
-    value = (value << 1) | bit;
-  }
-  return value;
+  if (size > kMaxTreeSize) return rc.decode_direct_bits(bits);
+  // The node after the bits is 2^bits + value: the leading one marks the depth.
+  BitModel* tree = m.node[size];
+  uint32_t node = 1;
+  for (int i = 0; i < bits; ++i) node = 2 * node + rc.decode(tree[node]);
+  return node - (uint32_t(1) << bits);
 }
 
 }  // namespace pm

@@ -30,58 +30,118 @@ bool canonical_fan(const LodMesh& mesh, uint32_t v, std::vector<uint32_t>& corne
   return true;
 }
 
-SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
-                              uint32_t il, uint32_t ir) {
-  const std::vector<int32_t>& pos = mesh.positions();
+namespace {
+// The frame from the summed fan normal n (PROTOCOL.md 3.6.6): its dominant axis, n scaled down
+// to kFrameNormalBits bits, the two other axes.
+LocalFrame frame_from_normal(const std::array<int64_t, 3>& n) {
+  LocalFrame f;
+  uint64_t largest = 0;
+  for (int a = 0; a < 3; ++a) {
+    const uint64_t m = uint64_t(n[a] < 0 ? -n[a] : n[a]);
+    if (m > largest) {
+      largest = m;
+      f.axis = a;
+    }
+  }
+  if (largest == 0) return LocalFrame{};
+  // Keep kFrameNormalBits bits: the products with residuals then stay far inside 64 bits.
+  const int shift = std::max(0, bit_length(largest) - kFrameNormalBits);
+  for (int a = 0; a < 3; ++a) f.normal[size_t(a)] = n[a] >> shift;
+  f.t1 = f.axis == 0 ? 1 : 0;
+  f.t2 = f.axis == 2 ? 1 : 2;
+  return f;
+}
+}  // namespace
+
+SplitPrediction predict_split_and_frame(const LodMesh& mesh, uint32_t vs,
+                                        const std::vector<uint32_t>& nb, uint32_t il,
+                                        uint32_t ir, bool closed, LocalFrame* frame) {
+  const int32_t* pos = mesh.positions().data();
   const uint32_t k = uint32_t(nb.size());
+  const uint32_t* ring = nb.data();
   SplitPrediction p;
+  const bool want_frame = frame != nullptr && k >= 2 && k <= kMaxFrameFan;
+  if (frame != nullptr) *frame = LocalFrame{};
   // Beyond this fan size the products below could overflow 64 bits: predict nothing there.
   if (k > kMaxPredictedFan) return p;
-  // The ring vt will have (T) and the one vs keeps (A), both without vs and vt themselves.
+  // One pass over the ring, relative to vs: d_i = nb[i] - vs. Its sum (the ring's sum is
+  // that plus k vs), the spread sum |d_i| of the scale context and, for the frame, the fan
+  // normal sum (nb[i + 1] - vs) x (nb[i] - vs) of fan_frame(). Integer sums: the same values in
+  // any order.
+  const int64_t cx = pos[3 * size_t(vs)], cy = pos[3 * size_t(vs) + 1], cz = pos[3 * size_t(vs) + 2];
+  int64_t sx = 0, sy = 0, sz = 0, spread = 0;
+  int64_t nx = 0, ny = 0, nz = 0;
+  int64_t bx = 0, by = 0, bz = 0;  // d_{i-1}
+  for (uint32_t i = 0; i < k; ++i) {
+    const int32_t* q = &pos[3 * size_t(ring[i])];
+    const int64_t ax = q[0] - cx, ay = q[1] - cy, az = q[2] - cz;
+    sx += ax;
+    sy += ay;
+    sz += az;
+    spread += (ax < 0 ? -ax : ax) + (ay < 0 ? -ay : ay) + (az < 0 ? -az : az);
+    if (want_frame && i > 0) {
+      // Face i - 1 is (vs, nb[i], nb[i - 1]).
+      nx += ay * bz - az * by;
+      ny += az * bx - ax * bz;
+      nz += ax * by - ay * bx;
+    }
+    bx = ax;
+    by = ay;
+    bz = az;
+  }
+  if (want_frame) {
+    if (closed) {  // the face (vs, nb[0], nb[k - 1])
+      const int32_t* q = &pos[3 * size_t(ring[0])];
+      const int64_t ax = q[0] - cx, ay = q[1] - cy, az = q[2] - cz;
+      nx += ay * bz - az * by;
+      ny += az * bx - ax * bz;
+      nz += ax * by - ay * bx;
+    }
+    *frame = frame_from_normal({nx, ny, nz});
+  }
+  // The ring vt will have (T) and the one vs keeps (A), both without vs and vt themselves;
+  // with both wings they share nb[il] and nb[ir] and cover the ring: sum A = sum - sum T + both.
   std::array<int64_t, 3> sum_t{}, sum_a{};
   int64_t count_t = 0, count_a = 0;
-  auto add = [&](std::array<int64_t, 3>& sum, uint32_t v) {
-    for (int a = 0; a < 3; ++a) sum[a] += pos[3 * size_t(v) + a];
+  const std::array<int64_t, 3> sum{sx + int64_t(k) * cx, sy + int64_t(k) * cy, sz + int64_t(k) * cz};
+  auto add = [&](std::array<int64_t, 3>& acc, uint32_t v) {
+    for (int a = 0; a < 3; ++a) acc[size_t(a)] += pos[3 * size_t(v) + a];
   };
   if (il != kInvalidIndex && ir != kInvalidIndex) {
     // (i + 1) mod k without a division: this runs for every split the decoder reads.
     for (uint32_t i = il;; i = i + 1 == k ? 0 : i + 1) {
-      add(sum_t, nb[i]);
+      add(sum_t, ring[i]);
       ++count_t;
       if (i == ir) break;
     }
-    for (uint32_t i = ir;; i = i + 1 == k ? 0 : i + 1) {
-      add(sum_a, nb[i]);
-      ++count_a;
-      if (i == il) break;
-    }
+    std::array<int64_t, 3> ends{};
+    add(ends, ring[il]);
+    add(ends, ring[ir]);
+    for (int a = 0; a < 3; ++a) sum_a[size_t(a)] = sum[size_t(a)] - sum_t[size_t(a)] + ends[size_t(a)];
+    count_a = int64_t(k) - count_t + 2;
   } else {
-    add(sum_t, nb[il != kInvalidIndex ? il : ir]);
+    add(sum_t, ring[il != kInvalidIndex ? il : ir]);
     count_t = 1;
-    for (uint32_t v : nb) add(sum_a, v);
+    sum_a = sum;
     count_a = k;
   }
   // Each of vt and vs at the centroid of its ring plus the other one (an umbrella operator):
   //   (kT + 1) T - A = sumT,  (kA + 1) A - T = sumA,  det = (kT + 1)(kA + 1) - 1.
   // With k <= 4096 and coordinates < 2^24 every product stays below 2^50.
   const int64_t det = (count_t + 1) * (count_a + 1) - 1;
-  int64_t largest = 0;
   for (int a = 0; a < 3; ++a) {
-    p.edge[a] = (count_a * sum_t[a] - count_t * sum_a[a]) / det;
+    p.edge[size_t(a)] = (count_a * sum_t[size_t(a)] - count_t * sum_a[size_t(a)]) / det;
   }
   // Scale context: the ring's mean distance to vs per coordinate, as a bit length (the size
   // of the residuals follows the local edge length).
-  int64_t spread = 0;
-  const int32_t* c = &pos[3 * size_t(vs)];
-  for (uint32_t v : nb) {
-    for (int a = 0; a < 3; ++a) {
-      const int64_t d = int64_t(pos[3 * size_t(v) + a]) - c[a];
-      spread += d < 0 ? -d : d;
-    }
-  }
-  largest = spread / (3 * int64_t(k));
+  const int64_t largest = spread / (3 * int64_t(k));
   p.scale = std::min(bit_length(uint64_t(largest)), kScaleContexts - 1);
   return p;
+}
+
+SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                              uint32_t il, uint32_t ir) {
+  return predict_split_and_frame(mesh, vs, nb, il, ir, false, nullptr);
 }
 
 uint32_t nearest_segment_point(const int32_t* before, const std::array<int32_t, 3>& a,
@@ -140,21 +200,7 @@ LocalFrame fan_frame(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_
     n[1] += az * bx - ax * bz;
     n[2] += ax * by - ay * bx;
   }
-  uint64_t largest = 0;
-  for (int a = 0; a < 3; ++a) {
-    const uint64_t m = uint64_t(n[a] < 0 ? -n[a] : n[a]);
-    if (m > largest) {
-      largest = m;
-      f.axis = a;
-    }
-  }
-  if (largest == 0) return LocalFrame{};
-  // Keep kFrameNormalBits bits: the products with residuals then stay far inside 64 bits.
-  const int shift = std::max(0, bit_length(largest) - kFrameNormalBits);
-  for (int a = 0; a < 3; ++a) f.normal[size_t(a)] = n[a] >> shift;
-  f.t1 = f.axis == 0 ? 1 : 0;
-  f.t2 = f.axis == 2 ? 1 : 2;
-  return f;
+  return frame_from_normal(n);
 }
 
 }  // namespace pm

@@ -110,6 +110,12 @@ struct LocalFrame {
 LocalFrame fan_frame(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
                      bool closed);
 
+// predict_split() and, if `frame` is not null, fan_frame() into *frame, in one pass over the
+// ring (the decoder's per-record path; the same values as the two calls).
+SplitPrediction predict_split_and_frame(const LodMesh& mesh, uint32_t vs,
+                                        const std::vector<uint32_t>& nb, uint32_t il,
+                                        uint32_t ir, bool closed, LocalFrame* frame);
+
 // round(num / den) for den > 0, halves rounded up: floor((2 num + den) / (2 den)).
 inline int64_t div_round(int64_t num, int64_t den) {
   const int64_t n = 2 * num + den, d = 2 * den;

@@ -9,6 +9,15 @@
 
 namespace pm {
 
+namespace {
+[[gnu::cold, gnu::noinline]] Status bad_record(uint32_t index, uint32_t record, uint64_t byte,
+                                               const std::string& why) {
+  return Status::corrupt("coded vsplit " + std::to_string(index) + " (record " +
+                         std::to_string(record) + ", near byte " + std::to_string(byte) +
+                         "): " + why);
+}
+}  // namespace
+
 VsplitDecoder::VsplitDecoder() : ctx_(1) {}
 
 Status VsplitDecoder::reset(const QuantizedMesh& base) {
@@ -95,16 +104,17 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
     uint32_t prev_vs = kInvalidIndex;
     for (uint64_t j = 0; j < k; ++j, ++done) {
       const uint32_t index = first_index + done;
-      auto bad = [&](const std::string& why) {
-        return Status::corrupt("coded vsplit " + std::to_string(index) + " (record " +
-                               std::to_string(done) + ", near byte " +
-                               std::to_string(coder_offset + rc.position()) + "): " + why);
+      // By value, and the position passed in: a lambda holding `rc` by reference would make
+      // the compiler keep the coder's state in memory across every call of the loop.
+      const uint64_t at = coder_offset;
+      auto bad = [index, done, at](size_t position, const std::string& why) {
+        return bad_record(index, done, at + position, why);
       };
       VertexSplit s;
       // vs: the first of a round directly, then the number of eligible vertices skipped.
       if (j == 0) {
         const uint64_t vs = decode_uint(rc, ctx.vs_first);
-        if (vs >= n0) return bad("vs " + std::to_string(vs) + " >= vertex count " + std::to_string(n0));
+        if (vs >= n0) return bad(rc.position(), "vs " + std::to_string(vs) + " >= vertex count " + std::to_string(n0));
         s.vs = uint32_t(vs);
       } else if (frame) {
         // Flags over the unmarked vertices after the previous vs, the first 1 is the next vs;
@@ -116,7 +126,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
           if (rc.decode(ctx.vs_flag[face_count_context(faces_[v])]) != 0) break;
         }
         if (v >= end) {
-          return bad("no vs flag within " + std::to_string(kMaxGapScan) + " vertices after " +
+          return bad(rc.position(), "no vs flag within " + std::to_string(kMaxGapScan) + " vertices after " +
                      std::to_string(prev_vs) + " (vertex count " + std::to_string(n0) + ")");
         }
         s.vs = v;
@@ -132,7 +142,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
           --gap;
         }
         if (v >= end) {
-          return bad("vs gap " + std::to_string(coded_gap) + " does not end within " +
+          return bad(rc.position(), "vs gap " + std::to_string(coded_gap) + " does not end within " +
                      std::to_string(kMaxGapScan) + " vertices after " + std::to_string(prev_vs) +
                      " (vertex count " + std::to_string(n0) + ")");
         }
@@ -141,7 +151,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
       prev_vs = s.vs;
       const bool closed = canonical_fan(mesh_, s.vs, corners_, nb_);
       const uint32_t fan = uint32_t(nb_.size());
-      if (fan < 2) return bad("vs " + std::to_string(s.vs) + " has no face");
+      if (fan < 2) return bad(rc.position(), "vs " + std::to_string(s.vs) + " has no face");
       bool has_l = true, has_r = true;
       if (!closed && rc.decode(ctx.wings_both) == 0) {
         has_l = rc.decode(ctx.wing_l_present) != 0;
@@ -150,26 +160,27 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
       uint32_t il = kInvalidIndex, ir = kInvalidIndex;
       if (has_l) {
         il = decode_index(rc, ctx.vl_index, fan);
-        if (il >= fan) return bad("vl fan position " + std::to_string(il) + " >= fan size " + std::to_string(fan));
+        if (il >= fan) return bad(rc.position(), "vl fan position " + std::to_string(il) + " >= fan size " + std::to_string(fan));
         if (has_r) {
           const uint32_t o = decode_index(rc, ctx.vr_offset, fan - 1) + 1;
-          if (o >= fan) return bad("vr fan offset " + std::to_string(o) + " >= fan size " + std::to_string(fan));
+          if (o >= fan) return bad(rc.position(), "vr fan offset " + std::to_string(o) + " >= fan size " + std::to_string(fan));
           ir = il + o >= fan ? il + o - fan : il + o;  // (il + o) mod fan, both below fan
         }
       } else {
         ir = decode_index(rc, ctx.vr_offset, fan);
-        if (ir >= fan) return bad("vr fan position " + std::to_string(ir) + " >= fan size " + std::to_string(fan));
+        if (ir >= fan) return bad(rc.position(), "vr fan position " + std::to_string(ir) + " >= fan size " + std::to_string(fan));
       }
       s.vl = has_l ? nb_[il] : kInvalidIndex;
       s.vr = has_r ? nb_[ir] : kInvalidIndex;
 
       // Positions: D = vt - vs(after) as a residual of its prediction, then the placement.
-      const SplitPrediction p = predict_split(mesh_, s.vs, nb_, il, ir);
+      LocalFrame f;
+      const SplitPrediction p = predict_split_and_frame(mesh_, s.vs, nb_, il, ir, closed,
+                                                        frame ? &f : nullptr);
       const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
       std::array<int64_t, 3> d;
       if (frame) {
         // Tangent axes first; the normal axis as its deviation from the tangent plane.
-        const LocalFrame f = fan_frame(mesh_, s.vs, nb_, closed);
         const int64_t u = decode_sint(rc, ctx.edge[p.scale][0]);
         const int64_t v = decode_sint(rc, ctx.edge[p.scale][1]);
         d[size_t(f.t1)] = u;
@@ -182,13 +193,13 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         d[size_t(a)] += apply_weight(weight_edge, p.edge[a]);
         // vt - vs must fit the grid; also keeps the products below far from overflow.
         if (d[size_t(a)] < -max_value || d[size_t(a)] > max_value) {
-          return bad("decoded edge vector coordinate " + std::to_string(a) + " (" +
+          return bad(rc.position(), "decoded edge vector coordinate " + std::to_string(a) + " (" +
                      std::to_string(d[size_t(a)]) + ") is larger than the grid");
         }
       }
       const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);
       if (placement >= kPlacementSymbols) {
-        return bad("placement " + std::to_string(placement) + " > " + std::to_string(kSegmentSteps));
+        return bad(rc.position(), "placement " + std::to_string(placement) + " > " + std::to_string(kSegmentSteps));
       }
       const int offset_scale = frame ? edge_scale(d) : p.scale;
       const int64_t step = offset_step(d, offset_shift);
@@ -199,7 +210,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         if (step > 1) {
           // Encoding 2: offset = k steps + remainder; |k| beyond the grid cannot be valid.
           if (offset < -max_value || offset > max_value) {
-            return bad("decoded placement offset " + std::to_string(offset) + " steps is larger than the grid");
+            return bad(rc.position(), "decoded placement offset " + std::to_string(offset) + " steps is larger than the grid");
           }
           offset = offset * step + decode_sint(rc, ctx.offset_rest[rest_scale][a]);
         }
@@ -207,7 +218,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         const int64_t vs_after = segment_start(on_edge, d[a], int(placement));
         const int64_t vt = vs_after + d[a];
         if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
-          return bad("decoded position coordinate " + std::to_string(a) + " (vs " +
+          return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
                      std::to_string(vs_after) + ", vt " + std::to_string(vt) +
                      ") is outside the grid [0, " + std::to_string(max_value) + "]");
         }
@@ -219,7 +230,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
       const int64_t em = int64_t(prev_m) - decode_sint(rc, ctx.error_model_delta);
       if (e < 0 || e >= (int64_t(1) << (32 - error_shift)) || em < 0 ||
           em >= (int64_t(1) << (32 - model_shift))) {
-        return bad("decoded error bits are out of range");
+        return bad(rc.position(), "decoded error bits are out of range");
       }
       prev_e = uint64_t(e);
       prev_m = uint64_t(em);
