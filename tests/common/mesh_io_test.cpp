@@ -1,10 +1,8 @@
 #include "common/mesh_io.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -15,6 +13,7 @@
 
 #include "draco/compression/encode.h"
 #include "draco/mesh/triangle_soup_mesh_builder.h"
+#include "temp_dir.h"
 #include "test_meshes.h"
 
 namespace pm {
@@ -22,32 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A fresh folder per test under the system temp dir, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ =
-        fs::temp_directory_path() / ("pm_mesh_io_" + std::string(info ? info->name() : "x") + "_" +
-                                     std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  // Writes bytes to name inside the folder and returns the full path.
-  std::string write(const std::string& name, const std::string& bytes) const {
-    const std::string p = (path_ / name).string();
-    std::ofstream(p, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
-    return p;
-  }
-  std::string path(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using test::TempDir;
 
 // Appends binary values in a chosen byte order.
 class Bytes {

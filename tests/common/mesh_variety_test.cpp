@@ -4,15 +4,11 @@
 #include "common/corner_table.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -21,36 +17,12 @@
 #include "common/pm_builder.h"
 #include "common/quantize.h"
 #include "pm_test_util.h"
+#include "temp_dir.h"
 
 namespace pm {
 namespace {
 
-namespace fs = std::filesystem;
-
-// A fresh folder per test under the system temp dir, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("pm_mesh_variety_" + std::string(info ? info->name() : "x") + "_" +
-             std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string write(const std::string& name, const std::string& bytes) const {
-    const std::string p = (path_ / name).string();
-    std::ofstream(p, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
-    return p;
-  }
-
- private:
-  fs::path path_;
-};
+using test::TempDir;
 
 // A binary STL of `count` triangles (each in the plane z = t) with the given 80-byte header.
 std::string binary_stl(const std::string& header, uint32_t claimed, uint32_t count) {
