@@ -35,7 +35,7 @@ target_link_libraries(pm_vsplit_stats PRIVATE pm_common)
 
 # pm_bench_codec: the whole stream (Draco base + coded vsplits) against draco_encoder, decode
 # time against Draco's decoder, and rate-distortion against a Draco-encoded meshopt LOD chain.
-add_executable(pm_bench_codec bench_codec.cpp metro.cpp triangle_grid.cpp simplifier.cpp heap_counter.cpp)
+add_executable(pm_bench_codec bench_codec.cpp process_timing.cpp metro.cpp triangle_grid.cpp simplifier.cpp heap_counter.cpp)
 target_link_libraries(pm_bench_codec PRIVATE pm_precompute pm_proto pm_common meshoptimizer::meshoptimizer
                       draco::draco)
 

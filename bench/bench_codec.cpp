@@ -4,6 +4,7 @@
 //                  [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap]
 //                  [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T]
 //                  [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N]
+//                  [--no-exe] [--client PATH]
 //
 // For each mesh: the .pm stream (Draco base + coded vsplits; --snap: with
 // EncodeOptions::snap_placements; --lattice: BuildOptions::lattice_placement on or off, by
@@ -12,7 +13,9 @@
 // field (the positions split into the edge vector and the placement), beside the real
 // draco_encoder executable (-qp 11 and 14, -cl 7 and 10) on the same file;
 // decode + reconstruct time of the whole stream beside an in-process Draco decode of the
-// draco_encoder file (medians); and the rate-distortion table: at byte budgets from 2 % to
+// draco_encoder file (medians), and the two executables end to end (`pmstream-client decode`
+// against `draco_decoder`, file in, binary PLY out; --no-exe skips it, --client names the
+// pmstream-client to run); and the rate-distortion table: at byte budgets from 2 % to
 // 100 % of the Draco -qp B -cl 7 file, the RMS error (bench/metro.h) of the LOD the stream
 // gives versus the finest LOD of a Draco-encoded meshoptimizer chain (1, 4, 16, 64, 100 % of
 // the faces, sent coarse to fine) that fits, at fixed budgets and at each budget where the
@@ -37,6 +40,7 @@
 #include <unistd.h>
 
 #include "bench/metro.h"
+#include "bench/process_timing.h"
 #include "bench/simplifier.h"
 #include "bench/timing.h"
 #include "common/lod_mesh.h"
@@ -68,6 +72,8 @@ struct Args {
   // BuildOptions::base_faces (--base-faces N|auto); auto: default_base_faces, as pmstream-build
   int64_t base_faces = -1;
   EncodeOptions encode;  // the batch plan (--first-batch, --growth, --max-batch) and --snap
+  bool executables = true;  // also time pmstream-client decode against draco_decoder (--no-exe)
+  std::string client;       // --client PATH; default: beside this program in the build tree
 };
 
 double bpv(uint64_t bytes, uint32_t vertices) { return 8.0 * double(bytes) / double(vertices); }
@@ -191,7 +197,9 @@ Timing time_pm_decode(const std::vector<uint8_t>& bytes, int runs, uint32_t chec
       [&](int) {
         Stopwatch sw;
         sw.start();
-        PmStreamDecoder dec;
+        DecodeOptions options;
+        options.stream_bytes = bytes.size();  // a whole file, as pmstream-client decode reads it
+        PmStreamDecoder dec(options);
         Status s = dec.feed(bytes.data(), bytes.size());
         if (s.is_ok()) s = dec.finish();
         const QuantizedMesh full = dec.current_mesh() ? dec.current_mesh()->to_mesh() : QuantizedMesh{};
@@ -201,6 +209,43 @@ Timing time_pm_decode(const std::vector<uint8_t>& bytes, int runs, uint32_t chec
         return sw.elapsed();
       },
       runs);
+}
+
+// The default pmstream-client: beside this program in the build tree.
+std::string default_client_path() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return "pmstream-client";
+  return (self.parent_path().parent_path() / "client" / "pmstream-client").string();
+}
+
+// The two decoder executables end to end, each reading its file and writing the full mesh as
+// binary PLY: `pmstream-client decode` (which also checks the finest-LOD checksum) against
+// Debian's `draco_decoder`.
+void compare_executables(const std::vector<uint8_t>& pm_bytes, const std::vector<uint8_t>& drc,
+                         const Args& args) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  const std::string tag = "pm_bench_codec_" + std::to_string(getpid());
+  const std::string pm = (dir / (tag + ".pm")).string(), drc_path = (dir / (tag + ".drc")).string();
+  const std::string out_pm = (dir / (tag + "_pm.ply")).string();
+  const std::string out_drc = (dir / (tag + "_drc.ply")).string();
+  std::ofstream(pm, std::ios::binary).write(reinterpret_cast<const char*>(pm_bytes.data()),
+                                            std::streamsize(pm_bytes.size()));
+  std::ofstream(drc_path, std::ios::binary).write(reinterpret_cast<const char*>(drc.data()),
+                                                  std::streamsize(drc.size()));
+  const Timing ours = time_process({args.client, "decode", pm, "-o", out_pm}, args.runs);
+  const Timing theirs = time_process({"draco_decoder", "-i", drc_path, "-o", out_drc}, args.runs);
+  if (ours.runs == 0 || theirs.runs == 0) {
+    std::printf("executables: %s failed (%s)\n", ours.runs == 0 ? "pmstream-client decode" : "draco_decoder",
+                ours.runs == 0 ? args.client.c_str() : "draco_decoder");
+  } else {
+    std::printf("executables (file in, binary PLY out): pmstream-client decode %.1f ms (CPU %.1f), "
+                "draco_decoder %.1f ms (CPU %.1f): CPU ratio %.2f (medians of %d runs)\n",
+                1e3 * ours.median_seconds, 1e3 * ours.median_cpu_seconds,
+                1e3 * theirs.median_seconds, 1e3 * theirs.median_cpu_seconds,
+                ours.median_cpu_seconds / theirs.median_cpu_seconds, ours.runs);
+  }
+  for (const std::string& f : {pm, drc_path, out_pm, out_drc}) std::filesystem::remove(f);
 }
 
 // The position bits split into the edge vector D and the placement (j and the offset): codes
@@ -304,10 +349,12 @@ int run_mesh(const std::string& path, const Args& args) {
   const Timing ours = time_pm_decode(*bytes, args.runs, checksum);
   const Timing theirs = time_draco_decode(reference, args.runs);
   std::printf("decode+reconstruct: pmstream %.1f ms (CPU %.1f), Draco library %.1f ms (CPU %.1f): "
-              "ratio %.2f (medians of %d runs)\n",
+              "ratio %.2f, CPU ratio %.2f (medians of %d runs)\n",
               1e3 * ours.median_seconds, 1e3 * ours.median_cpu_seconds,
               1e3 * theirs.median_seconds, 1e3 * theirs.median_cpu_seconds,
-              ours.median_seconds / theirs.median_seconds, ours.runs);
+              ours.median_seconds / theirs.median_seconds,
+              ours.median_cpu_seconds / theirs.median_cpu_seconds, ours.runs);
+  if (args.executables) compare_executables(*bytes, reference, args);
   if (!args.rd) return 0;
 
   // Rate-distortion. Our LOD at a budget: the chunks that fit (a prefix ending on a chunk).
@@ -427,6 +474,7 @@ int run_mesh(const std::string& path, const Args& args) {
 
 int main(int argc, char** argv) {
   pm::Args args;
+  args.client = pm::default_client_path();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--bits" && i + 1 < argc) {
@@ -448,6 +496,10 @@ int main(int argc, char** argv) {
       args.fidelity = true;
     } else if (a == "--no-rd") {
       args.rd = false;
+    } else if (a == "--no-exe") {
+      args.executables = false;
+    } else if (a == "--client" && i + 1 < argc) {
+      args.client = argv[++i];
     } else if (a == "--snap") {
       args.snap = true;
     } else if (a == "--lattice" && i + 1 < argc) {
@@ -466,14 +518,14 @@ int main(int argc, char** argv) {
     } else if (a == "--max-batch" && i + 1 < argc) {
       args.encode.max_batch = uint32_t(std::atoi(argv[++i]));
     } else if (!a.empty() && a[0] == '-') {
-      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T] [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N]\n");
+      std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T] [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N] [--no-exe] [--client PATH]\n");
       return 2;
     } else {
       args.meshes.push_back(a);
     }
   }
   if (args.meshes.empty()) {
-    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T] [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N]\n");
+    std::fprintf(stderr, "usage: pm_bench_codec MESH... [--bits B] [--runs N] [--mode full|half|segment] [--strict] [--no-rd] [--fidelity] [--samples N] [--round-ratio R] [--snap] [--lattice on|off] [--lattice-shift S] [--lattice-tolerance T] [--base-faces N|auto] [--first-batch N] [--growth G] [--max-batch N] [--no-exe] [--client PATH]\n");
     return 2;
   }
   int status = 0;

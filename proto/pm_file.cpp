@@ -276,7 +276,11 @@ Status PmStreamDecoder::on_base(const uint8_t* payload, size_t size, uint64_t of
   last_error_model_ = h.base_error_model;
   // A base that is not a manifold is the client's error to report (LodMesh::reset); here it
   // only makes later coded batches undecodable.
-  (void)vsplit_decoder_.reset(base);
+  if (vsplit_decoder_.reset(base).is_ok() && options_.stream_bytes > 0) {
+    const uint64_t splits = std::min<uint64_t>(header_->vsplit_count, options_.stream_bytes);
+    vsplit_decoder_.reserve(uint32_t(std::min<uint64_t>(header_->full_vertices, vertices + splits)),
+                            uint32_t(std::min<uint64_t>(header_->full_faces, faces + 2 * splits)));
+  }
   events_.emplace_back(std::move(base));
   stage_ = Stage::kBatches;
   return Status::ok();

@@ -144,6 +144,11 @@ struct DecodeOptions {
   // A chunk declaring a longer payload is refused as soon as its 8-byte prefix arrives, before
   // anything is buffered. Also bounds what one chunk can make the decoder allocate.
   uint32_t max_chunk_payload = kDefaultMaxChunkPayload;
+  // The whole stream's size when the caller knows it (a file), else 0. The decoder then sizes
+  // its mesh once, after the base, for the splits HEAD announces but at most one per byte (real
+  // streams take several bytes a split), instead of growing it batch by batch: no copies of the
+  // arrays and half the page faults. A lying HEAD cannot make it reserve more than that.
+  uint64_t stream_bytes = 0;
 };
 
 // Where a chunk lies in the stream (a server can send file slices as they are).

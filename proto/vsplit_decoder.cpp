@@ -29,6 +29,12 @@ Status VsplitDecoder::reset(const QuantizedMesh& base) {
   return broken_;
 }
 
+void VsplitDecoder::reserve(uint32_t vertices, uint32_t faces) {
+  mesh_.reserve(vertices, faces);
+  faces_.reserve(vertices);
+  stamp_.reserve(vertices);
+}
+
 Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits) {
   if (!broken_.is_ok()) return broken_;
   for (const VertexSplit& s : splits) {

@@ -23,6 +23,9 @@ class VsplitDecoder {
   // an oriented manifold; raw batches do not need the mesh.
   Status reset(const QuantizedMesh& base);
 
+  // Room for a mesh of `vertices` and `faces` (after reset), so that the arrays grow in place.
+  void reserve(uint32_t vertices, uint32_t faces);
+
   // Applies raw records to the tracked mesh. A record that does not apply leaves the mesh
   // unusable for later coded batches (the error is returned and kept).
   Status apply_raw(const std::vector<VertexSplit>& splits);

@@ -2,6 +2,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "client/cli/cli_common.h"
@@ -109,11 +110,11 @@ int run_decode(const std::vector<std::string>& args) {
   DecodeArgs a;
   if (const int rc = parse(args, &a); rc != 0) return rc < 0 ? kExitOk : rc;
 
-  Result<PmFile> file = read_pm_file(a.input);
+  Result<PmFile> file = read_pm_file(a.input, a.target);
   if (!file) return fail(kCommand, file.status());
   const PmFile& f = *file;
   const ProgressiveMesh& pm = f.pm;
-  if (!f.complete) {
+  if (!f.complete && !f.stopped) {
     std::fprintf(stderr,
                  "%s %s: warning: %s is a partial stream (%zu of %u vertex splits, no DONE "
                  "chunk); decoding what is there\n",
@@ -136,7 +137,10 @@ int run_decode(const std::vector<std::string>& args) {
     }
   }
 
-  Result<QuantizedMesh> rebuilt = rebuild_lod(pm, choice.vsplits, a.input);
+  // The decoder already holds the mesh after every split received; other LODs are rebuilt.
+  const bool tracked = choice.vsplits == pm.vsplits.size() && f.last_mesh.has_value();
+  Result<QuantizedMesh> rebuilt = tracked ? Result<QuantizedMesh>(std::move(*(*file).last_mesh))
+                                          : rebuild_lod(pm, choice.vsplits, a.input);
   if (!rebuilt) return fail(kCommand, rebuilt.status());
   const QuantizedMesh& grid = *rebuilt;
 
@@ -151,7 +155,8 @@ int run_decode(const std::vector<std::string>& args) {
   if (Status s = write_lod(grid, pm, a.output); !s) return fail(kCommand, s);
   std::printf("%s: %u vertices, %u faces (%zu of %zu vertex splits%s), error %.6g model units%s\n",
               a.output.c_str(), grid.vertex_count(), grid.face_count(), choice.vsplits,
-              pm.vsplits.size(), f.complete ? "" : " received", lod_error_model(pm, choice.vsplits),
+              f.stopped ? size_t(f.header.vsplit_count) : pm.vsplits.size(),
+              f.complete || f.stopped ? "" : " received", lod_error_model(pm, choice.vsplits),
               finest ? ", checksum ok" : "");
   return kExitOk;
 }

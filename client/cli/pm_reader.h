@@ -3,9 +3,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "client/lib/lod_select.h"
 #include "common/pm.h"
 #include "common/status.h"
 #include "proto/pm_file.h"
@@ -34,12 +36,17 @@ struct PmFile {
   uint64_t base_end_offset = 0;       // stream bytes up to the end of the BASE chunk
   uint8_t base_encoding = 0;          // BASE payload encoding id (kBaseEncodingRaw, ...)
   bool complete = false;              // DONE seen: pm holds all header.vsplit_count splits
+  bool stopped = false;               // read_pm_file stopped at its target, before the end
+  // The mesh after every split received, as the decoder tracked it (empty if it could not;
+  // PmStreamDecoder::current_mesh), so that the finest LOD needs no second pass of the splits.
+  std::optional<QuantizedMesh> last_mesh;
 };
 
-// Reads and decodes a whole file with PmStreamDecoder. A file that ends on a chunk boundary
-// after BASE is a valid partial PM (complete == false); any other damage (bad CRC, truncated
-// chunk, bad counts, unknown version) is an error that names the file, says what and at which
-// byte.
-Result<PmFile> read_pm_file(const std::string& path);
+// Reads and decodes a file with PmStreamDecoder. A file that ends on a chunk boundary after
+// BASE is a valid partial PM (complete == false); any other damage (bad CRC, truncated chunk,
+// bad counts, unknown version) is an error that names the file, says what and at which byte.
+// With a target other than kAll, reading stops (stopped == true) once a batch has been decoded
+// past which the target's LOD cannot lie: later bytes are neither decoded nor checked.
+Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at = {});
 
 }  // namespace pm::cli

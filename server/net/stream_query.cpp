@@ -15,18 +15,24 @@ Status bad_parameter(std::string_view name, std::string_view value, const char* 
 }
 
 std::optional<double> parse_decimal_double(std::string_view s) {
-  // Plain decimals only ("0.5", "12"): no sign, exponent, inf or nan.
+  // Unsigned decimals, optionally with an exponent ("0.5", "12", "5e-2", "1.5E3"): no sign,
+  // hex, inf or nan. from_chars alone would accept "-1", "inf" and "0x1p3".
   if (s.empty() || s.size() > 32) return std::nullopt;
-  bool dot = false;
-  for (char c : s) {
-    if (c == '.') {
-      if (dot) return std::nullopt;
-      dot = true;
-    } else if (c < '0' || c > '9') {
-      return std::nullopt;
-    }
+  size_t i = 0, digits = 0;
+  while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i, ++digits;
+  if (i < s.size() && s[i] == '.') {
+    ++i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i, ++digits;
   }
-  if (s == ".") return std::nullopt;
+  if (digits == 0) return std::nullopt;
+  if (i < s.size() && (s[i] == 'e' || s[i] == 'E')) {
+    ++i;
+    if (i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+    const size_t exponent_start = i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
+    if (i == exponent_start) return std::nullopt;
+  }
+  if (i != s.size()) return std::nullopt;
   double v = 0;
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;

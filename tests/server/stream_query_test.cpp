@@ -21,6 +21,17 @@ TEST(StreamQueryTest, ParsesEveryParameter) {
   EXPECT_EQ(q->token, "a b");
 }
 
+TEST(StreamQueryTest, MaxErrorMayHaveAnExponent) {
+  const std::pair<const char*, double> cases[] = {
+      {"max_error=5e-2", 0.05}, {"max_error=1.5E3", 1500.0}, {"max_error=2e%2B1", 20.0},
+      {"max_error=.5", 0.5}, {"max_error=3.", 3.0}, {"max_error=0", 0.0}};
+  for (const auto& [query, value] : cases) {
+    Result<StreamQuery> q = parse_stream_query(query);
+    ASSERT_TRUE(q) << query << ": " << q.status().message();
+    EXPECT_DOUBLE_EQ(*q->limits.max_error, value) << query;
+  }
+}
+
 TEST(StreamQueryTest, KeepOpenIsZeroOrOne) {
   EXPECT_FALSE(parse_stream_query("")->keep_open);
   EXPECT_FALSE(parse_stream_query("keep_open=0")->keep_open);
@@ -47,6 +58,9 @@ TEST(StreamQueryTest, RefusesBadValuesNamingTheParameter) {
       {"max_faces=1e3", "max_faces"}, {"max_faces=99999999999999999999999", "max_faces"},
       {"rate=1.5", "rate"}, {"max_error=abc", "max_error"}, {"max_error=-0.5", "max_error"},
       {"max_error=inf", "max_error"}, {"max_error=nan", "max_error"}, {"max_bytes=%zz", "max_bytes"},
+      {"max_error=1e", "max_error"}, {"max_error=e5", "max_error"}, {"max_error=.e1", "max_error"},
+      {"max_error=1e%2B", "max_error"}, {"max_error=0x1p3", "max_error"}, {"max_error=%2B1", "max_error"},
+      {"max_error=1e999", "max_error"}, {"max_error=1.2.3", "max_error"},
       {"from_batch=4294967296&checksum=00000000", "from_batch"},
       {"from_batch=1&checksum=123", "checksum"}, {"from_batch=1&checksum=xyzxyzxy", "checksum"},
       {"from_batch=2", "from_batch"}};

@@ -290,7 +290,10 @@ def case_stream(tools, tmp):
     os.makedirs(models)
     pm = build_pm(tools, tools.sample, os.path.join(models, "sample.pm"), [])
     build_pm(tools, tools.sample, os.path.join(models, "sample-l4.pm"), ["--lattice", "4"])
-    faces = [row[1] for row in info_batches(client_info(tools, pm))]
+    with open(os.path.join(models, "broken.ply"), "w") as f:  # a mesh the server cannot build
+        f.write("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n2\n3\n")
+    batches = info_batches(client_info(tools, pm))
+    faces = [row[1] for row in batches]
     proc, port = start_server(tools, models, os.path.join(tmp, "server.log"))
     try:
         for model in ("sample", "sample-l4"):
@@ -343,6 +346,13 @@ def case_stream(tools, tmp):
         if b"404" not in r.stderr:
             raise Failure("unknown model not reported as 404: %s" % r.stderr)
         print("ok  unknown model refused: %s" % r.stderr.decode().strip())
+        # A mesh file that cannot be built is refused like an unknown model (6.1).
+        r = reference("stream", "ws://127.0.0.1:%d/v1/stream/broken" % port, expect=1)
+        if b"HTTP 404" not in r.stderr or b"could not be built" not in r.stderr:
+            raise Failure("a mesh that cannot be built: %s" % r.stderr)
+        print("ok  mesh that cannot be built refused: %s" % r.stderr.decode().strip())
+        stream_max_error(url, batches)
+        stream_rate_message(url)
     finally:
         stop_server(proc)
     # --frame-bytes 0: one chunk a frame, DONE with the last batch (PROTOCOL.md 6).
@@ -358,6 +368,57 @@ def case_stream(tools, tmp):
         print("ok  stream with --frame-bytes 0: %d frames" % len(got["frames"]))
     finally:
         stop_server(proc)
+
+
+def stream_max_error(url, batches):
+    """max_error=E (6.1): the stream stops after the first batch whose error_model_after is at
+    most E, in the query and in a `limit` message (6.4)."""
+    errors = [row[3] for row in batches]
+    cases = [((errors[2] + errors[3]) / 2, [], 4),   # between two batches: the later one
+             (errors[2], [], 3),                      # equal: "at most E"
+             (1.0, [], 1),                            # above the base mesh's: one batch
+             (0.0, [], len(errors)),                  # the finest batch: the whole stream
+             (5e-05, [], len(errors)),                # sent as "5e-05": an exponent (6.1)
+             ((errors[4] + errors[5]) / 2, ["--limit-message", "--rate", "10000"], 6)]
+    for e, options, k in cases:
+        got, _ = stream_json(url, "--max-error", repr(e), *options)
+        s = got["streams"][0]
+        reason = "complete" if k == len(errors) else "limit"
+        if len(got["batches"]) != k or s["reason"] != reason or \
+                got["batches"][-1]["error_model_after"] != errors[k - 1]:
+            raise Failure("max_error %r %s: %d batches, end %s; expected %d batches, %s"
+                          % (e, " ".join(options), len(got["batches"]), s["reason"], k, reason))
+        print("ok  max_error %r%s: %d batch(es) (error %r), end %s"
+              % (e, " in a limit message" if options else "", k, errors[k - 1], s["reason"]))
+    # A sign is not allowed (6.1); an exponent is (the 5e-05 case above).
+    r = reference("stream", url + "?max_error=-5e-2", expect=1)
+    if b"HTTP 400" not in r.stderr:
+        raise Failure("max_error=-5e-2 not refused with 400: %s" % r.stderr)
+    print("ok  max_error=-5e-2 refused: %s" % r.stderr.decode().strip())
+
+
+def stream_rate_message(url):
+    """A `rate` message mid-stream sets the cap "from now on" (6.4): lowered, the rest of the
+    stream is paced at the new cap (the reference checks bytes / R, leaving out the frame in
+    progress and the one already paid for); raised to 0 (no cap), the rest comes at once."""
+    old, new = 20000, 8000  # (frames of a tenth of a second at the old cap: many after it)
+    got, _ = stream_json(url, "--rate", str(old), "--new-rate", str(new), "--new-rate-after", "2")
+    change = got["streams"][0]["rate_change"]
+    if not got["checksum_ok"] or change["frames_after"] < 4 or \
+            change["seconds_after"] < 2 * change["bytes_after"] / old:
+        raise Failure("rate %d then %d after 2 frames: %r (at %d the rest takes %.2f s)"
+                      % (old, new, change, old, change["bytes_after"] / old))
+    print("ok  rate %d, then a rate message %d after 2 frames: %d bytes in %.2f s after it"
+          % (old, new, change["bytes_after"], change["seconds_after"]))
+    old = 5000
+    got, _ = stream_json(url, "--rate", str(old), "--new-rate", "0", "--new-rate-after", "1")
+    change = got["streams"][0]["rate_change"]
+    if not got["checksum_ok"] or change["seconds_after"] > 0.3 * change["bytes_after"] / old:
+        raise Failure("rate %d then 0 after 1 frame: %r (at %d the rest takes %.2f s)"
+                      % (old, change, old, change["bytes_after"] / old))
+    print("ok  rate %d, then a rate message 0 (no cap) after 1 frame: %d bytes in %.2f s after "
+          "it, not %.1f s" % (old, change["bytes_after"], change["seconds_after"],
+                              change["bytes_after"] / old))
 
 
 def stream_json(*args):
@@ -391,6 +452,16 @@ def case_controls(tools, tmp):
         controls_messages(tools, url, pm, faces, ends, size, tmp)
         controls_errors(url, proc)
         controls_http(port, info["header"]["base_faces"], faces)
+    finally:
+        stop_server(proc)
+    # A server with a short idle timeout: restarts, pings, silent peers, then its shutdown.
+    log = os.path.join(tmp, "server-idle.log")
+    proc, port = start_server(tools, models, log, "--idle-timeout", "%gs" % IDLE_TIMEOUT)
+    url = "ws://127.0.0.1:%d/v1/stream/sample" % port
+    try:
+        controls_restart(url, faces, ends)
+        controls_idle(url)
+        controls_shutdown(url, port, proc, size)
     finally:
         stop_server(proc)
 
@@ -503,6 +574,115 @@ def controls_errors(url, proc):
     if not got["checksum_ok"]:
         raise Failure("full stream after the bad messages not verified")
     print("ok  full stream after the bad messages: checksum ok")
+
+
+IDLE_TIMEOUT = 1.0  # seconds: the server pings at half of it (6.5)
+
+
+def controls_restart(url, faces, ends):
+    """6.7: a `stream` message while a stream runs on a keep_open=1 connection ends it with
+    `end` `stopped` after the frame in progress (the reference checks at most one frame
+    after the message), then the new stream runs with the message's limits; also when the
+    running stream is paused; and a second `stream` message right after the first replaces
+    it (or, if the first had started, restarts it in turn)."""
+    n, rate = faces[2] + 1, 8000
+    got, _ = stream_json(url, "--restart-after", "3", "--faces", str(n), "--rate", str(rate))
+    first, second = got["streams"]
+    if first["reason"] != "stopped" or first["bytes"] >= ends[4] or \
+            second["reason"] != "limit" or second["faces"] != faces[3]:
+        raise Failure("stream message while streaming: %r" % got["streams"])
+    print("ok  stream message after 3 frames: end stopped (%d frame(s) after it, %d bytes), then "
+          "a new stream with max_faces %d: %d faces"
+          % (first["frames_after_restart"], first["bytes"], n, second["faces"]))
+    got, _ = stream_json(url, "--pause-after", "3", "--pause-for", "0.3", "--restart-after", "3",
+                         "--faces", str(n), "--rate", str(rate))
+    first, second = got["streams"]
+    if first["reason"] != "stopped" or second["reason"] != "limit" or \
+            second["faces"] != faces[3] or second["paused_frames"] is not None:
+        raise Failure("stream message while paused: %r" % got["streams"])
+    print("ok  stream message while paused: end stopped, then a new stream (not paused) with "
+          "max_faces %d: %d faces" % (n, second["faces"]))
+    got, _ = stream_json(url, "--restart-after", "3", "--replace", "--faces", str(n), "--rate",
+                         str(rate))
+    first, second = got["streams"]
+    if first["reason"] != "stopped" or second["reason"] != "limit" or \
+            second["faces"] != faces[3]:
+        raise Failure("two stream messages while streaming: %r" % got["streams"])
+    decoy = second["decoy"]
+    print("ok  two stream messages while streaming: the first %s, the second runs: %d faces"
+          % ("replaced" if decoy is None else "restarted (%d frame(s), end %s)"
+             % (decoy["frames"], decoy["reason"]), second["faces"]))
+
+
+def controls_idle(url):
+    """6.5: the server pings a connection idle for half its idle timeout; a client that
+    answers stays connected (idle between keep_open streams, or paused), a silent one is
+    dropped after the idle timeout."""
+    idle = 1.6 * IDLE_TIMEOUT
+    got, _ = stream_json(url, "--again", "1", "--idle", str(idle))
+    if len(got["streams"]) != 2 or not all(s["checksum_ok"] for s in got["streams"]) or \
+            any(s["idle_pings"] < 2 for s in got["streams"]):
+        raise Failure("keep_open, idle %.1f s answering pings: %r" % (idle, got["streams"]))
+    print("ok  keep_open: idle %.1f s after each of 2 streams, %s pings answered, still open"
+          % (idle, [s["idle_pings"] for s in got["streams"]]))
+    got, _ = stream_json(url, "--rate", "12000", "--pause-after", "2", "--pause-for", str(idle))
+    s = got["streams"][0]
+    if not got["checksum_ok"] or s["pause_pings"] < 2:
+        raise Failure("paused %.1f s answering pings: %r" % (idle, s))
+    print("ok  paused %.1f s, %d pings answered: not dropped, resumed to the end"
+          % (idle, s["pause_pings"]))
+    got, _ = stream_json(url, "--idle", str(4 * IDLE_TIMEOUT), "--no-pong", "--expect-close",
+                         "drop")
+    s = got["streams"][0]
+    if got["pings"] < 1 or not 0.9 * IDLE_TIMEOUT <= s["idle_seconds"] <= IDLE_TIMEOUT + 1.5:
+        raise Failure("silent peer, idle timeout %.1f s: %r" % (IDLE_TIMEOUT, got))
+    print("ok  silent peer (no pong to %d ping(s)): dropped %.2f s after its stream (%s), idle "
+          "timeout %.1f s" % (got["pings"], s["idle_seconds"],
+                              "close %s" % got["close"] if got["close"] != "drop" else
+                              "TCP close, no close frame", IDLE_TIMEOUT))
+
+
+def metric(port, name):
+    text = urllib.request.urlopen("http://127.0.0.1:%d/metrics" % port).read().decode()
+    m = re.search(r"^%s(?:\{[^}]*\})? (\d+)" % name, text, re.M)
+    return int(m.group(1)) if m else None
+
+
+def controls_shutdown(url, port, proc, size):
+    """6.5: SIGTERM closes every stream with 1001 (one mid-stream, what arrived being whole
+    chunks, and one idle keep_open connection between streams) and the server exits 0."""
+    cmd = [sys.executable, REFERENCE, "stream", url, "--json", "--expect-close", "1001"]
+    clients = [subprocess.Popen(cmd + extra, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+               for extra in (["--rate", "3000"], ["--idle", "30"])]
+    try:
+        completed = metric(port, "pmstream_streams_completed_total")
+        deadline = time.monotonic() + 20
+        while metric(port, "pmstream_sessions_active") != 2 or \
+                metric(port, "pmstream_streams_completed_total") < completed + 1:
+            if time.monotonic() > deadline or any(c.poll() is not None for c in clients):
+                raise Failure("shutdown: the two streams did not start: %r"
+                              % [c.poll() for c in clients])
+            time.sleep(0.05)
+        time.sleep(0.2)  # a few frames of the paced stream
+        proc.send_signal(signal.SIGTERM)
+        results = []
+        for c in clients:
+            out, err = c.communicate(timeout=15)
+            if c.returncode != 0:
+                raise Failure("shutdown: reference exited %d: %s %s" % (c.returncode, out, err))
+            results.append(json.loads(out.decode().splitlines()[-1]))
+        rc = proc.wait(10)
+    finally:
+        for c in clients:
+            if c.poll() is None:
+                c.kill()
+                c.wait()
+    streaming, idle = results
+    if rc != 0 or streaming["close"] != 1001 or idle["close"] != 1001 or \
+            not streaming["hello"] or streaming["bytes"] >= size or idle["streams"] == []:
+        raise Failure("shutdown: server exit %s, streaming %r, idle %r" % (rc, streaming, idle))
+    print("ok  SIGTERM: 1001 %r mid-stream (after %d of %d bytes) and on an idle keep_open "
+          "connection; server exit 0" % (streaming["reason"], streaming["bytes"], size))
 
 
 def controls_http(port, base_faces, faces):

@@ -479,6 +479,32 @@ TEST_F(ToolsTest, DecodeAndInfoRejectAFlippedByte) {
   }
 }
 
+TEST_F(ToolsTest, DecodeOfACoarseLodReadsOnlyTheBatchesItNeeds) {
+  // Damage after the LOD asked for is not read: a streamed prefix would give the same LOD.
+  build_sample();
+  const std::vector<uint8_t> bytes = read_bytes(pm_path());
+  ASSERT_GT(bytes.size(), 3 * 4096u);  // past the first slices read_pm_file decodes
+  std::vector<uint8_t> bad = bytes;
+  bad[bytes.size() - 100] ^= 0x04;
+  const std::string path = file("late-flip.pm");
+  write_bytes(path, bad.data(), bad.size());
+  for (const std::vector<std::string>& target :
+       {std::vector<std::string>{"--faces", "500"}, {"--vertices", "100"}, {"--error", "0.05"}}) {
+    SCOPED_TRACE(target[0]);
+    std::vector<std::string> good_args = {"decode", pm_path(), "-o", file("good.ply")};
+    std::vector<std::string> bad_args = {"decode", path, "-o", file("bad.ply")};
+    good_args.insert(good_args.end(), target.begin(), target.end());
+    bad_args.insert(bad_args.end(), target.begin(), target.end());
+    const RunResult good = client(good_args), late = client(bad_args);
+    ASSERT_EQ(good.exit_code, 0) << good.err;
+    ASSERT_EQ(late.exit_code, 0) << late.err;
+    EXPECT_EQ(late.err, "");  // no partial-stream warning: it stopped by choice
+    EXPECT_EQ(read_bytes(file("good.ply")), read_bytes(file("bad.ply")));
+  }
+  // The whole mesh needs every byte, so the flip is found.
+  expect_clean_failure(client({"decode", path, "-o", file("o.ply")}), 1, "late-flip.pm");
+}
+
 TEST_F(ToolsTest, DecodeDetectsAFinestChecksumMismatch) {
   // A well-framed file (every CRC right) whose header checksum is wrong: only rebuilding the
   // finest LOD can tell.
