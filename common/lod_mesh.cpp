@@ -65,6 +65,59 @@ bool collect_fan_once(const uint32_t* opposite_next, uint32_t c, std::vector<uin
   }
   return false;
 }
+
+// collect_fan_once() walking both ways from c at once: two chains of dependent loads in flight,
+// each about half as long. The same corners in turn_next order: an open fan from its start, a
+// closed fan as a cycle that starts at the backward walk's end (not at c). Fans of more than
+// kBack faces behind c, or over `limit`, are left to collect_fan_once().
+bool collect_fan_two_way(const uint32_t* on, uint32_t c, std::vector<uint32_t>& out,
+                         uint32_t limit) {
+  constexpr uint32_t kBack = 32;
+  uint32_t back[kBack];  // the backward walk, nearest to c first
+  uint32_t nb = 0;
+  out.clear();
+  out.push_back(c);
+  uint32_t pf = prev_corner(c);  // prev of the last forward corner: the next is next(on[pf])
+  uint32_t last_f = c, last_b = c;
+  bool forward = true, backward = true, closed = false;
+  while (forward || backward) {
+    if (out.size() + nb >= limit) [[unlikely]] return collect_fan_once(on, c, out, limit);
+    if (forward) {
+      const uint32_t p = on[pf];
+      if (p == kInvalidIndex) {
+        forward = false;  // a border: the fan is open
+      } else {
+        const uint32_t cur = next_of(p);
+        if (cur == last_b) {
+          closed = true;
+          break;
+        }
+        out.push_back(cur);
+        pf = p;
+        last_f = cur;
+      }
+    }
+    if (backward) {
+      const uint32_t b = on[next_of(last_b)];  // turn_prev(last_b)
+      if (b == kInvalidIndex) {
+        backward = false;
+      } else {
+        if (b == last_f) {
+          closed = true;
+          break;
+        }
+        if (nb == kBack) [[unlikely]] return collect_fan_once(on, c, out, limit);
+        back[nb++] = b;
+        last_b = b;
+      }
+    }
+  }
+  if (nb > 0) {
+    out.insert(out.begin(), nb, 0);
+    for (uint32_t k = 0; k < nb; ++k) out[nb - 1 - k] = back[k];
+  }
+  return closed;
+}
 }  // namespace
 
 void LodMesh::link(uint32_t a, uint32_t b) {
@@ -333,9 +386,13 @@ Status LodMesh::refine(const VertexSplit& s) {
 
 Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of_vs) {
   if (const char* why = check_indices(s)) return refused(s, why);
-  assert([&] {
+  assert([&] {  // the same cycle (a closed fan may start anywhere)
     std::vector<uint32_t> walked;
     corners_around(s.vs, walked);
+    if (walked.size() != fan_of_vs.size() || walked.empty()) return walked == fan_of_vs;
+    const auto at = std::find(walked.begin(), walked.end(), fan_of_vs.front());
+    if (at == walked.end()) return false;
+    std::rotate(walked.begin(), at, walked.end());
     return walked == fan_of_vs;
   }());
   if (fan_of_vs.empty()) return refine(s);
@@ -345,7 +402,10 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
   last_fan_in_scratch_ = false;
   last_fan_size_ = n;
   fan_base_ = 0;
-  fan_start_ = 0;
+  // Where vs's stored corner is (a closed fan from fan_corners() starts elsewhere).
+  fan_start_ = size_t(std::find(fan_of_vs.begin(), fan_of_vs.end(), vertex_corner_[s.vs]) -
+                      fan_of_vs.begin());
+  if (fan_start_ == n) fan_start_ = 0;
   // Closed: the face after the last one is the first (one load, of a face just read).
   const bool closed = turn_next(opposite_next_.data(), fan_of_vs.back()) == fan_of_vs.front();
   ring_from_fan(n, closed);
@@ -563,6 +623,13 @@ void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
   vs_before_.reserve(vertices > base_vertices_ ? vertices - base_vertices_ : 0);
   reserve_huge(corners_, size_t(faces) * 3);
   reserve_huge(opposite_next_, size_t(faces) * 3);
+}
+
+void LodMesh::fan_corners(uint32_t v, std::vector<uint32_t>& out) const {
+  out.clear();
+  if (v < vertex_count()) {
+    collect_fan_two_way(opposite_next_.data(), vertex_corner_[v], out, face_count() + 1);
+  }
 }
 
 void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {

@@ -26,8 +26,9 @@ class LodMesh {
   // would break the mesh (vl or vr not next to vs, both absent, ...) is refused with an error
   // and leaves the mesh unchanged.
   Status refine(const VertexSplit& split);
-  // The same, given `fan_of_vs`: what corners_around(split.vs) returns on the mesh as it is now
-  // (asserted in debug builds). Saves walking the fan again when the caller has just walked it.
+  // The same, given `fan_of_vs`: what corners_around(split.vs) or fan_corners(split.vs) returns
+  // on the mesh as it is now (a closed fan from any corner; asserted in debug builds). Saves
+  // walking the fan again when the caller has just walked it.
   Status refine(const VertexSplit& split, const std::vector<uint32_t>& fan_of_vs);
 
   // refine() in two steps, for a caller that updates its own data from the fan of vs
@@ -132,6 +133,9 @@ class LodMesh {
   // from the fan start for an open fan; for a closed fan from the corner the mesh stores for v
   // (so its order is defined only up to rotation). Empty if v is not a vertex.
   void corners_around(uint32_t v, std::vector<uint32_t>& out) const;
+  // The same corners walked both ways from the stored one at once (two chains of loads in
+  // flight: faster out of cache), so a closed fan starts at some other corner of the cycle.
+  void fan_corners(uint32_t v, std::vector<uint32_t>& out) const;
 
   // Checks every invariant of the corner table (tests call it after each operation).
   Status validate() const;

@@ -1,8 +1,9 @@
 // Wavefront OBJ reader: `v` and `f` only. Face corners may be `v`, `v/vt`, `v//vn` or `v/vt/vn`;
 // indices are 1-based, or negative to count back from the last vertex read. Polygons are
 // fan-triangulated. Other statements (vt, vn, g, o, s, usemtl, l, p, ...) are ignored. A `\`
-// at the end of a line continues the statement on the next line; a UTF-8 byte order mark is
-// skipped.
+// at the end of a line continues the statement on the next line; a `#` starts a comment, also
+// after the corners of a face; a UTF-8 byte order mark is skipped. Lines may end in "\n",
+// "\r\n" or a lone "\r".
 #include <string>
 #include <vector>
 
@@ -48,6 +49,7 @@ Result<Mesh> parse_obj(std::string_view data) {
       uint32_t first = 0, prev = 0;
       int corners = 0;
       for (std::string_view t = cur.token(); !t.empty(); t = cur.token(), ++corners) {
+        if (t[0] == '#') break;  // a comment after the corners, as some exporters write
         // Only the position index matters; the vt/vn parts after '/' are skipped.
         const size_t slash = t.find('/');
         int64_t index = 0;

@@ -1,7 +1,8 @@
 // PLY reader: ASCII, binary_little_endian and binary_big_endian.
 //
 // Keeps `x y z` (any scalar type) of the `vertex` element and the `vertex_indices` (or
-// `vertex_index`) list of the `face` element; every other property and element is skipped by
+// `vertex_index`) list of the `face` element and of the `tristrips` element (triangle strips
+// separated by -1, as in the Stanford scans); every other property and element is skipped by
 // its declared layout. Every count in the header is checked against the bytes left before
 // anything is allocated, so a 1 KB file that claims 2^31 vertices is an error, not an
 // allocation. Polygons are fan-triangulated; faces with fewer than 3 vertices are an error.
@@ -76,8 +77,20 @@ struct PlyHeader {
   size_t body_line = 0;    // line number of that byte (ASCII)
 };
 
+// The line end after the magic "ply" (blanks allowed before it): "\n", "\r\n" or "\r" (the
+// original PLY description ends header lines with a carriage return), or "" if there is none.
+std::string_view magic_line_end(std::string_view data) {
+  if (data.substr(0, 3) != "ply") return {};
+  const size_t end = data.find_first_not_of(" \t", 3);
+  if (end == std::string_view::npos) return {};
+  if (data.substr(end, 2) == "\r\n") return data.substr(end, 2);
+  if (data[end] == '\n' || data[end] == '\r') return data.substr(end, 1);
+  return {};
+}
+
 Result<PlyHeader> parse_header(std::string_view data) {
-  if (data.substr(0, 4) != "ply\n" && data.substr(0, 5) != "ply\r\n") {
+  const std::string_view line_end = magic_line_end(data);
+  if (line_end.empty()) {
     return Status::parse_error("not a PLY file: it does not begin with 'ply'");
   }
   PlyHeader header;
@@ -142,13 +155,20 @@ Result<PlyHeader> parse_header(std::string_view data) {
   cur.next_line();
   header.body_offset = cur.offset();
   header.body_line = cur.line();
+  // In a header of lone CRs, a binary body may begin with byte 0x0A, which the cursor took as
+  // the second half of a CRLF.
+  if (line_end == "\r" && header.format != PlyFormat::kAscii &&
+      data.substr(0, header.body_offset).ends_with("\r\n")) {
+    --header.body_offset;
+  }
   return header;
 }
 
-// What the reader needs from one element: where x, y, z or the index list sit.
+// What the reader needs from the elements: where x, y, z and the index lists sit.
 struct ElementRole {
   int xyz[3] = {-1, -1, -1};  // property numbers in the vertex element
   int index_list = -1;        // property number in the face element
+  int strip_list = -1;        // property number in the tristrips element
 };
 
 // Reads binary scalars in file byte order into int64 or double.
@@ -252,7 +272,7 @@ class PlyBodyReader {
         for (size_t p = 0; p < element.properties.size(); ++p) {
           const PlyProperty& prop = element.properties[p];
           for (int c = 0; c < 3; ++c) {
-            if (prop.name == std::string_view("xyz" + c, 1) && !prop.is_list) role_.xyz[c] = int(p);
+            if (prop.name == std::string_view(&"xyz"[c], 1) && !prop.is_list) role_.xyz[c] = int(p);
           }
         }
         for (int c = 0; c < 3; ++c) {
@@ -268,26 +288,34 @@ class PlyBodyReader {
         vertex_count_ = element.count;
       } else if (element.name == "face" && face_element_ < 0) {
         face_element_ = int(e);
-        for (size_t p = 0; p < element.properties.size(); ++p) {
-          const PlyProperty& prop = element.properties[p];
-          if (prop.is_list && (prop.name == "vertex_indices" || prop.name == "vertex_index")) {
-            if (!is_integer(prop.type)) {
-              return Status::parse_error("PLY face property '" + prop.name +
-                                         "' has a non-integer type");
-            }
-            role_.index_list = int(p);
-            break;
-          }
-        }
-        if (role_.index_list < 0) {
-          return Status::parse_error(
-              "PLY face element has no 'vertex_indices' or 'vertex_index' list property");
-        }
+        PM_ASSIGN_OR_RETURN(role_.index_list, find_index_list(element));
+      } else if (element.name == "tristrips" && strip_element_ < 0) {
+        strip_element_ = int(e);
+        PM_ASSIGN_OR_RETURN(role_.strip_list, find_index_list(element));
       }
     }
     if (vertex_element_ < 0) return Status::parse_error("PLY file has no vertex element");
-    if (face_element_ < 0) return Status::parse_error("PLY file has no face element (no faces)");
+    if (face_element_ < 0 && strip_element_ < 0) {
+      return Status::parse_error(
+          "PLY file has no face element and no tristrips element (no faces)");
+    }
     return Status::ok();
+  }
+
+  // The property number of the integer `vertex_indices` (or `vertex_index`) list.
+  static Result<int> find_index_list(const PlyElement& element) {
+    for (size_t p = 0; p < element.properties.size(); ++p) {
+      const PlyProperty& prop = element.properties[p];
+      if (prop.is_list && (prop.name == "vertex_indices" || prop.name == "vertex_index")) {
+        if (!is_integer(prop.type)) {
+          return Status::parse_error("PLY " + element.name + " property '" + prop.name +
+                                     "' has a non-integer type");
+        }
+        return int(p);
+      }
+    }
+    return Status::parse_error("PLY " + element.name +
+                               " element has no 'vertex_indices' or 'vertex_index' list property");
   }
 
   // Fewest bytes one item of the element can take: every scalar and every list count, binary
@@ -346,11 +374,42 @@ class PlyBodyReader {
     return true;
   }
 
+  // Adds item k of a triangle-strip list. Triangle j of a strip s is (s[j], s[j+1], s[j+2]), with
+  // the first two swapped when j is odd so that all keep the winding of the first. -1 ends a
+  // strip (in a uint list, its bits: 2^32-1, never a valid index). Triangles with a repeated
+  // index, which strips use to turn and to join, are kept like any degenerate face: clean_mesh
+  // drops them and counts them in CleanReport::degenerate_faces. False if the index is invalid.
+  bool add_strip_index(int64_t k, int64_t index, PlyType type) {
+    if (k == 0) strip_length_ = 0;
+    if (index == -1 || (type == PlyType::kUint32 && index == int64_t(UINT32_MAX))) {
+      strip_length_ = 0;
+      return true;
+    }
+    if (index < 0 || uint64_t(index) >= vertex_count_) return false;
+    const uint32_t v = uint32_t(index);
+    if (strip_length_ >= 2) {
+      if (strip_length_ % 2 == 0) {
+        mesh_.indices.insert(mesh_.indices.end(), {strip_a_, strip_b_, v});
+      } else {
+        mesh_.indices.insert(mesh_.indices.end(), {strip_b_, strip_a_, v});
+      }
+    }
+    strip_a_ = strip_b_;
+    strip_b_ = v;
+    ++strip_length_;
+    return true;
+  }
+
   // Error messages are built only on failure: the hot loops must not allocate.
-  Status bad_index(const std::string& where, uint64_t face, int64_t index) const {
-    return Status::parse_error("PLY " + where + ": face " + std::to_string(face) +
-                               " has out-of-range vertex index " + std::to_string(index) +
-                               " (the file has " + std::to_string(vertex_count_) + " vertices)");
+  Status bad_index(const std::string& where, const PlyElement& element, uint64_t item,
+                   int64_t index) const {
+    std::string s = "PLY " + where + ": " + element.name + " " + std::to_string(item) +
+                    " has out-of-range vertex index " + std::to_string(index) + " (the file has " +
+                    std::to_string(vertex_count_) + " vertices";
+    if (int(&element - header_.elements.data()) == strip_element_ && index < 0) {
+      s += "; only -1, which ends a strip, may be negative";
+    }
+    return Status::parse_error(s + ")");
   }
 
   Status small_face(const std::string& where, uint64_t face, int64_t n) const {
@@ -366,6 +425,7 @@ class PlyBodyReader {
     const PlyElement& element = header_.elements[e];
     const bool is_vertex = int(e) == vertex_element_;
     const bool is_face = int(e) == face_element_;
+    const bool is_strips = int(e) == strip_element_;
     const char* base = data_.data();
     const size_t size = data_.size();
 
@@ -440,7 +500,16 @@ class PlyBodyReader {
           if (n < 3) return small_face(at_byte(count_offset), i, n);
           for (int64_t k = 0; k < n; ++k) {
             const int64_t index = L::as_int(base + pos_ + k * value_size, prop.type);
-            if (!add_corner(k, index)) return bad_index(at_byte(pos_ + k * value_size), i, index);
+            if (!add_corner(k, index)) {
+              return bad_index(at_byte(pos_ + k * value_size), element, i, index);
+            }
+          }
+        } else if (is_strips && role_.strip_list == int(p)) {
+          for (int64_t k = 0; k < n; ++k) {
+            const int64_t index = L::as_int(base + pos_ + k * value_size, prop.type);
+            if (!add_strip_index(k, index, prop.type)) {
+              return bad_index(at_byte(pos_ + k * value_size), element, i, index);
+            }
           }
         }
         pos_ += n * value_size;
@@ -458,6 +527,7 @@ class PlyBodyReader {
     const PlyElement& element = header_.elements[e];
     const bool is_vertex = int(e) == vertex_element_;
     const bool is_face = int(e) == face_element_;
+    const bool is_strips = int(e) == strip_element_;
     reserve_for(e, element.count, 8);
     for (uint64_t i = 0; i < element.count; ++i) {
       for (size_t p = 0; p < element.properties.size(); ++p) {
@@ -479,13 +549,16 @@ class PlyBodyReader {
                                      std::to_string(i) + " has negative list length");
         }
         const bool is_index_list = is_face && role_.index_list == int(p);
+        const bool is_strip_list = is_strips && role_.strip_list == int(p);
         if (is_index_list && n < 3) return small_face(text_.line_prefix(), i, n);
         // Each value needs at least two bytes, so a huge n fails on the first missing token.
         for (int64_t k = 0; k < n; ++k) {
-          if (is_index_list) {
+          if (is_index_list || is_strip_list) {
             int64_t index;
             PM_RETURN_IF_ERROR(next_ascii_int(element, i, &index));
-            if (!add_corner(k, index)) return bad_index(text_.line_prefix(), i, index);
+            const bool ok =
+                is_index_list ? add_corner(k, index) : add_strip_index(k, index, prop.type);
+            if (!ok) return bad_index(text_.line_prefix(), element, i, index);
           } else {
             double value;
             PM_RETURN_IF_ERROR(next_ascii_number(element, i, &value));
@@ -528,9 +601,12 @@ class PlyBodyReader {
   TextCursor text_;  // ASCII read position
   int vertex_element_ = -1;
   int face_element_ = -1;
+  int strip_element_ = -1;
   ElementRole role_;
   uint64_t vertex_count_ = 0;
-  uint32_t first_ = 0, prev_ = 0;  // fan triangulation state
+  uint32_t first_ = 0, prev_ = 0;       // fan triangulation state
+  uint32_t strip_a_ = 0, strip_b_ = 0;  // the last two indices of the current strip
+  uint64_t strip_length_ = 0;           // indices read in the current strip
   Mesh mesh_;
 };
 

@@ -4,7 +4,8 @@
 // Binary vs ASCII: many binary files also begin with "solid", so a file is binary when its size
 // is exactly 84 + 50 * (triangle count in the header), when it does not begin with "solid", or
 // when its first 84 bytes hold a NUL (text has none; a binary count below 2^24 does). ASCII
-// keywords are read in any case, after an optional UTF-8 byte order mark.
+// keywords are read in any case, after an optional UTF-8 byte order mark, and may be split
+// across lines anywhere (or all sit on one line).
 #include <algorithm>
 #include <cctype>
 #include <cstring>
@@ -65,30 +66,59 @@ Result<Mesh> parse_binary_stl(std::string_view data) {
   return mesh;
 }
 
+// Skips the free-text name after `solid` or `endsolid`: the rest of its line, but no further
+// than a keyword that may follow on the same line (files written as one line). Returns that
+// keyword, or "" at the end of the line.
+std::string_view skip_solid_name(TextCursor& cur) {
+  for (std::string_view t = cur.token(); !t.empty(); t = cur.token()) {
+    if (is_keyword(t, "facet") || is_keyword(t, "solid") || is_keyword(t, "endsolid")) return t;
+  }
+  return {};
+}
+
+// The ASCII grammar as a stream of tokens, not of lines: some exporters write the whole file on
+// one line, others wrap anywhere. Only the solid names are bound to their line.
 Result<Mesh> parse_ascii_stl(std::string_view data) {
+  // Some writers pad the file with NULs (a fixed-size buffer written whole).
+  while (!data.empty() && data.back() == '\0') data.remove_suffix(1);
   Mesh mesh;
   TextCursor cur(data);
   int corners = -1;  // corners of the current loop, -1 outside `outer loop`
   uint64_t facet = 0;
   uint32_t first = 0;
   bool in_facet = false;
-  for (; !cur.at_end(); cur.next_line()) {
-    const std::string_view keyword = cur.token();
-    if (keyword.empty() || is_keyword(keyword, "solid") || is_keyword(keyword, "endsolid"))
-      continue;
-    if (is_keyword(keyword, "facet")) {
+  std::string_view next;  // a token read ahead, handled before reading another
+  for (;;) {
+    std::string_view keyword = next.empty() ? cur.token_any_line() : next;
+    next = {};
+    if (keyword.empty()) break;
+    if (is_keyword(keyword, "solid") || is_keyword(keyword, "endsolid")) {
+      next = skip_solid_name(cur);
+    } else if (is_keyword(keyword, "facet")) {
       if (in_facet) return Status::parse_error(cur.line_prefix() + ": 'facet' inside a facet");
       in_facet = true;
+      // The normal is not kept, so it is skipped unparsed: some writers put "nan" or
+      // "1.#QNAN" there. It is optional, and ends early at `outer`.
+      next = cur.token_any_line();
+      if (is_keyword(next, "normal")) {
+        next = {};
+        for (int i = 0; i < 3 && next.empty(); ++i) {
+          const std::string_view t = cur.token_any_line();
+          if (is_keyword(t, "outer") || t.empty()) next = t;
+        }
+      }
     } else if (is_keyword(keyword, "outer")) {
       if (!in_facet || corners >= 0) {
         return Status::parse_error(cur.line_prefix() + ": 'outer loop' outside a facet");
       }
       corners = 0;
+      next = cur.token_any_line();
+      if (is_keyword(next, "loop")) next = {};
     } else if (is_keyword(keyword, "vertex")) {
       if (corners < 0) return Status::parse_error(cur.line_prefix() + ": 'vertex' outside a loop");
       float xyz[3];
       for (float& c : xyz) {
-        const std::string_view t = cur.token();
+        const std::string_view t = cur.token_any_line();
         if (!parse_number(t, &c)) {
           return Status::parse_error(cur.line_prefix() + ": bad vertex coordinate " + quote(t));
         }

@@ -1,6 +1,9 @@
 // Internal to mesh_io: a cursor over an in-memory text file for the OBJ, ASCII PLY and ASCII STL
 // parsers. It splits tokens on blanks, tracks the line number for error messages and parses
 // numbers with std::from_chars (exact, locale-free, no allocation).
+//
+// A line ends at "\n", "\r\n" or a lone "\r": old Mac tools write CR-only files, and files
+// edited on several systems mix the three. "\r\r\n" is two line ends, as editors show it.
 #pragma once
 
 #include <charconv>
@@ -35,54 +38,64 @@ class TextCursor {
     return text_.substr(start, pos_ - start);
   }
 
-  // Next token, crossing line ends (ASCII PLY lets an element span lines), or "" at the end.
+  // Next token, crossing line ends (ASCII PLY lets an element span lines, ASCII STL may put
+  // everything on one line or split it anywhere), or "" at the end of the text. At the end the
+  // cursor stays on the last line that holds a token, so an error there names that line.
   std::string_view token_any_line() {
+    const size_t pos = pos_, line = line_;
     for (;;) {
       skip_blanks();
-      if (pos_ >= text_.size() || text_[pos_] != '\n') break;
-      ++pos_;
-      ++line_;
+      if (!at_line_end(pos_)) break;
+      skip_line_end();
+    }
+    if (pos_ >= text_.size()) {
+      pos_ = pos;
+      line_ = line;
+      skip_blanks();
+      return {};
     }
     return token();
   }
 
-  // Skips the rest of the current line (continuations included), including its newline.
+  // Skips the rest of the current line (continuations included), including its line end.
   void next_line() {
-    while (pos_ < text_.size() && text_[pos_] != '\n') {
+    while (pos_ < text_.size() && !at_line_end(pos_)) {
       if (continues_at(pos_)) {
         skip_blanks();  // crosses the joined line end
       } else {
         ++pos_;
       }
     }
-    if (pos_ < text_.size()) {
-      ++pos_;
-      ++line_;
-    }
+    skip_line_end();
   }
 
  private:
   static bool is_space(char c) {
     return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
   }
+  bool at_line_end(size_t p) const {
+    return p < text_.size() && (text_[p] == '\n' || text_[p] == '\r');
+  }
+  // Consumes one line end ("\r\n" counts once), if the cursor is on one.
+  void skip_line_end() {
+    if (!at_line_end(pos_)) return;
+    if (text_[pos_] == '\r' && pos_ + 1 < text_.size() && text_[pos_ + 1] == '\n') ++pos_;
+    ++pos_;
+    ++line_;
+  }
   void skip_blanks() {
     for (;;) {
-      while (pos_ < text_.size() && is_space(text_[pos_]) && text_[pos_] != '\n') ++pos_;
+      while (pos_ < text_.size() && is_space(text_[pos_]) && !at_line_end(pos_)) ++pos_;
       if (!continues_at(pos_)) return;
-      // Past the backslash, the blanks after it and the newline: the next line goes on this one.
-      pos_ = text_.find('\n', pos_);
-      if (pos_ == std::string_view::npos) {
-        pos_ = text_.size();
-        return;
-      }
-      ++pos_;
-      ++line_;
+      // Past the backslash, the blanks after it and the line end: the next line goes on this one.
+      for (++pos_; pos_ < text_.size() && !at_line_end(pos_);) ++pos_;
+      skip_line_end();
     }
   }
   // Whether a line continuation starts at p: a backslash with only blanks after it on its line.
   bool continues_at(size_t p) const {
     if (!continuation_ || p >= text_.size() || text_[p] != '\\') return false;
-    for (++p; p < text_.size() && text_[p] != '\n'; ++p) {
+    for (++p; p < text_.size() && !at_line_end(p); ++p) {
       if (!is_space(text_[p])) return false;
     }
     return true;
@@ -93,7 +106,6 @@ class TextCursor {
   size_t line_;
   bool continuation_;
 };
-
 // Parses a whole token as a number; false if the token is not exactly one number. Accepts a
 // leading '+', which from_chars does not. "nan"/"inf" parse, so the caller's finiteness check
 // names the vertex.
@@ -106,11 +118,22 @@ bool parse_number(std::string_view token, T* out) {
   return ec == std::errc() && ptr == end;
 }
 
-// Quotes a token for an error message, cut short so a hostile file cannot flood the log.
+// Quotes a token for an error message, cut short so a hostile file cannot flood the log, with
+// control and non-ASCII bytes as \xNN so that none reaches a terminal raw.
 inline std::string quote(std::string_view token) {
   constexpr size_t kMaxShown = 40;
+  constexpr char kHex[] = "0123456789abcdef";
   std::string s = "'";
-  s += token.substr(0, kMaxShown);
+  for (const char c : token.substr(0, kMaxShown)) {
+    const auto b = static_cast<unsigned char>(c);
+    if (b >= 0x20 && b < 0x7f) {
+      s += c;
+    } else {
+      s += "\\x";
+      s += kHex[b >> 4];
+      s += kHex[b & 15];
+    }
+  }
   s += token.size() > kMaxShown ? "...'" : "'";
   return s;
 }

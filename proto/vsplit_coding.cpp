@@ -11,7 +11,7 @@ namespace pm {
 
 bool canonical_fan(const LodMesh& mesh, uint32_t v, std::vector<uint32_t>& corners,
                    std::vector<uint32_t>& neighbours) {
-  mesh.corners_around(v, corners);
+  mesh.fan_corners(v, corners);  // a closed fan is rotated below, so any start will do
   neighbours.clear();
   const std::vector<uint32_t>& idx = mesh.indices();
   if (corners.empty()) return false;

@@ -205,6 +205,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     }
     if (uint64_t(on_lattice) * 10 >= uint64_t(count) * 9) offset_shift = shift;
   }
+  const size_t batch_start = out->size();  // the payload's header, then the range coder's bytes
   ByteWriter w(out);
   w.write_u8(uint8_t(error_shift));
   w.write_u8(uint8_t(model_shift));
@@ -214,7 +215,6 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   VsplitContexts& ctx = *ctx_;
   if (!saved_) saved_ = std::make_unique<VsplitContexts>();
   *saved_ = ctx;
-  const size_t start = out->size();
   RangeEncoder rc(out);
   for (uint32_t k = 0; k < count; ++k) {
     const Record& rec = records_[k];
@@ -278,10 +278,12 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   rc.set_cost_sink(nullptr);
   field_bits_.positions = field_bits_.edge + field_bits_.placement;
   rc.flush();
-  if (out->size() - start >= size_t(count) * kRawVsplitSize) {
+  if (out->size() - batch_start >= size_t(count) * kRawVsplitSize) {
     // Not smaller than raw: the caller writes raw records, which the decoder does not model.
+    // Nothing of this batch may stay in *out, the header included (the caller tells a batch
+    // to write raw by an empty payload).
     ctx = *saved_;
-    out->resize(start);
+    out->resize(batch_start);
   }
   return Status::ok();
 }

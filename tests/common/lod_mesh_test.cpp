@@ -55,6 +55,15 @@ void check_walks(const ProgressiveMesh& pm) {
     ASSERT_FALSE(fan.empty());
     const std::vector<uint32_t> ring = expected_ring(planned, fan);
     open += ring.front() != ring.back();
+    // fan_corners(): the same corners, an open fan from its start, a closed one from anywhere.
+    std::vector<uint32_t> both_ways;
+    planned.fan_corners(s.vs, both_ways);
+    ASSERT_EQ(both_ways.size(), fan.size()) << "split " << i;
+    const auto first = std::find(fan.begin(), fan.end(), both_ways.front());
+    ASSERT_TRUE(first == fan.begin() || (ring.front() == ring.back() && first != fan.end()))
+        << "split " << i;
+    std::rotate(both_ways.begin(), both_ways.end() - (first - fan.begin()), both_ways.end());
+    ASSERT_EQ(both_ways, fan) << "split " << i;
     LodMesh::SplitPlan plan;
     Status error;
     ASSERT_TRUE(planned.plan_refine(s, &plan, &error)) << "split " << i << ": " << error.message();
@@ -85,7 +94,9 @@ void check_walks(const ProgressiveMesh& pm) {
         << "split " << i;
     one_way.commit_refine(s, plan1);
     ASSERT_TRUE(plain.refine(s).is_ok()) << "split " << i;
-    ASSERT_TRUE(given.refine(s, fan).is_ok()) << "split " << i;
+    std::vector<uint32_t> given_fan;
+    given.fan_corners(s.vs, given_fan);  // a closed fan rotated: refine(split, fan) takes it too
+    ASSERT_TRUE(given.refine(s, given_fan).is_ok()) << "split " << i;
     ASSERT_EQ(planned.indices(), plain.indices()) << "split " << i;
     ASSERT_EQ(planned.opposite_nexts(), plain.opposite_nexts()) << "split " << i;
     ASSERT_EQ(one_way.indices(), plain.indices()) << "split " << i;

@@ -10,6 +10,7 @@
 #include "common/lod_mesh.h"
 #include "common/mesh_clean.h"
 #include "common/mesh_io.h"
+#include "common/mesh_io_internal.h"
 #include "common/quadric.h"
 #include "pm_test_util.h"
 #include "test_meshes.h"
@@ -312,6 +313,40 @@ uint32_t off_lattice(const ProgressiveMesh& pm, int shift, uint32_t* long_edges)
 // Lattice placement puts every coarse position on its split's coder lattice, at each shift the
 // coder detects, and the PM still rebuilds the input exactly; the free placement does not
 // (so the check can fail), and a shift the coder would not detect is refused.
+// A fuzzer finding: coordinates near 1e38 made the model-unit error overflow a float (inf),
+// which a .pm may not hold. Errors saturate at FLT_MAX instead.
+TEST(PmBuilderTest, HugeCoordinatesGiveFiniteErrors) {
+  const std::string obj =
+      "v 0 0 0\nv 1 0 1.5e-43\nv 1.08e-19 0 0\nv 3 0 0\nv 3.2e-39 4.2e21 3.3e35\n"
+      "v 8.457e37 8.457e37 8.457e37\nv 8.457e37 5.398e37 1.79e25\nv 1.86e25 2.78e-18 8.457e37\n"
+      "v 7.92e37 4.23e21 215274704\nv 215274704 215274704 215700288\n"
+      "v 1.53e-19 1.52e-19 1.53e-19\nv 5.9e-39 5.88e-39 0\n"
+      "f 1 5 2\nf 2 5 6\nf 2 6 3\nf 3 6 7\nf 3 7 4\nf 4 7 8\n"
+      "f 5 1 9\nf 9 1 6\nf 9 6 10\nf 10 6 7\nf 10 7 11\nf 11 7 8\n";
+  Result<Mesh> input = mesh_io::parse_obj(obj);
+  ASSERT_TRUE(input.is_ok()) << input.status().message();
+  Result<Mesh> clean = clean_mesh(*input, nullptr);
+  ASSERT_TRUE(clean.is_ok()) << clean.status().message();
+  int built = 0;
+  for (int bits : {10, 14, 24}) {
+    for (QuadricMetric metric : {QuadricMetric::kArea, QuadricMetric::kAreaAverage}) {
+      SCOPED_TRACE(std::to_string(bits) + " bits");
+      Result<Quantizer> q = fit_quantizer(*clean, bits);
+      ASSERT_TRUE(q.is_ok()) << q.status().message();
+      BuildOptions options;
+      options.metric = metric;
+      Result<ProgressiveMesh> pm = build_progressive_mesh(quantize(*clean, *q), *q, options);
+      if (!pm.is_ok()) continue;  // quantization may leave nothing to build
+      ++built;
+      EXPECT_TRUE(std::isfinite(pm->base_error) && std::isfinite(pm->base_error_model));
+      for (const VertexSplit& s : pm->vsplits) {
+        EXPECT_TRUE(std::isfinite(s.error) && std::isfinite(s.error_model));
+      }
+    }
+  }
+  EXPECT_GT(built, 0);
+}
+
 TEST(PmBuilderTest, LatticePlacementPutsEveryCoarseVertexOnTheCodersLattice) {
   auto sample = read_mesh(test::sample_path());
   ASSERT_TRUE(sample.is_ok()) << sample.status().message();

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -334,6 +335,72 @@ std::string binary_stl(const Mesh& m) {
   return out;
 }
 
+// A 4 x 3 grid of vertices in z = 0 as two triangle strips, one per band of quads, in a PLY
+// `tristrips` element (Stanford zipper style). ASCII and big-endian uint lists: the strips are
+// separated by -1 (0xffffffff). Little-endian int lists: they are joined into one strip by
+// repeating the end of the first and the start of the second (four degenerate join triangles,
+// which clean_mesh drops and counts), and a second list item holds one more strip.
+std::string strip_ply(bool binary, bool big_endian) {
+  std::vector<int64_t> strips;
+  for (int band = 0; band < 2; ++band) {
+    if (band == 1) {
+      if (binary && !big_endian) {
+        strips.push_back(strips.back());
+        strips.push_back(4 * band);
+      } else {
+        strips.push_back(-1);
+      }
+    }
+    for (int x = 0; x < 4; ++x) strips.insert(strips.end(), {4 * band + x, 4 * (band + 1) + x});
+  }
+  const bool little = binary && !big_endian;
+  const std::vector<int64_t> extra = {0, 5, 1};  // across the first band: cut, flipped, split
+  const char* format =
+      !binary ? "ascii" : big_endian ? "binary_big_endian" : "binary_little_endian";
+  std::string out = std::string("ply\nformat ") + format +
+                    " 1.0\ncomment zipper output\nelement vertex 12\nproperty float x\n"
+                    "property float y\nproperty float z\nelement tristrips " +
+                    (little ? "2" : "1") + "\nproperty list " +
+                    (big_endian ? "uchar uint" : "int int") + " vertex_indices\nend_header\n";
+  auto put = [&](uint32_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) {
+      out += char(big_endian ? v >> (8 * (bytes - 1 - i)) : v >> (8 * i));
+    }
+  };
+  for (int v = 0; v < 12; ++v) {
+    const float xyz[3] = {float(v % 4), float(v / 4), 0};
+    for (float c : xyz) {
+      if (binary) {
+        uint32_t bits;
+        std::memcpy(&bits, &c, 4);
+        put(bits, 4);
+      } else {
+        out += std::to_string(int(c)) + (&c == &xyz[2] ? "\n" : " ");
+      }
+    }
+  }
+  const std::vector<int64_t>* lists[] = {&strips, &extra};
+  for (const std::vector<int64_t>* list : std::span(lists, little ? 2 : 1)) {
+    if (binary) {
+      put(uint32_t(list->size()), big_endian ? 1 : 4);
+      for (int64_t i : *list) put(uint32_t(i), 4);
+    } else {
+      out += std::to_string(list->size());
+      for (int64_t i : *list) out += " " + std::to_string(i);
+      out += "\n";
+    }
+  }
+  return out;
+}
+
+// Every "\n" of text replaced by a lone "\r" (old Mac line ends) or by a blank (one line).
+std::string with_line_ends(std::string text, char end) {
+  for (char& c : text) {
+    if (c == '\n') c = end;
+  }
+  return text;
+}
+
 // What write_mesh writes, through a temporary file in dir.
 std::string written(const fs::path& dir, const Mesh& m, const std::string& ext) {
   const fs::path tmp = dir / ("tmp-written" + ext);
@@ -354,6 +421,10 @@ void write_mesh_seeds(const fs::path& dir, const std::string& bunny_bytes) {
   write_seed(dir, "tetrahedron-ascii.ply", kPly | kBits14, ascii_ply(tet));
   write_seed(dir, "cube-big-endian.ply", kPly | (1 << 5), big_endian_ply(cube));
   write_seed(dir, "sphere-binary.ply", kPly | kBits14 | 8, written(dir, sphere, ".ply"));
+  write_seed(dir, "grid-tristrips-ascii.ply", kPly | kBits14, strip_ply(false, false));
+  write_seed(dir, "grid-tristrips-le.ply", kPly | kBits14 | 16, strip_ply(true, false));
+  write_seed(dir, "grid-tristrips-be.ply", kPly | (1 << 5), strip_ply(true, true));
+  write_seed(dir, "tetrahedron-cr.ply", kPly | kBits14, with_line_ends(ascii_ply(tet), '\r'));
 
   write_seed(dir, "sphere.obj", kObj | kBits14, written(dir, sphere, ".obj"));
   // Quads and a pentagon (fan-triangulated), v/vt/vn corners, negative indices, ignored lines.
@@ -363,7 +434,14 @@ void write_mesh_seeds(const fs::path& dir, const std::string& bunny_bytes) {
              "f 1/1/1 4/1/1 3/1/1 2/1/1\nf 5//1 6//1 7//1 8//1\nf -8 -7 -3 -4\n"
              "f 2/1 3/1 7/1 6/1\nf 3 4 8 7\nf 4 1 5 8 8\nl 1 2\n");
 
+  // A pyramid with CR-only line ends; its quad is a continued line.
+  write_seed(dir, "quad-cr.obj", kObj | kBits14,
+             "# mac\rv 0 0 0\rv 1 0 0\rv 1 1 0\rv 0 1 0\rv 0 0 1\rf 4 3 \\\r2 1\rf 1 2 5\r"
+             "f 2 3 5\rf 3 4 5\rf 4 1 5\r");
+
   write_seed(dir, "tetrahedron-ascii.stl", kStl | kBits14, ascii_stl(tet));
+  write_seed(dir, "tetrahedron-one-line.stl", kStl | kBits14,
+             with_line_ends(ascii_stl(tet), ' '));
   write_seed(dir, "cube-binary.stl", kStl | kBits14 | 8, binary_stl(cube));
 
   size_t pos_bytes = 0, index_bytes = 0;

@@ -481,6 +481,34 @@ TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
 }
 
 // The builder's nearest_segment_index (common/pm_builder.h) is the coder's j.
+// A fuzzer finding: a pentagon fanned into 3 triangles, at 24 bits, where the edge vectors are
+// millions of grid units long. Every coded batch must decode, at every bit depth.
+TEST(VsplCodecBitsTest, LongEdgesRoundTripAtEveryBitDepth) {
+  Mesh pentagon;
+  pentagon.positions = {1, 0, 0, 1, 1, 0, 0, 1, 0, 0, 0, 1, 1, 0, 1};
+  pentagon.indices = {0, 1, 2, 0, 2, 3, 0, 3, 4};
+  for (int bits : {8, 14, 20, 24}) {
+    for (CollapseMode mode : {CollapseMode::kFull, CollapseMode::kHalfEdge}) {
+      SCOPED_TRACE(std::to_string(bits) + " bits, mode " + std::to_string(int(mode)));
+      BuildOptions options;
+      options.mode = mode;
+      Result<ProgressiveMesh> pm = build(pentagon, bits, options);
+      ASSERT_TRUE(pm.is_ok()) << pm.status().message();
+      ASSERT_FALSE(pm->vsplits.empty());
+      for (const EncodeOptions& encode : {EncodeOptions{}, EncodeOptions{4, 2, 256}}) {
+        auto checksum = finest_lod_checksum(*pm);
+        ASSERT_TRUE(checksum.is_ok());
+        const std::vector<uint8_t> bytes = encode_pm(*pm, *checksum, encode);
+        DecodeInfo info;
+        auto decoded = decode_pm(bytes.data(), bytes.size(), &info);
+        ASSERT_TRUE(decoded.is_ok()) << decoded.status().message();
+        EXPECT_TRUE(info.complete);
+        EXPECT_EQ(decoded->vsplits.size(), pm->vsplits.size());
+      }
+    }
+  }
+}
+
 TEST(VsplitPlacementTest, NearestSegmentIndexIsTheCodersPlacement) {
   std::mt19937 rng(7);
   std::uniform_int_distribution<int32_t> any(0, 16383), near(-40, 40);
