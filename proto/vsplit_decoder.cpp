@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <new>
 #include <string>
 
 #include "proto/byte_reader.h"
@@ -30,9 +31,14 @@ Status VsplitDecoder::reset(const QuantizedMesh& base) {
 }
 
 void VsplitDecoder::reserve(uint32_t vertices, uint32_t faces) {
-  mesh_.reserve(vertices, faces);
-  faces_.reserve(vertices);
-  stamp_.reserve(vertices);
+  // A hint: if the memory is not there, the arrays grow as the splits arrive instead (reserve
+  // leaves a vector as it was when it throws).
+  try {
+    mesh_.reserve(vertices, faces);
+    faces_.reserve(vertices);
+    stamp_.reserve(vertices);
+  } catch (const std::bad_alloc&) {
+  }
 }
 
 Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits) {

@@ -24,6 +24,7 @@ class VsplitDecoder {
   Status reset(const QuantizedMesh& base);
 
   // Room for a mesh of `vertices` and `faces` (after reset), so that the arrays grow in place.
+  // A hint: nothing happens if the memory cannot be had.
   void reserve(uint32_t vertices, uint32_t faces);
 
   // Applies raw records to the tracked mesh. A record that does not apply leaves the mesh

@@ -25,15 +25,13 @@ bool target_reached(const LodTarget& target, const BatchSummary& b) {
 
 // Moves the decoder's queued events into `out`. `chunks_seen`: how many of decoder.chunks()
 // were passed over while matching each batch event with its VSPL chunk (both in stream order).
-Status take_events(PmStreamDecoder& decoder, const std::vector<uint8_t>& bytes, PmFile& out,
-                   size_t& chunks_seen) {
+Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen) {
   while (std::optional<PmEvent> event = decoder.next_event()) {
     if (const PmHeader* h = std::get_if<PmHeader>(&*event)) {
       out.header = *h;
       out.pm.quantizer = h->quantizer;
       out.pm.base_error = h->base_error;
       out.pm.base_error_model = h->base_error_model;
-      out.pm.vsplits.reserve(std::min<uint64_t>(h->vsplit_count, bytes.size()));
     } else if (QuantizedMesh* base = std::get_if<QuantizedMesh>(&*event)) {
       out.pm.base = std::move(*base);
     } else if (VsplitBatch* batch = std::get_if<VsplitBatch>(&*event)) {
@@ -75,13 +73,13 @@ Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at) {
   Status status;
   for (size_t at = 0; at < bytes.size() && status && !out.stopped; at += kSlice) {
     status = decoder.feed(bytes.data() + at, std::min(kSlice, bytes.size() - at));
-    if (Status s = take_events(decoder, bytes, out, chunks_seen); !s) return s;
+    if (Status s = take_events(decoder, out, chunks_seen); !s) return s;
     out.stopped = !out.batches.empty() && target_reached(stop_at, out.batches.back()) &&
                   at + kSlice < bytes.size();
   }
   if (status && !out.stopped) status = decoder.finish();  // stopped: inside a chunk, no end
   if (!status) return status.with_context(path);
-  if (Status s = take_events(decoder, bytes, out, chunks_seen); !s) return s;
+  if (Status s = take_events(decoder, out, chunks_seen); !s) return s;
 
   out.complete = decoder.complete();
   out.chunks = decoder.chunks();
