@@ -620,7 +620,7 @@ void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
   // Huge pages for the arrays the fan walks read at random (common/huge_pages.h).
   reserve_huge(positions_, size_t(vertices) * 3);
   reserve_huge(vertex_corner_, vertices);
-  vs_before_.reserve(vertices > base_vertices_ ? vertices - base_vertices_ : 0);
+  reserve_huge(vs_before_, vertices > base_vertices_ ? vertices - base_vertices_ : 0);
   reserve_huge(corners_, size_t(faces) * 3);
   reserve_huge(opposite_next_, size_t(faces) * 3);
 }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/corner_table.h"
@@ -100,6 +101,12 @@ class LodMesh {
   }
 
   QuantizedMesh to_mesh() const { return {positions_, corners_}; }
+  // The mesh without a copy; this LodMesh is left empty (as default-constructed).
+  QuantizedMesh take_mesh() {
+    QuantizedMesh out{std::move(positions_), std::move(corners_)};
+    *this = LodMesh();
+    return out;
+  }
 
   // Reserves room for a mesh of up to `vertices` vertices and `faces` faces, so that refining
   // up to that size does not reallocate (optional; a hint, not a limit).

@@ -74,29 +74,69 @@ struct FileCloser {
   void operator()(std::FILE* f) const { std::fclose(f); }
 };
 
-void append_u32_le(std::string* out, uint32_t v) {
-  const char b[4] = {char(v), char(v >> 8), char(v >> 16), char(v >> 24)};
-  out->append(b, 4);
+// Writes a file through a block buffer, so that a large mesh is not held a second time in
+// memory as its encoding (on knot-1m that copy was a fifth of `decode`'s page faults).
+class BlockWriter {
+ public:
+  static constexpr size_t kBlock = size_t(1) << 20;
+  explicit BlockWriter(std::FILE* file) : file_(file) { buf_.reserve(kBlock + 64); }
+  std::string& buffer() { return buf_; }
+  void flush_if_full() {
+    if (buf_.size() >= kBlock) flush();
+  }
+  // Large arrays go to the file as they are, without passing through the buffer.
+  void write_direct(const void* data, size_t n) {
+    flush();
+    if (ok_ && n > 0 && std::fwrite(data, 1, n, file_) != n) ok_ = false;
+  }
+  bool finish() {
+    flush();
+    return ok_;
+  }
+
+ private:
+  void flush() {
+    if (ok_ && !buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), file_) != buf_.size()) {
+      ok_ = false;
+    }
+    buf_.clear();
+  }
+  std::FILE* file_;
+  std::string buf_;
+  bool ok_ = true;
+};
+
+void put_u32_le(char* out, uint32_t v) {
+  out[0] = char(v);
+  out[1] = char(v >> 8);
+  out[2] = char(v >> 16);
+  out[3] = char(v >> 24);
 }
 
-std::string encode_ply(const Mesh& mesh) {
-  std::string out = "ply\nformat binary_little_endian 1.0\ncomment written by pmstream\n";
+void encode_ply(const Mesh& mesh, BlockWriter& w) {
+  std::string& out = w.buffer();
+  out += "ply\nformat binary_little_endian 1.0\ncomment written by pmstream\n";
   out += "element vertex " + std::to_string(mesh.vertex_count()) + "\n";
   out += "property float x\nproperty float y\nproperty float z\n";
   out += "element face " + std::to_string(mesh.face_count()) + "\n";
   out += "property list uchar int vertex_indices\nend_header\n";
-  const size_t header_size = out.size();
-  out.reserve(header_size + 4 * mesh.positions.size() + 13 * size_t(mesh.face_count()));
   if constexpr (std::endian::native == std::endian::little) {
-    out.append(reinterpret_cast<const char*>(mesh.positions.data()), 4 * mesh.positions.size());
+    w.write_direct(mesh.positions.data(), 4 * mesh.positions.size());
   } else {
-    for (float f : mesh.positions) append_u32_le(&out, std::bit_cast<uint32_t>(f));
+    for (float f : mesh.positions) {
+      char b[4];
+      put_u32_le(b, std::bit_cast<uint32_t>(f));
+      out.append(b, 4);
+      w.flush_if_full();
+    }
   }
   for (size_t t = 0; t < mesh.face_count(); ++t) {
-    out.push_back(char(3));
-    for (int c = 0; c < 3; ++c) append_u32_le(&out, mesh.indices[3 * t + c]);
+    char record[13];
+    record[0] = char(3);
+    for (int c = 0; c < 3; ++c) put_u32_le(record + 1 + 4 * c, mesh.indices[3 * t + c]);
+    out.append(record, sizeof record);
+    w.flush_if_full();
   }
-  return out;
 }
 
 void append_float(std::string* out, float f) {
@@ -106,9 +146,9 @@ void append_float(std::string* out, float f) {
   out->append(buf, r.ptr);
 }
 
-std::string encode_obj(const Mesh& mesh) {
-  std::string out = "# written by pmstream\n";
-  out.reserve(out.size() + 30 * size_t(mesh.vertex_count()) + 24 * size_t(mesh.face_count()));
+void encode_obj(const Mesh& mesh, BlockWriter& w) {
+  std::string& out = w.buffer();
+  out += "# written by pmstream\n";
   for (size_t v = 0; v < mesh.vertex_count(); ++v) {
     out += 'v';
     for (int c = 0; c < 3; ++c) {
@@ -116,6 +156,7 @@ std::string encode_obj(const Mesh& mesh) {
       append_float(&out, mesh.positions[3 * v + c]);
     }
     out += '\n';
+    w.flush_if_full();
   }
   char buf[16];
   for (size_t t = 0; t < mesh.face_count(); ++t) {
@@ -126,8 +167,8 @@ std::string encode_obj(const Mesh& mesh) {
       out.append(buf, r.ptr);
     }
     out += '\n';
+    w.flush_if_full();
   }
-  return out;
 }
 
 }  // namespace
@@ -204,12 +245,15 @@ Status write_mesh(const std::string& path, const Mesh& mesh) {
                                       std::to_string(mesh.indices[i]));
     }
   }
-  const std::string bytes = format == Format::kPly ? encode_ply(mesh) : encode_obj(mesh);
   std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "wb"));
   if (!file) return Status::io_error(path + ": cannot open for writing: " + std::strerror(errno));
-  if (std::fwrite(bytes.data(), 1, bytes.size(), file.get()) != bytes.size()) {
-    return Status::io_error(path + ": write failed: " + std::strerror(errno));
+  BlockWriter writer(file.get());
+  if (format == Format::kPly) {
+    encode_ply(mesh, writer);
+  } else {
+    encode_obj(mesh, writer);
   }
+  if (!writer.finish()) return Status::io_error(path + ": write failed: " + std::strerror(errno));
   // fclose flushes; a full disk may only show up here.
   if (std::fclose(file.release()) != 0) {
     return Status::io_error(path + ": write failed on close: " + std::strerror(errno));

@@ -202,6 +202,12 @@ class PmStreamDecoder {
   // that is not an oriented manifold, or a raw split that does not apply). A client may use it
   // instead of applying the splits again.
   const LodMesh* current_mesh() const { return vsplit_decoder_.usable() ? &vsplit_decoder_.mesh() : nullptr; }
+  // current_mesh() handed over without a copy, for a caller done with the stream: later
+  // batches can then no longer be decoded. Empty if there is no current mesh.
+  std::optional<QuantizedMesh> take_mesh() {
+    if (!vsplit_decoder_.usable()) return std::nullopt;
+    return vsplit_decoder_.take_mesh();
+  }
 
  private:
   enum class Stage { kSignature, kHead, kBase, kBatches, kDone };

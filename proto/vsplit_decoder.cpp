@@ -51,6 +51,34 @@ Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits) {
   return Status::ok();
 }
 
+namespace {
+
+// Out of cache (large meshes), a record's time is the chain of misses of vs's fan walk, which
+// cannot start before vs is decoded. But vs is the next flagged vertex of an increasing scan,
+// so the scan warms the first face of the vertex kFar ahead of it (and its position): most of
+// them are never split this round, but the loads are independent and overlap. Knot-1m decode
+// about -10 %; warming the faces beside it too (demand loads of the opposite table) was slower.
+constexpr uint32_t kPrefetchFromFaces = 32768;
+constexpr uint32_t kFar = 24;
+
+[[gnu::always_inline]] inline void prefetch_face(const LodMesh& mesh, uint32_t c) {
+  if (c >= mesh.indices().size()) return;  // also kInvalidIndex
+  const uint32_t first = c - c % 3;
+  __builtin_prefetch(&mesh.indices()[first]);
+  __builtin_prefetch(&mesh.opposite_nexts()[first]);
+}
+
+[[gnu::always_inline]] inline void prefetch_candidate(const LodMesh& mesh, uint32_t v) {
+  const uint32_t n = mesh.vertex_count();
+  if (v + kFar < n) {
+    const uint32_t c = mesh.vertex_corner(v + kFar);
+    prefetch_face(mesh, c);
+    __builtin_prefetch(&mesh.positions()[3 * size_t(v + kFar)]);
+  }
+}
+
+}  // namespace
+
 Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t size, uint64_t offset,
                                    uint32_t first_index, uint32_t count, const PmHeader& header,
                                    float prev_error, float prev_error_model,
@@ -95,6 +123,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
                            " do not start with a 0 byte followed by 4 bytes");
   }
   VsplitContexts& ctx = ctx_[0];  // carried over from the previous coded batch
+  const bool prefetch_candidates = mesh_.face_count() >= kPrefetchFromFaces;
   out->reserve(out->size() + count);
   const int32_t max_value = header.quantizer.max_value();
   uint64_t prev_e = std::bit_cast<uint32_t>(prev_error) >> error_shift;
@@ -134,6 +163,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         const uint32_t end = uint32_t(std::min<uint64_t>(n0, uint64_t(prev_vs) + 1 + kMaxGapScan));
         uint32_t v = prev_vs + 1;
         for (; v < end; ++v) {
+          if (prefetch_candidates) prefetch_candidate(mesh_, v);
           if (stamp_[v] == round_id_) continue;
           if (rc.decode(ctx.vs_flag[face_count_context(faces_[v])]) != 0) break;
         }
@@ -164,6 +194,14 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
       const bool closed = canonical_fan(mesh_, s.vs, corners_, nb_);
       const uint32_t fan = uint32_t(nb_.size());
       if (fan < 2) return bad(rc.position(), "vs " + std::to_string(s.vs) + " has no face");
+      if (prefetch_candidates) {
+        // The ring's stamps and face counts are written after the record is decoded.
+        for (uint32_t w : nb_) {
+          __builtin_prefetch(&stamp_[w]);
+          __builtin_prefetch(&faces_[w]);
+          __builtin_prefetch(&mesh_.positions()[3 * size_t(w)]);
+        }
+      }
       bool has_l = true, has_r = true;
       if (!closed && rc.decode(ctx.wings_both) == 0) {
         has_l = rc.decode(ctx.wing_l_present) != 0;

@@ -46,6 +46,11 @@ class VsplitDecoder {
   // The mesh after every split decoded or applied so far (valid while usable() is true).
   const LodMesh& mesh() const { return mesh_; }
   bool usable() const { return broken_.is_ok(); }
+  // Hands the mesh over without a copy (requires usable()); later coded batches then fail.
+  QuantizedMesh take_mesh() {
+    broken_ = Status::unsupported("the decoder's mesh was handed over");
+    return mesh_.take_mesh();
+  }
 
  private:
   LodMesh mesh_;

@@ -152,9 +152,10 @@ int run_decode(const std::vector<std::string>& args) {
     }
   }
 
-  if (Status s = write_lod(grid, pm, a.output); !s) return fail(kCommand, s);
+  const uint32_t vertices = grid.vertex_count(), faces = grid.face_count();
+  if (Status s = write_lod(std::move(*rebuilt), pm, a.output); !s) return fail(kCommand, s);
   std::printf("%s: %u vertices, %u faces (%zu of %zu vertex splits%s), error %.6g model units%s\n",
-              a.output.c_str(), grid.vertex_count(), grid.face_count(), choice.vsplits,
+              a.output.c_str(), vertices, faces, choice.vsplits,
               f.stopped ? size_t(f.header.vsplit_count) : pm.vsplits.size(),
               f.complete || f.stopped ? "" : " received", lod_error_model(pm, choice.vsplits),
               finest ? ", checksum ok" : "");

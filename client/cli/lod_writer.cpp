@@ -36,4 +36,8 @@ Status write_lod(const QuantizedMesh& grid, const ProgressiveMesh& pm, const std
   return write_mesh(path, dequantize(grid, pm.quantizer));
 }
 
+Status write_lod(QuantizedMesh&& grid, const ProgressiveMesh& pm, const std::string& path) {
+  return write_mesh(path, dequantize(std::move(grid), pm.quantizer));
+}
+
 }  // namespace pm::cli

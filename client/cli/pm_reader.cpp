@@ -1,9 +1,12 @@
 #include "client/cli/pm_reader.h"
 
 #include <algorithm>
+#include <new>
 #include <optional>
 #include <utility>
 #include <variant>
+
+#include "common/huge_pages.h"
 
 namespace pm::cli {
 namespace {
@@ -23,6 +26,17 @@ bool target_reached(const LodTarget& target, const BatchSummary& b) {
   }
 }
 
+// Sizes the split list once for the splits HEAD announces, so that appending batch after batch
+// neither copies nor faults the list in twice (a tenth of decoding knot-1m). A hint only: at
+// most one split per byte of the file, so a lying HEAD cannot make it reserve more.
+void reserve_splits(PmFile& out, uint32_t announced) {
+  try {
+    reserve_huge(out.pm.vsplits, size_t(std::min<uint64_t>(announced, out.file_bytes)));
+  } catch (const std::bad_alloc&) {
+    // Grow as batches arrive instead.
+  }
+}
+
 // Moves the decoder's queued events into `out`. `chunks_seen`: how many of decoder.chunks()
 // were passed over while matching each batch event with its VSPL chunk (both in stream order).
 Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen) {
@@ -32,6 +46,7 @@ Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen) {
       out.pm.quantizer = h->quantizer;
       out.pm.base_error = h->base_error;
       out.pm.base_error_model = h->base_error_model;
+      reserve_splits(out, h->vsplit_count);
     } else if (QuantizedMesh* base = std::get_if<QuantizedMesh>(&*event)) {
       out.pm.base = std::move(*base);
     } else if (VsplitBatch* batch = std::get_if<VsplitBatch>(&*event)) {
@@ -90,7 +105,7 @@ Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at) {
       out.base_encoding = bytes[c.offset + kChunkPrefixSize];
     }
   }
-  if (const LodMesh* mesh = decoder.current_mesh()) out.last_mesh = mesh->to_mesh();
+  out.last_mesh = decoder.take_mesh();
   return out;
 }
 

@@ -152,6 +152,36 @@ TEST(MeshIoTest, RoundTripOfLargerMeshKeepsOrder) {
   }
 }
 
+// The writers go through a 1 MiB block buffer: a mesh of several blocks comes back whole.
+TEST(MeshIoTest, RoundTripOfMeshLargerThanTheWriteBlocks) {
+  TempDir dir;
+  const Mesh m = test::uv_sphere(400, 400);
+  ASSERT_GT(13 * size_t(m.face_count()), size_t(3) << 20);
+  for (const char* name : {"big.ply", "big.obj"}) {
+    ASSERT_TRUE(write_mesh(dir.path(name), m).is_ok());
+    const Result<Mesh> r = read_mesh(dir.path(name));
+    ASSERT_TRUE(r.is_ok()) << r.status().message();
+    expect_same_mesh(m, *r);
+  }
+  // Binary PLY: the header, 12 bytes a vertex, 13 a face, nothing else.
+  const std::string header_end = "end_header\n";
+  std::ifstream in(dir.path("big.ply"), std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t body = bytes.find(header_end) + header_end.size();
+  EXPECT_EQ(bytes.size() - body, 12 * size_t(m.vertex_count()) + 13 * size_t(m.face_count()));
+}
+
+// A write that fails part-way (a full disk) is an error, not a silently short file.
+TEST(MeshIoTest, WriteToAFullDiskFails) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  TempDir dir;
+  const std::string path = dir.path("full.ply");
+  fs::create_symlink("/dev/full", path);
+  const Status s = write_mesh(path, test::uv_sphere(100, 100));
+  EXPECT_EQ(s.code(), StatusCode::kIoError);
+  EXPECT_NE(s.message().find("full.ply"), std::string::npos) << s.message();
+}
+
 TEST(MeshIoTest, WriteRejectsUnknownExtensionAndBadPath) {
   TempDir dir;
   const Mesh m = test::tetrahedron();

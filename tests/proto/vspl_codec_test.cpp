@@ -137,6 +137,36 @@ TEST_F(VsplCodecTest, StreamDecoderTracksTheFinestMesh) {
   EXPECT_EQ(mesh_checksum(tracked), decoder.header()->finest_checksum);
 }
 
+// take_mesh() hands the tracked mesh over without a copy; the decoder then refuses further
+// coded batches with an error instead of decoding against a mesh it no longer has.
+TEST_F(VsplCodecTest, StreamDecoderHandsItsMeshOverAndThenRefusesBatches) {
+  const Case& c = find("bunny-lowres");
+  auto bytes = encode_pm_file(c.pm, {});
+  ASSERT_TRUE(bytes.is_ok());
+  PmStreamDecoder whole;
+  ASSERT_TRUE(whole.feed(bytes->data(), bytes->size()).is_ok());
+  size_t cut = 0, vspl_seen = 0;  // the end of the second VSPL chunk
+  for (const ChunkSpan& span : whole.chunks()) {
+    if (span.type == kChunkVspl && ++vspl_seen == 2) cut = span.offset + span.size;
+  }
+  ASSERT_GT(cut, 0u);
+  ASSERT_LT(cut, bytes->size());
+
+  PmStreamDecoder decoder;
+  ASSERT_TRUE(decoder.feed(bytes->data(), cut).is_ok());
+  ASSERT_NE(decoder.current_mesh(), nullptr);
+  const QuantizedMesh copy = decoder.current_mesh()->to_mesh();
+  std::optional<QuantizedMesh> taken = decoder.take_mesh();
+  ASSERT_TRUE(taken.has_value());
+  EXPECT_EQ(taken->positions, copy.positions);
+  EXPECT_EQ(taken->indices, copy.indices);
+  EXPECT_EQ(decoder.current_mesh(), nullptr);
+  EXPECT_FALSE(decoder.take_mesh().has_value());
+  const Status rest = decoder.feed(bytes->data() + cut, bytes->size() - cut);
+  EXPECT_FALSE(rest.is_ok());
+  EXPECT_NE(rest.message().find("handed over"), std::string::npos) << rest.message();
+}
+
 TEST_F(VsplCodecTest, ErrorsAreRoundedMonotonically) {
   const Case& c = find("bunny-lowres");
   ProgressiveMesh pm = c.pm;
