@@ -46,20 +46,25 @@ Status unknown_extension(const std::string& path, const char* supported) {
                              supported + ")");
 }
 
-// Checks every format shares: indices in range, finite coordinates, at least one face.
+// Checks every format shares: indices in range, finite coordinates of the vertices that faces
+// use, at least one face. A NaN or Inf in a vertex no face uses is no error: clean_mesh drops
+// such vertices, and organized point-cloud meshes (PCL's PLY files of depth images, say) write
+// NaN for each pixel without a measurement.
 Status validate(const Mesh& mesh) {
   if (mesh.indices.empty()) return Status::parse_error("the file has no faces (empty mesh)");
   if (mesh.indices.size() % 3 != 0) return Status::internal("index count is not a multiple of 3");
   const size_t vertex_count = mesh.positions.size() / 3;
+  std::vector<uint8_t> used(vertex_count, 0);
   for (size_t i = 0; i < mesh.indices.size(); ++i) {
     if (mesh.indices[i] >= vertex_count) {
       return Status::parse_error(
           "triangle " + std::to_string(i / 3) + " has out-of-range vertex index " +
           std::to_string(mesh.indices[i]) + " (" + std::to_string(vertex_count) + " vertices)");
     }
+    used[mesh.indices[i]] = 1;
   }
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
-    if (!std::isfinite(mesh.positions[i])) {
+    if (!std::isfinite(mesh.positions[i]) && used[i / 3]) {
       const float* p = &mesh.positions[i - i % 3];
       char buf[96];
       std::snprintf(buf, sizeof buf, " (%g %g %g)", p[0], p[1], p[2]);
@@ -204,6 +209,9 @@ Result<Mesh> read_mesh(const std::string& path) {
   }
   Result<std::string> data = mesh_io::read_file(path);
   if (!data) return data.status().with_context(path);
+  // Said plainly, rather than as each format's complaint about a missing header or magic (a
+  // failed download or a full disk leaves such files behind).
+  if (data->empty()) return Status::parse_error("the file is empty (0 bytes)").with_context(path);
   const std::string_view bytes = *data;
   Result<Mesh> mesh = Status::internal("unreachable");
   switch (format) {

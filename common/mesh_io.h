@@ -11,7 +11,8 @@ namespace pm {
 
 // Reads a mesh, choosing the format by the file extension (case-insensitive): .obj, .ply, .stl,
 // .gltf, .glb. Errors name the file and the problem (missing file, unknown format, truncated
-// data, out-of-range index, NaN/Inf coordinate, no faces).
+// data, out-of-range index, NaN/Inf coordinate of a vertex that a face uses, no faces, empty
+// file). Vertices no face uses may hold anything; clean_mesh drops them.
 Result<Mesh> read_mesh(const std::string& path);
 
 // Writes binary little-endian PLY (.ply) or OBJ (.obj), by extension.

@@ -5,7 +5,9 @@
 // mesh), with node transforms (matrix or TRS) applied to the positions; a mirroring transform
 // flips the winding back. Each instance adds its own vertices, in traversal order. Positions may
 // be float or (KHR_mesh_quantization) normalized or plain integers; KHR_draco_mesh_compression
-// is decoded with Draco's bitstream decoder. Sparse accessors are not supported.
+// is decoded with Draco's bitstream decoder. Sparse accessors are not supported, nor is any other
+// extension in extensionsRequired that can change the geometry (EXT_meshopt_compression,
+// EXT_mesh_gpu_instancing, ...): such a file is refused with the extension's name.
 //
 // Draco's own glTF reader is not used: it segfaults on some edited JSON files.
 #include <array>
@@ -15,6 +17,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/mesh_io_internal.h"
@@ -144,6 +147,37 @@ class GltfReader {
     for (const char* key : {"buffers", "bufferViews", "accessors", "meshes", "nodes", "scenes"}) {
       if (doc_.contains(key) && !doc_[key].is_array()) {
         return Status::parse_error(std::string("glTF '") + key + "' is not an array");
+      }
+    }
+    return check_required_extensions();
+  }
+
+  // A loader must refuse a file whose extensionsRequired it does not implement (glTF 2.0, 3.12):
+  // read without them, EXT_meshopt_compression gives a confusing error about a buffer without a
+  // uri, and EXT_mesh_gpu_instancing silently loses every instance but one. Extensions that
+  // change only materials, textures or lights leave the positions and triangles as they are.
+  Status check_required_extensions() const {
+    if (!doc_.contains("extensionsRequired")) return Status::ok();
+    const json& required = doc_["extensionsRequired"];
+    if (!required.is_array()) return Status::parse_error("glTF 'extensionsRequired' is not an array");
+    static constexpr std::string_view kSupported[] = {"KHR_draco_mesh_compression",
+                                                      "KHR_mesh_quantization"};
+    static constexpr std::string_view kNoGeometryPrefixes[] = {
+        "KHR_materials_", "KHR_texture_", "EXT_texture_", "MSFT_texture_", "KHR_lights_",
+        "EXT_lights_",    "KHR_xmp"};
+    for (const json& e : required) {
+      if (!e.is_string()) return Status::parse_error("glTF 'extensionsRequired' has a non-string");
+      const std::string name = e.get<std::string>();
+      bool known = false;
+      for (std::string_view s : kSupported) known = known || name == s;
+      for (std::string_view s : kNoGeometryPrefixes) known = known || name.rfind(s, 0) == 0;
+      if (!known) {
+        std::string shown = name.substr(0, 64);
+        for (char& c : shown)
+          if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+        return Status::unsupported("glTF requires extension '" + shown +
+                                   "', which is not supported (supported: "
+                                   "KHR_draco_mesh_compression, KHR_mesh_quantization)");
       }
     }
     return Status::ok();

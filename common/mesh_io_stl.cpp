@@ -2,8 +2,10 @@
 // is a triangle soup: vertex 3t..3t+2 belong to triangle t (the clean-up step welds them).
 //
 // Binary vs ASCII: many binary files also begin with "solid", so a file is binary when its size
-// is exactly 84 + 50 * (triangle count in the header), when it does not begin with "solid", or
-// when its first 84 bytes hold a NUL (text has none; a binary count below 2^24 does). ASCII
+// is exactly 84 + 50 * (triangle count in the header), when it begins with neither "solid" nor
+// (as some writers do, leaving out the solid line) "facet", or when its first 84 bytes hold a NUL
+// (text has none; a binary count below 2^24 does). A binary count of 0 followed by whole
+// triangles (a writer that streams them and cannot seek back) is taken from the size. ASCII
 // keywords are read in any case, after an optional UTF-8 byte order mark, and may be split
 // across lines anywhere (or all sit on one line).
 #include <algorithm>
@@ -45,7 +47,11 @@ Result<Mesh> parse_binary_stl(std::string_view data) {
     return Status::truncated(std::string("binary STL is ") + std::to_string(data.size()) +
                              " bytes, shorter than its 84-byte header");
   }
-  const uint64_t count = load_u32_le(data.data() + 80);
+  uint64_t count = load_u32_le(data.data() + 80);
+  // Writers that stream the triangles leave the count at 0 when they cannot seek back to fill it
+  // in; like admesh (PrusaSlicer), take the count from the size then, if whole triangles follow.
+  if (count == 0 && data.size() > kHeaderSize && (data.size() - kHeaderSize) % kTriangleSize == 0)
+    count = (data.size() - kHeaderSize) / kTriangleSize;
   // Check the count against the file size before allocating anything.
   if (count > (data.size() - kHeaderSize) / kTriangleSize) {
     return Status::truncated(std::string("binary STL header at byte 80 claims ") +
@@ -164,13 +170,18 @@ Result<Mesh> parse_stl(std::string_view data) {
   const size_t start = text.find_first_not_of(" \t\r\n");
   const bool says_solid =
       start != std::string_view::npos && is_keyword(text.substr(start, 5), "solid");
+  // Some writers leave out the `solid` line and begin with the first facet.
+  const bool says_facet = start != std::string_view::npos &&
+                          is_keyword(text.substr(start, 5), "facet") &&
+                          text.size() > start + 5 &&
+                          std::isspace(static_cast<unsigned char>(text[start + 5]));
   const bool binary_size_matches =
       data.size() >= kHeaderSize &&
       data.size() == kHeaderSize + uint64_t(load_u32_le(data.data() + 80)) * kTriangleSize;
   // A binary file that begins with "solid" but is cut short or padded would otherwise be read
   // as text, and its bytes reported as bad keywords (or as no faces at all).
   const bool has_nul = data.substr(0, kHeaderSize).find('\0') != std::string_view::npos;
-  if (!says_solid || binary_size_matches || has_nul) return parse_binary_stl(data);
+  if ((!says_solid && !says_facet) || binary_size_matches || has_nul) return parse_binary_stl(data);
   return parse_ascii_stl(text);
 }
 

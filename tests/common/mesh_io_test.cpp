@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "common/mesh_clean.h"
 #include "draco/compression/encode.h"
 #include "draco/mesh/triangle_soup_mesh_builder.h"
 #include "temp_dir.h"
@@ -366,6 +367,44 @@ TEST(MeshIoTest, ReadsGltfWithDataUriAndExternalBuffer) {
   expect_same_mesh(*ext, *data);
 }
 
+// A required extension that changes the geometry must be refused by name: read without it,
+// EXT_meshopt_compression failed with a misleading message about a buffer without a uri, and
+// EXT_mesh_gpu_instancing silently kept one instance of many. Material, texture and light
+// extensions change no position or triangle, so files that require them still load.
+TEST(MeshIoTest, GltfRequiredExtensionsThatChangeGeometryAreRefused) {
+  TempDir dir;
+  Bytes bin;
+  const float pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  for (float f : pos) bin.put(f);
+  dir.write("tri.bin", bin.str());
+  auto gltf = [](const std::string& required, const std::string& extra_buffer) {
+    return R"({"asset":{"version":"2.0"},"extensionsUsed":)" + required +
+           R"(,"extensionsRequired":)" + required +
+           R"(,"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+      "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
+      "bufferViews":[{"buffer":0,"byteLength":36}],
+      "buffers":[{"byteLength":36,"uri":"tri.bin"})" +
+           extra_buffer + "]}";
+  };
+  // As gltfpack -cc writes it: the uncompressed views live in a fallback buffer with no uri.
+  expect_error(dir.write("meshopt.gltf",
+                         gltf(R"(["EXT_meshopt_compression"])",
+                              R"(,{"byteLength":36,"extensions":{"EXT_meshopt_compression":)"
+                              R"({"fallback":true}}})")),
+               "requires extension 'EXT_meshopt_compression'");
+  expect_error(dir.write("instancing.gltf", gltf(R"(["EXT_mesh_gpu_instancing"])", "")),
+               "requires extension 'EXT_mesh_gpu_instancing', which is not supported");
+  expect_error(dir.write("bad.gltf", gltf(R"("KHR_mesh_quantization")", "")),
+               "'extensionsRequired' is not an array");
+  for (const std::string required :
+       {R"([])", R"(["KHR_mesh_quantization"])", R"(["KHR_draco_mesh_compression"])",
+        R"(["KHR_materials_unlit","KHR_texture_transform","KHR_texture_basisu"])"}) {
+    const Result<Mesh> ok = read_mesh(dir.write("ok.gltf", gltf(required, "")));
+    ASSERT_TRUE(ok.is_ok()) << required << ": " << ok.status().message();
+    EXPECT_EQ(ok->positions, std::vector<float>(pos, pos + 9));
+  }
+}
+
 TEST(MeshIoTest, ReadsDracoCompressedGlb) {
   // Encode a tetrahedron with Draco's encoder and wrap it as KHR_draco_mesh_compression.
   const Mesh tet = test::tetrahedron();
@@ -614,10 +653,31 @@ TEST(MeshIoTest, NanOrInfCoordinateNamesVertex) {
   expect_error(dir.write("c.stl", stl.str()), "vertex 1 has a NaN or Inf coordinate");
 }
 
+// Organized point-cloud meshes (PCL writes one vertex per depth-image pixel) hold NaN for the
+// pixels without a measurement, which no face uses. Such a file used to be refused whole.
+TEST(MeshIoTest, NanInVertexNoFaceUsesIsNotAnError) {
+  TempDir dir;
+  const std::string ply = "ply\nformat ascii 1.0\nelement vertex 5\n" +
+                          std::string(kPlyXyzHeader) +
+                          "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                          "nan nan nan\n0 0 0\n1 0 0\ninf 0 -inf\n0 1 0\n3 1 2 4\n";
+  const Result<Mesh> r = read_mesh(dir.write("organized.ply", ply));
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  EXPECT_EQ(r->vertex_count(), 5u);
+  CleanReport report;
+  const Result<Mesh> clean = clean_mesh(*r, &report);
+  ASSERT_TRUE(clean.is_ok()) << clean.status().message();
+  EXPECT_EQ(clean->positions, (std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0}));
+  EXPECT_EQ(report.unreferenced_vertices, 2u);
+  // A face that uses the NaN vertex is still an error, naming it.
+  expect_error(dir.write("used.obj", "v 0 0 0\nv 1 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 4\nf 1 3 4\n"),
+               "vertex 2 has a NaN or Inf coordinate");
+}
+
 TEST(MeshIoTest, FileWithNoFacesIsError) {
   TempDir dir;
   expect_error(dir.write("a.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"), "no faces");
-  expect_error(dir.write("empty.obj", ""), "no faces");
+  expect_error(dir.write("empty.obj", ""), "the file is empty");
   expect_error(
       dir.write("b.ply", "ply\nformat ascii 1.0\nelement vertex 3\n" + std::string(kPlyXyzHeader) +
                              "element face 0\nproperty list uchar int vertex_indices\n"
@@ -628,6 +688,15 @@ TEST(MeshIoTest, FileWithNoFacesIsError) {
                "no face element");
   expect_error(dir.write("d.stl", binary_stl("x", 0, 0)), "no faces");
   expect_error(dir.write("e.gltf", R"({"asset":{"version":"2.0"}})"), "no faces");
+}
+
+// A 0-byte file (a failed download, a full disk) is named as such in every format, not as a
+// missing PLY magic, a short STL or GLB header or a JSON syntax error.
+TEST(MeshIoTest, EmptyFileIsNamedAsEmpty) {
+  TempDir dir;
+  for (const char* name : {"e.obj", "e.ply", "e.stl", "e.gltf", "e.glb", "E.PLY"}) {
+    expect_error(dir.write(name, ""), "the file is empty (0 bytes)");
+  }
 }
 
 TEST(MeshIoTest, MalformedGltfIsError) {

@@ -433,6 +433,48 @@ TEST(MeshVarietyTest, BinaryStlSayingSolidIsBinaryEvenIfSizeIsOff) {
       << cut.status().message();
 }
 
+// A writer that streams the triangles and cannot seek back leaves the count at 0: the count is
+// then taken from the size, if whole triangles follow (as admesh does). This read as "no faces".
+TEST(MeshVarietyTest, BinaryStlWithZeroCountTakesCountFromSize) {
+  TempDir dir;
+  for (const std::string header : {"streamed", "solid streamed"}) {
+    const Result<Mesh> r = read_mesh(dir.write("z.stl", binary_stl(header, 0, 3)));
+    ASSERT_TRUE(r.is_ok()) << header << ": " << r.status().message();
+    EXPECT_EQ(r->face_count(), 3u);
+    EXPECT_EQ(r->positions, (std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 1, 0, 1, 0, 1,
+                                                1, 0, 0, 2, 1, 0, 2, 0, 1, 2}));
+  }
+  // Not whole triangles after a count of 0, or no triangles at all: still no faces.
+  for (const std::string& bytes : {binary_stl("x", 0, 3) + "\n", binary_stl("x", 0, 0)}) {
+    const Result<Mesh> r = read_mesh(dir.write("n.stl", bytes));
+    ASSERT_FALSE(r.is_ok());
+    EXPECT_NE(r.status().message().find("no faces"), std::string::npos) << r.status().message();
+  }
+}
+
+// Some writers leave out the `solid` line: a file that begins with `facet` is text. It was read
+// as binary, and failed with a triangle count made of the text's bytes 80..83.
+TEST(MeshVarietyTest, AsciiStlWithoutSolidLine) {
+  TempDir dir;
+  const std::string facet =
+      "facet normal 0 0 1\n  outer loop\n    vertex 0 0 0\n    vertex 1 0 0\n"
+      "    vertex 0 1 0\n  endloop\nendfacet\n";
+  for (const std::string prefix : {"", "\n  ", "\xEF\xBB\xBF", "FACET"}) {
+    // "FACET": the first keyword in capitals, as some CAD tools write it.
+    const std::string text =
+        prefix == "FACET" ? prefix + facet.substr(5) + facet : prefix + facet + facet;
+    const Result<Mesh> r = read_mesh(dir.write("nosolid.stl", text));
+    ASSERT_TRUE(r.is_ok()) << r.status().message();
+    EXPECT_EQ(r->face_count(), 2u);
+    EXPECT_EQ(r->positions[3], 1.0f);
+  }
+  // A word that only begins with "facet" is no keyword: binary, and too short for its count.
+  const Result<Mesh> word = read_mesh(dir.write("word.stl", "facetious " + facet + facet));
+  ASSERT_FALSE(word.is_ok());
+  EXPECT_NE(word.status().message().find("binary STL"), std::string::npos)
+      << word.status().message();
+}
+
 // ---- high valence ----
 
 TEST(MeshVarietyTest, OppositesOfHighValenceFanAreFoundQuickly) {
