@@ -2,7 +2,6 @@
 // Every tool gets the same input (read, cleaned, quantized to 14 bits and dequantized); the
 // program prints their times and the Metro error (metro.h) of their meshes at a few face
 // counts, as text tables or as JSON (--json). See bench/RESULTS.md.
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -26,6 +25,7 @@
 #include "bench/timing.h"
 #include "common/mesh_clean.h"
 #include "common/mesh_io.h"
+#include "common/peak_rss.h"
 #include "common/quantize.h"
 
 namespace pm {
@@ -500,8 +500,7 @@ int main(int argc, char** argv) {
       reports.push_back(run_mesh(path, args));
       if (!args.json) print_table(reports.back(), args);
     }
-    struct rusage usage {};
-    getrusage(RUSAGE_SELF, &usage);
+    const uint64_t peak_rss = peak_rss_bytes();
     if (args.json || !args.json_out.empty()) {
       nlohmann::json j;
       std::string cmd;
@@ -514,7 +513,7 @@ int main(int argc, char** argv) {
                       {"cpu", cpu_model()}};
       j["command"] = cmd;
       // Peak of the whole process (all tools and Metro), not of pmstream alone.
-      j["process_peak_rss_kib"] = usage.ru_maxrss;
+      j["process_peak_rss_kib"] = peak_rss / 1024;
       nlohmann::json meshes = nlohmann::json::array();
       for (const MeshReport& r : reports) meshes.push_back(to_json(r, args));
       j["meshes"] = meshes;
@@ -530,7 +529,7 @@ int main(int argc, char** argv) {
     }
     if (!args.json) {
       std::printf("\nprocess peak RSS (all tools and Metro together): %.1f MiB\n",
-                  double(usage.ru_maxrss) / 1024.0);
+                  double(peak_rss) / (1 << 20));
     }
     bool any_error = false;
     for (const MeshReport& r : reports) any_error |= !r.error.empty();

@@ -30,6 +30,21 @@ namespace pm {
   __builtin_prefetch(c + size - 1);
 }
 
+// next_corner(c) and prev_corner(c) without a branch (GCC 12 compiles the plain selects into
+// branches on c % 3, mispredicted a third of the time): m = c * 3^-1 mod 2^32 is in
+// [2^32 / 3, 2^33 / 3) exactly for c % 3 == 2, and at most (2^32 - 1) / 3 for c % 3 == 0. The
+// empty asm hides m from the optimizer, which then keeps the selects as cmov.
+[[gnu::always_inline]] inline uint32_t fan_next_corner(uint32_t c) {
+  uint32_t m = c * 0xAAAAAAABu;
+  asm("" : "+r"(m));
+  return m - 0x55555556u <= 0x55555554u ? c - 2 : c + 1;
+}
+[[gnu::always_inline]] inline uint32_t fan_prev_corner(uint32_t c) {
+  uint32_t m = c * 0xAAAAAAABu;
+  asm("" : "+r"(m));
+  return m <= 0x55555555u ? c + 2 : c - 1;
+}
+
 class FanPrefetcher {
  public:
   static constexpr uint32_t kMaxWalks = 16;  // start() does nothing while this many are active
@@ -41,35 +56,54 @@ class FanPrefetcher {
     const uint32_t c = mesh.vertex_corner(v);
     if (c >= mesh.indices().size()) return;
     prefetch_face(mesh, c);
-    walks_[count_++] = {c, c, 0, false};
+    const uint32_t pc = fan_prev_corner(c);
+    walks_[count_++] = {pc, pc, 0, false};
   }
 
-  // Moves every walk one face on, prefetching that face, and calls on_vertex(u) for each
-  // vertex of the ring that the face a walk has reached (read from lines prefetched a step
-  // ago) adds: both others of the first face, then one a face.
+  // Moves every walk one face on, prefetching that face, and calls on_vertex(u) for a vertex
+  // of the ring in the face a walk has reached (read from lines prefetched a step ago): the
+  // vertex at prev(corner of vs) of each face (the one it shares with the face before it in
+  // turn_next order), and at the border of an open fan the last face's other one, before
+  // walking back from the first face.
+  // Forward, a walk holds p = prev(corner of vs) and steps with one load, p = opposite_next[p]
+  // (lod_mesh.h), no % 3 on its chain.
   template <class OnVertex>
   void step(const LodMesh& mesh, OnVertex&& on_vertex) {
+    step(mesh, on_vertex, [](uint32_t) {});
+  }
+  // The same, also calling on_face(f) for each face f the walks step into (with its prefetch),
+  // for a caller's per-face data.
+  template <class OnVertex, class OnFace>
+  void step(const LodMesh& mesh, OnVertex&& on_vertex, OnFace&& on_face) {
     const uint32_t* ix = mesh.indices().data();
     const uint32_t* on = mesh.opposite_nexts().data();
     const uint32_t n = uint32_t(mesh.indices().size());
     uint32_t kept = 0;
     for (uint32_t i = 0; i < count_; ++i) {
       Walk w = walks_[i];
-      if (w.cur >= n || w.first >= n) continue;  // the mesh shrank under this walk
-      if (w.steps == 0) on_vertex(ix[prev_corner(w.cur)]);
-      on_vertex(ix[w.backward ? prev_corner(w.cur) : next_corner(w.cur)]);
-      uint32_t next = w.backward ? LodMesh::turn_prev(on, w.cur) : LodMesh::turn_next(on, w.cur);
-      ++w.steps;
-      if (next == kInvalidIndex && !w.backward) {
-        // An open fan: the faces before the first one, walking the other way.
-        w.backward = true;
-        next = LodMesh::turn_prev(on, w.first);
+      if (w.at >= n || w.first >= n) continue;  // the mesh shrank under this walk
+      uint32_t next;
+      if (!w.backward) [[likely]] {
+        on_vertex(ix[w.at]);
+        next = on[w.at];
+        if (next == kInvalidIndex) {
+          // An open fan: the far vertex of this face, then the faces before the first one,
+          // walking the other way (at = the corner of vs itself from then on).
+          on_vertex(ix[fan_prev_corner(w.at)]);
+          w.backward = true;
+          next = on[fan_prev_corner(w.first)];  // turn_prev(first corner)
+        }
+      } else {
+        on_vertex(ix[fan_prev_corner(w.at)]);
+        next = on[fan_next_corner(w.at)];  // turn_prev
       }
+      ++w.steps;
       if (next == kInvalidIndex || next == w.first || next >= n || w.steps == kMaxSteps) {
         continue;
       }
       prefetch_face(mesh, next);
-      w.cur = next;
+      on_face(next / 3);
+      w.at = next;
       walks_[kept++] = w;
     }
     count_ = kept;
@@ -79,12 +113,13 @@ class FanPrefetcher {
 
  private:
   struct Walk {
-    uint32_t first;  // where the walk began
-    uint32_t cur;    // the face it is at (prefetched)
+    uint32_t first;  // prev of the corner of vs the walk began at
+    uint32_t at;     // forward: prev of its current corner; backward: the corner (prefetched)
     uint32_t steps;
     bool backward;
   };
 
+  // (c - c % 3 is a multiply and a shift: no branch.)
   [[gnu::always_inline]] static void prefetch_face(const LodMesh& mesh, uint32_t c) {
     const uint32_t f = c - c % 3;
     prefetch_bytes(mesh.opposite_nexts().data() + f, 12);

@@ -121,6 +121,11 @@ class LodMesh {
       __builtin_prefetch(&positions_[3 * size_t(v)]);
     }
   }
+  // The corner slot of a wing of a coming split, which commit_refine() writes (a scattered
+  // store: on knot-1m a fifth of commit_refine()'s time was waiting for these lines).
+  [[gnu::always_inline]] void prefetch_corner_slot(uint32_t v) const {
+    if (v < vertex_corner_.size()) __builtin_prefetch(&vertex_corner_[v], 1);
+  }
   void prefetch_fan(uint32_t v) const {
     if (v >= vertex_corner_.size()) return;
     const uint32_t c = vertex_corner_[v];

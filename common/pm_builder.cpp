@@ -16,8 +16,10 @@
 // per-vertex sums over each star (StarSum), kept up to date by each collapse, less the edge's
 // wing faces. The re-costing after a collapse fetches what all its edges need at once
 // (quadrics, star sums, positions and heap slots prefetched), so the misses overlap. The
-// arrays read at random sit on transparent huge pages (fewer TLB misses), and the heap is
-// 4-ary with cache-line-aligned sibling groups (half the levels of a binary heap).
+// arrays read at random sit on transparent huge pages (fewer TLB misses); each vertex's
+// position and quadric share one 128-byte record (VertexData: two lines, not three or four);
+// and the heap is 8-ary with each sibling group on one cache line (a third of the levels of a
+// binary heap) and (cost, id) compared as one 64-bit key.
 //
 // This file: the entry point, the setup (quadrics, star sums, the first costs) and the
 // vsplits made from the collapse records. pm_builder_internal.h lists the other parts.
@@ -63,13 +65,11 @@ Status Builder::init() {
   live_faces_ = nf_;
 
   // Plane quadrics of the faces, and perpendicular planes along borders.
-  reserve_huge(quadric_, nv_);
-  quadric_.assign(nv_, Quadric{});
   for (uint32_t f = 0; f < nf_; ++f) {
     const uint32_t* v = &corners_[3 * f];
     const Vec3 p0 = point(v[0]), p1 = point(v[1]), p2 = point(v[2]);
     const Quadric q = triangle_quadric(p0, p1, p2);
-    for (int k = 0; k < 3; ++k) quadric_[v[k]] += q;
+    for (int k = 0; k < 3; ++k) vert_[v[k]].q += q;
     for (int k = 0; k < 3; ++k) {
       const uint32_t c = 3 * f + k;
       if (opposite_[c] != kInvalidIndex) continue;
@@ -82,8 +82,8 @@ Status Builder::init() {
       if (len == 0) continue;
       m = {m[0] / len, m[1] / len, m[2] / len};
       Quadric bq = Quadric::plane(m, -dot(m, pa), opt_.boundary_weight * dot(e, e));
-      quadric_[a] += bq;
-      quadric_[b] += bq;
+      vert_[a].q += bq;
+      vert_[b].q += bq;
     }
   }
   if (uses_stars()) {
@@ -94,7 +94,7 @@ Status Builder::init() {
       for (int k = 0; k < 3; ++k) star_[corners_[3 * f + k]] += t;
     }
   }
-  collapses_.reserve(nv_);
+  reserve_huge(collapses_, nv_);  // 24 MB on a 1M-face mesh: else 6000 page faults
   recost_all();
   return Status::ok();
 }
@@ -107,7 +107,7 @@ ProgressiveMesh Builder::finish() const {
   for (uint32_t v = 0; v < nv_; ++v) {
     if (vertex_corner_[v] == kInvalidIndex) continue;
     id[v] = next++;
-    pm.base.positions.insert(pm.base.positions.end(), &pos_[3 * v], &pos_[3 * v] + 3);
+    pm.base.positions.insert(pm.base.positions.end(), vert_[v].p, vert_[v].p + 3);
   }
   const size_t m = collapses_.size();
   for (size_t i = 0; i < m; ++i) id[collapses_[m - 1 - i].vt] = next++;
@@ -116,13 +116,18 @@ ProgressiveMesh Builder::finish() const {
   }
   auto map = [&](uint32_t v) { return v == kInvalidIndex ? kInvalidIndex : id[v]; };
   // error after split i = largest cost among collapses 0 .. m-2-i (still applied).
-  std::vector<float> max_cost(m + 1, 0), max_model(m + 1, 0);
+  std::vector<float> max_cost, max_model;
+  reserve_huge(max_cost, m + 1);
+  reserve_huge(max_model, m + 1);
+  max_cost.assign(m + 1, 0);
+  max_model.assign(m + 1, 0);
   for (size_t k = 0; k < m; ++k) {
     max_cost[k + 1] = std::max(max_cost[k], collapses_[k].cost);
     max_model[k + 1] = std::max(max_model[k], collapses_[k].error_model);
   }
   pm.base_error = max_cost[m];
   pm.base_error_model = max_model[m];
+  reserve_huge(pm.vsplits, m);
   pm.vsplits.resize(m);
   for (size_t i = 0; i < m; ++i) {
     const Collapse& col = collapses_[m - 1 - i];

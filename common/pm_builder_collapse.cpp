@@ -26,11 +26,11 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
       heap_.prefetch_entry(prev_corner(k));
     }
   }
-  const Quadric merged = quadric_[vs] + quadric_[vt];
+  const Quadric merged = vert_[vs].q + vert_[vt].q;
   Collapse rec;
   rec.vs = vs, rec.vt = vt, rec.vl = vl, rec.vr = vr;
-  rec.vs_position = {pos_[3 * vs], pos_[3 * vs + 1], pos_[3 * vs + 2]};
-  rec.vt_position = {pos_[3 * vt], pos_[3 * vt + 1], pos_[3 * vt + 2]};
+  rec.vs_position = {vert_[vs].p[0], vert_[vs].p[1], vert_[vs].p[2]};
+  rec.vt_position = {vert_[vt].p[0], vert_[vt].p[1], vert_[vt].p[2]};
   rec.cost = finite_float(cost);
   // The model-unit estimate comes from the accumulated quadric alone (the area-weighted mean
   // squared distance to the original planes), not from the planning terms added to the cost.
@@ -84,8 +84,8 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
     }
   }
   vertex_corner_[vt] = kInvalidIndex;
-  std::copy(target.begin(), target.end(), pos_.begin() + 3 * vs);
-  quadric_[vs] = merged;
+  std::copy(target.begin(), target.end(), vert_[vs].p);
+  vert_[vs].q = merged;
   recost_around(vs);
 }
 
@@ -135,22 +135,20 @@ void Builder::recost_around(uint32_t v) {
     ring_.push_back(corners_[prev_corner(start)]);
   }
   const uint32_t n = uint32_t(ring_.size());
-  // The far ends' quadrics and the edges' heap positions (either corner may hold the entry).
+  // The far ends' positions and quadrics, and the edges' heap positions (either corner may
+  // hold the entry).
   for (uint32_t i = 0; i < n; ++i) {
-    const char* q = reinterpret_cast<const char*>(&quadric_[ring_[i]]);
-    __builtin_prefetch(q);
-    __builtin_prefetch(q + sizeof(Quadric) - 1);
+    prefetch_vertex(ring_[i]);
     const uint32_t e = ring_edges_[i], o = opposite_[e];
     heap_.prefetch_position(e);
     if (o != kInvalidIndex) heap_.prefetch_position(o);
   }
-  // The far ends' star sums (update_stars has just written them) and positions.
+  // The far ends' star sums (update_stars has just written them).
   if (!star_.empty()) {
     for (uint32_t i = 0; i < n; ++i) {
       const char* t = reinterpret_cast<const char*>(&star_[ring_[i]]);
       __builtin_prefetch(t);
       __builtin_prefetch(t + 64);
-      __builtin_prefetch(&pos_[3 * ring_[i]]);
     }
   }
   // The heap entries, whose positions have arrived by now.

@@ -40,6 +40,14 @@ struct Collapse {
   float cost, error_model;
 };
 
+// Per vertex, what costing an edge reads of each end: its grid position and its accumulated
+// quadric, on one 128-byte-aligned pair of cache lines (the pair the L2 fetches together).
+// Kept apart, the 12-byte position and the 88-byte quadric took three lines or four.
+struct alignas(128) VertexData {
+  int32_t p[3];
+  Quadric q;
+};
+
 struct Candidate {
   Int3 target{};
   bool keep_a = true;  // the surviving vertex: a = vertex(next(c)) or b = vertex(prev(c))
@@ -58,8 +66,11 @@ class Builder {
     center_ = double(int64_t(1) << (q.bits - 1));
     // Transparent huge pages (common/huge_pages.h) for every array the collapses read at
     // random: with 4 KiB pages nearly each access of a big mesh also misses the TLB.
-    reserve_huge(pos_, mesh.positions.size());
-    pos_.assign(mesh.positions.begin(), mesh.positions.end());
+    reserve_huge(vert_, nv_);
+    vert_.resize(nv_);  // zero quadrics
+    for (uint32_t v = 0; v < nv_; ++v) {
+      for (int k = 0; k < 3; ++k) vert_[v].p[k] = mesh.positions[3 * size_t(v) + k];
+    }
     reserve_huge(corners_, mesh.indices.size());
     corners_.assign(mesh.indices.begin(), mesh.indices.end());
     reserve_huge(forced_, 3 * size_t(nf_));
@@ -74,7 +85,13 @@ class Builder {
 
  private:
   Vec3 point(const int32_t* p) const { return {p[0] - center_, p[1] - center_, p[2] - center_}; }
-  Vec3 point(uint32_t v) const { return point(&pos_[3 * v]); }
+  Vec3 point(uint32_t v) const { return point(vert_[v].p); }
+  // Fetches the position and quadric of v.
+  [[gnu::always_inline]] void prefetch_vertex(uint32_t v) const {
+    const char* d = reinterpret_cast<const char*>(&vert_[v]);
+    __builtin_prefetch(d);
+    __builtin_prefetch(d + 64);
+  }
   Vec3 point(const Int3& p) const { return point(p.data()); }
   uint32_t canonical(uint32_t c) const {
     const uint32_t o = opposite_[c];
@@ -113,7 +130,8 @@ class Builder {
     const uint32_t* v = &corners_[3 * f];
     return face_term(point(v[0]), point(v[1]), point(v[2]));
   }
-  inline void keep_volume(const Quadric& q, double r, const Vec3& g, double h, Vec3* x) const;
+  inline void keep_volume(const Quadric::Inverse& inverse, const Vec3& g, double h,
+                          Vec3* x) const;
 
   // --- Legality (pm_builder_legality.cpp) ---
   // fans_ready: fan_a_ / fan_b_ already hold the fans of the surviving and the removed vertex.
@@ -180,9 +198,8 @@ class Builder {
   Quantizer quantizer_;
   uint32_t nv_, nf_;
   double center_ = 0;
-  std::vector<int32_t> pos_;
+  std::vector<VertexData> vert_;
   std::vector<uint32_t> corners_, opposite_, vertex_corner_;
-  std::vector<Quadric> quadric_;
   // Per vertex, the sum of face_term over its star (only when uses_stars()).
   std::vector<StarSum> star_;
   EdgeHeap heap_;

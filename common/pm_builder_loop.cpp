@@ -19,8 +19,8 @@ constexpr size_t kMaxValence = 1024;
 void Builder::recost_all() {
   std::vector<uint32_t> ids;
   std::vector<float> costs;
-  ids.reserve(3 * size_t(live_faces_) / 2 + 16);
-  costs.reserve(ids.capacity());
+  reserve_huge(ids, 3 * size_t(live_faces_) / 2 + 16);
+  reserve_huge(costs, ids.capacity());
   for (uint32_t c = 0; c < 3 * nf_; ++c) {
     if (corners_[c] == kInvalidIndex || canonical(c) != c) continue;
     forced_[c] = kFree;
@@ -52,10 +52,7 @@ void Builder::end_round() {
       if (heap_.contains(k)) continue;  // re-costed since it was put aside
       ring_edges_.push_back(k);
       for (uint32_t v : {corners_[next_corner(k)], corners_[prev_corner(k)]}) {
-        const char* q = reinterpret_cast<const char*>(&quadric_[v]);
-        __builtin_prefetch(q);
-        __builtin_prefetch(q + sizeof(Quadric) - 1);
-        __builtin_prefetch(&pos_[3 * v]);
+        prefetch_vertex(v);
         if (!star_.empty()) {
           const char* t = reinterpret_cast<const char*>(&star_[v]);
           __builtin_prefetch(t);
@@ -94,9 +91,9 @@ void Builder::run(BuildStats* stats) {
         continue;
       }
       const uint32_t c = heap_.top();
-      // The next top is most likely one of this one's children (positions 1 .. 4 of the 4-ary
+      // The next top is most likely one of this one's children (positions 1 .. 8 of the 8-ary
       // heap): start fetching their faces.
-      for (uint32_t pos = 1; pos < 5 && pos < heap_.size(); ++pos) {
+      for (uint32_t pos = 1; pos < 9 && pos < heap_.size(); ++pos) {
         const uint32_t next = heap_.id_at(pos);
         __builtin_prefetch(&corners_[next]);
         __builtin_prefetch(&opposite_[next]);
@@ -140,10 +137,7 @@ void Builder::run(BuildStats* stats) {
           __builtin_prefetch(&forced_[k]);
           const uint32_t y = corners_[next_corner(k)];
           __builtin_prefetch(&stamp_[y]);
-          __builtin_prefetch(&pos_[3 * y]);
-          const char* q = reinterpret_cast<const char*>(&quadric_[y]);
-          __builtin_prefetch(q);
-          __builtin_prefetch(q + sizeof(Quadric) - 1);
+          prefetch_vertex(y);
           if (!star_.empty()) {
             const char* t = reinterpret_cast<const char*>(&star_[y]);
             __builtin_prefetch(t);
@@ -153,7 +147,7 @@ void Builder::run(BuildStats* stats) {
       }
       // The children's faces have arrived during the fan walks: fetch what their pop reads
       // next, their ends' locks and first corners (where their fan walks start).
-      for (uint32_t pos = 1; pos < 5 && pos < heap_.size(); ++pos) {
+      for (uint32_t pos = 1; pos < 9 && pos < heap_.size(); ++pos) {
         const uint32_t next = heap_.id_at(pos);
         for (uint32_t v : {corners_[next_corner(next)], corners_[prev_corner(next)]}) {
           if (rounds) __builtin_prefetch(&locked_[v]);

@@ -31,9 +31,9 @@ double Builder::cost_of(const Quadric& q, const Int3& target) const {
 
 Candidate Builder::best_candidate(uint32_t c) const {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
-  const Int3 pa{pos_[3 * a], pos_[3 * a + 1], pos_[3 * a + 2]};
-  const Int3 pb{pos_[3 * b], pos_[3 * b + 1], pos_[3 * b + 2]};
-  Quadric q = quadric_[a] + quadric_[b];
+  const Int3 pa{vert_[a].p[0], vert_[a].p[1], vert_[a].p[2]};
+  const Int3 pb{vert_[b].p[0], vert_[b].p[1], vert_[b].p[2]};
+  Quadric q = vert_[a].q + vert_[b].q;
   Vec3 g{0, 0, 0};
   double h = 0;
   const bool full = opt_.mode == CollapseMode::kFull;
@@ -78,11 +78,14 @@ Candidate Builder::best_candidate(uint32_t c) const {
   // The regularised optimum; the midpoint only when there is none worth trusting.
   Vec3 opt;
   const double r = kRegularization * q.trace();
-  if (!q.minimize(r, mid, &opt)) {
+  // One inverse for both solves (the optimum and the volume constraint), as q.minimize and
+  // q.solve would compute.
+  const Quadric::Inverse inverse = q.inverse(r);
+  if (!inverse.solve(q.minimize_rhs(r, mid), &opt)) {
     consider(snap(mid), true);
     return best;
   }
-  if (opt_.preserve_volume) keep_volume(q, r, g, h, &opt);
+  if (opt_.preserve_volume) keep_volume(inverse, g, h, &opt);
   if (length(sub(opt, mid)) > kMaxTargetDistance * length(sub(xb, xa))) {
     consider(snap(mid), true);
     return best;
@@ -136,13 +139,25 @@ Candidate Builder::grid_search(const Quadric& q, const Vec3& opt, Candidate best
   }
   double errors[8];
   q.evaluate_box(x, errors);
-  for (int corner = 0; corner < 8; ++corner) {
-    const double cost = cost_from_error(q, errors[corner]);
-    if (cost < best.cost) {
-      best.cost = cost;
-      best.target = {grid[0][corner & 1], grid[1][(corner >> 1) & 1], grid[2][corner >> 2]};
-      best.keep_a = true;
-    }
+  // The first strictly cheaper corner wins, as in a run of consider(): the first corner at
+  // the least cost, if that is below best's. Found without branches (which corner wins is a
+  // coin toss, and the compare-and-branch per corner mispredicted often): the minimum, then
+  // the mask of the corners that equal it. (Errors are never NaN: evaluate clamps at 0.)
+  // cost_from_error's test of the metric is hoisted, or GCC threads it through the selects.
+  if (opt_.metric == QuadricMetric::kAreaAverage && q.weight > 0) {
+    for (double& e : errors) e /= q.weight;
+  }
+  double least = errors[0];
+  for (int corner = 1; corner < 8; ++corner) {
+    least = errors[corner] < least ? errors[corner] : least;
+  }
+  if (least < best.cost) {
+    unsigned mask = 0;
+    for (int corner = 0; corner < 8; ++corner) mask |= unsigned(errors[corner] == least) << corner;
+    const int at = __builtin_ctz(mask);
+    best.cost = least;
+    best.target = {grid[0][at & 1], grid[1][(at >> 1) & 1], grid[2][at >> 2]};
+    best.keep_a = true;
   }
   return best;
 }
@@ -233,9 +248,10 @@ void Builder::star_terms(uint32_t c, uint32_t a, uint32_t b, Quadric* memoryless
 
 // Moves x, within the valley of q, onto the plane g.x = h: minimising q subject to that
 // constraint (a Lagrange multiplier) gives x' = x - A^-1 g (g.x - h) / (g.A^-1 g).
-void Builder::keep_volume(const Quadric& q, double r, const Vec3& g, double h, Vec3* x) const {
+void Builder::keep_volume(const Quadric::Inverse& inverse, const Vec3& g, double h,
+                          Vec3* x) const {
   Vec3 ag;
-  if (!q.solve(r, g, &ag)) return;
+  if (!inverse.solve(g, &ag)) return;
   const double denom = dot(g, ag);
   if (!(denom > 0)) return;
   const double t = (dot(g, *x) - h) / denom;

@@ -90,29 +90,47 @@ struct Quadric {
   // and picks, among the near-optimal points, the one closest to `center`. Returns false if
   // the system is still singular.
   bool minimize(double r, const Vec3& center, Vec3* out) const {
-    return solve(r, {r * center[0] - b0, r * center[1] - b1, r * center[2] - b2}, out);
+    return solve(r, minimize_rhs(r, center), out);
+  }
+
+  // (A + r I)^-1 as cofactors over the determinant (Cramer's rule), for several solves with
+  // one matrix: each solve gives the same doubles as Quadric::solve.
+  struct Inverse {
+    double c00 = 0, c01 = 0, c02 = 0, c11 = 0, c12 = 0, c22 = 0, inv = 0;
+    bool ok = false;  // false if the matrix is (numerically) singular
+    bool solve(const Vec3& rhs, Vec3* out) const {
+      if (!ok) return false;
+      const double r0 = rhs[0], r1 = rhs[1], r2 = rhs[2];
+      (*out)[0] = (c00 * r0 + c01 * r1 + c02 * r2) * inv;
+      (*out)[1] = (c01 * r0 + c11 * r1 + c12 * r2) * inv;
+      (*out)[2] = (c02 * r0 + c12 * r1 + c22 * r2) * inv;
+      return std::isfinite((*out)[0]) && std::isfinite((*out)[1]) && std::isfinite((*out)[2]);
+    }
+  };
+  Inverse inverse(double r) const {
+    Inverse m;
+    const double m00 = a00 + r, m11 = a11 + r, m22 = a22 + r;
+    // Cofactors of the symmetric matrix.
+    m.c00 = m11 * m22 - a12 * a12;
+    m.c01 = a02 * a12 - a01 * m22;
+    m.c02 = a01 * a12 - a02 * m11;
+    const double det = m00 * m.c00 + a01 * m.c01 + a02 * m.c02;
+    const double scale = m00 + m11 + m22;
+    if (!(std::fabs(det) > 1e-12 * scale * scale * scale)) return m;
+    m.c11 = m00 * m22 - a02 * a02;
+    m.c12 = a01 * a02 - m00 * a12;
+    m.c22 = m00 * m11 - a01 * a01;
+    m.inv = 1.0 / det;
+    m.ok = true;
+    return m;
+  }
+  // The rhs of minimize(r, center, ...).
+  Vec3 minimize_rhs(double r, const Vec3& center) const {
+    return {r * center[0] - b0, r * center[1] - b1, r * center[2] - b2};
   }
 
   // Solves (A + r I) x = rhs; false if the matrix is (numerically) singular.
-  bool solve(double r, const Vec3& rhs, Vec3* out) const {
-    const double m00 = a00 + r, m11 = a11 + r, m22 = a22 + r;
-    const double r0 = rhs[0], r1 = rhs[1], r2 = rhs[2];
-    // Cramer's rule via cofactors of the symmetric matrix.
-    const double c00 = m11 * m22 - a12 * a12;
-    const double c01 = a02 * a12 - a01 * m22;
-    const double c02 = a01 * a12 - a02 * m11;
-    const double det = m00 * c00 + a01 * c01 + a02 * c02;
-    const double scale = m00 + m11 + m22;
-    if (!(std::fabs(det) > 1e-12 * scale * scale * scale)) return false;
-    const double c11 = m00 * m22 - a02 * a02;
-    const double c12 = a01 * a02 - m00 * a12;
-    const double c22 = m00 * m11 - a01 * a01;
-    const double inv = 1.0 / det;
-    (*out)[0] = (c00 * r0 + c01 * r1 + c02 * r2) * inv;
-    (*out)[1] = (c01 * r0 + c11 * r1 + c12 * r2) * inv;
-    (*out)[2] = (c02 * r0 + c12 * r1 + c22 * r2) * inv;
-    return std::isfinite((*out)[0]) && std::isfinite((*out)[1]) && std::isfinite((*out)[2]);
-  }
+  bool solve(double r, const Vec3& rhs, Vec3* out) const { return inverse(r).solve(rhs, out); }
 
   double trace() const { return a00 + a11 + a22; }
 };

@@ -115,11 +115,14 @@ class RangeWriter {
 // 32768, then 131072 when the prefetching walk cost bunny (70k faces) more than it saved, then
 // 32768 again once fan walks took one load a step (LodMesh::opposite_nexts()) and refine_one
 // prefetched the ring: A/B on bunny, client_refine 12 % faster at 32768 than at 131072 (10 of
-// 12 rounds), 4 % slower at 16384 (11 of 12).
-constexpr uint32_t kWalkFaces = 32768;
-// From this many faces on, take_changes() prefetches the dirty vertices and faces (at 32768:
-// no faster on bunny).
-constexpr uint32_t kTakePrefetchFaces = 131072;
+// 12 rounds), 4 % slower at 16384 (11 of 12). 16384 since FanPrefetcher::step takes one load
+// and no branch on c % 3 a face: bunny faster in 4 of 5 rounds; 8192 made fandisk (13k faces)
+// slower in 4 of 4.
+constexpr uint32_t kWalkFaces = 16384;
+// From this many faces on, take_changes() prefetches the dirty vertices and faces. 131072
+// until the two-pass vertex loop; then 32768: bunny faster in 4 of 4 rounds (16384: no
+// difference).
+constexpr uint32_t kTakePrefetchFaces = 32768;
 
 // Room for `more` ids after the first `count` of `list` (whose size is its room, not its
 // count), growing it geometrically: the refine loop then writes ids without a check each.
@@ -525,12 +528,12 @@ Status RenderMesh::refine(const VertexSplit& s) {
 
 Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) {
   // The fan walk and the neighbours' sums are cache misses: load them ahead. vs's corner slot,
-  // position and vertex slot kFar splits ahead, then its fan kNear splits ahead, a face per
-  // split (common/fan_prefetch.h), with the vertex slot (sum, flags, position: one line) of
-  // each face's vertices. That walk costs about 90 ns a split, which pays only once the mesh
-  // is out of cache (A/B, min CPU of 8 x 5 runs: knot-1m 489 against 855 ms, bunny 19.2
-  // against 20.5, fandisk 2.65 against 2.03); below kWalkFaces faces, only vs's first face
-  // and the wings are prefetched.
+  // position and vertex slot and the wings' corner slots kFar splits ahead, then its fan kNear
+  // splits ahead, a face per split (common/fan_prefetch.h), with the vertex slot (sum, flags,
+  // position: one line) of each face's vertices and the face's flags. That walk costs about
+  // 90 ns a split, which pays only once the mesh is out of cache (A/B, min CPU of 8 x 5 runs:
+  // knot-1m 489 against 855 ms, bunny 19.2 against 20.5, fandisk 2.65 against 2.03); below
+  // kWalkFaces faces, only vs's first face and the wings are prefetched.
   constexpr size_t kFar = 16, kNear = 10, kWalkAhead = 4;
   const size_t n = splits.size();
   auto prefetch_vertex = [this](uint32_t v) {
@@ -545,12 +548,22 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
     if (k + kFar < n && splits[k + kFar].vs < nv) {
       lod_.prefetch_vertex(splits[k + kFar].vs);
       prefetch_vertex(splits[k + kFar].vs);
+      lod_.prefetch_corner_slot(splits[k + kFar].vl);
+      lod_.prefetch_corner_slot(splits[k + kFar].vr);
     }
     const bool walk_ahead = face_count() >= kWalkFaces;
     lod_.set_fans_prefetched(walk_ahead);
     if (walk_ahead) {
-      if (k + kNear < n) prefetch_.start(lod_, splits[k + kNear].vs);
-      prefetch_.step(lod_, prefetch_vertex);
+      if (k + kNear < n) {
+        const uint32_t v = splits[k + kNear].vs;
+        prefetch_.start(lod_, v);
+        if (v < nv && lod_.vertex_corner(v) < lod_.indices().size()) {
+          __builtin_prefetch(fflags_.data() + lod_.vertex_corner(v) / 3);
+        }
+      }
+      // (The face flags too: on knot-1m, marking the run's faces waited for them.)
+      prefetch_.step(lod_, prefetch_vertex,
+                     [this](uint32_t f) { __builtin_prefetch(fflags_.data() + f); });
     } else if (k + kWalkAhead < n) {
       const VertexSplit& a = splits[k + kWalkAhead];
       lod_.prefetch_fan(a.vs);
@@ -690,18 +703,19 @@ void RenderMesh::take_changes(ChangeSet* out) {
     out[2] = float(q.to_model(g[2], 2));
   };
   const uint32_t listed_v = std::min(nv, pv);  // vertices at or past pv are all copied below
+  // Two passes: every dirty vertex's normal, then the positions of the moved ones (vs of each
+  // split: about one dirty vertex in five), whose ids the first pass writes over the ids it
+  // has read. A branch on kMoved inside one pass was mispredicted about as often as it was
+  // taken, and each miss refetched the loads of the slots after it.
+  uint32_t* const moved = dirty_vertices_.data();
+  size_t moved_count = 0;
+  static_assert(kMoved == 8);
   auto do_vertex = [&](uint32_t v) __attribute__((always_inline)) {
     const uint64_t flags = slots[v].flags;
     slots[v].flags = flags & ~uint64_t(kDirty | kMoved);
     if (v >= listed_v) return;
-    // Most dirty vertices are neighbours of a split, whose positions did not change.
-    if (flags & kMoved) {
-      float pos[3];
-      to_float(slots[v].position, pos);
-      float* pd = pbuf + 3 * size_t(v);
-      if (std::memcmp(pd, pos, sizeof pos) != 0) positions.add(v);
-      std::memcpy(pd, pos, sizeof pos);
-    }
+    moved[moved_count] = v;  // (index <= that of the id being read: already read)
+    moved_count += (flags >> 3) & 1;
     float nrm[3];
     normalize_sum(slots[v].sum, nrm);
     float* nd = nbuf + 3 * size_t(v);
@@ -716,16 +730,24 @@ void RenderMesh::take_changes(ChangeSet* out) {
       if (i + 8 < dirty) {
         // (The slot of a removed vertex too: its flags are cleared.)
         __builtin_prefetch(slots + ids[i + 8]);
-        if (ids[i + 8] < nv) {
-          const size_t a = 3 * size_t(ids[i + 8]);
-          __builtin_prefetch(pbuf + a);
-          __builtin_prefetch(nbuf + a);
-        }
+        if (ids[i + 8] < nv) __builtin_prefetch(nbuf + 3 * size_t(ids[i + 8]));
       }
       do_vertex(ids[i]);
     }
   } else {
     for_each_sorted(dirty_vertices_.data(), dirty, uint32_t(slots_.size()), bits_, do_vertex);
+  }
+  for (size_t i = 0; i < moved_count; ++i) {
+    if (prefetch && i + 8 < moved_count) {
+      __builtin_prefetch(slots + moved[i + 8]);
+      __builtin_prefetch(pbuf + 3 * size_t(moved[i + 8]));
+    }
+    const uint32_t v = moved[i];
+    float pos[3];
+    to_float(slots[v].position, pos);
+    float* pd = pbuf + 3 * size_t(v);
+    if (std::memcmp(pd, pos, sizeof pos) != 0) positions.add(v);
+    std::memcpy(pd, pos, sizeof pos);
   }
   // The vertices new to the renderer, in order (refine() creates them with kDirty set and
   // lists none of them).

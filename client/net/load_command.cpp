@@ -23,6 +23,7 @@
 #include "client/net/load_args.h"
 #include "client/net/load_report.h"
 #include "client/net/stream_session.h"
+#include "common/peak_rss.h"
 
 namespace pm::cli {
 namespace {
@@ -92,7 +93,7 @@ class LoadRunner {
     report.seconds = std::chrono::duration<double>(last_end_ - t0_).count();
     report.cpu_user = cpu_seconds(after.ru_utime) - cpu_seconds(before.ru_utime);
     report.cpu_system = cpu_seconds(after.ru_stime) - cpu_seconds(before.ru_stime);
-    report.max_rss_mb = double(after.ru_maxrss) / 1024.0;  // kB on Linux
+    report.max_rss_mb = double(peak_rss_bytes()) / (1 << 20);
     return report;
   }
 

@@ -1,7 +1,5 @@
 #include "server/precompute/build_report.h"
 
-#include <sys/resource.h>
-
 #include <cstdio>
 #include <sstream>
 #include <utility>
@@ -63,12 +61,6 @@ double bytes_per_vsplit(const PrecomputeReport& r) {
 }
 
 }  // namespace
-
-uint64_t peak_rss_bytes() {
-  struct rusage usage {};
-  if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
-  return uint64_t(usage.ru_maxrss) * 1024;  // Linux reports kilobytes
-}
 
 std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& r,
                                  uint64_t peak_memory_bytes) {

@@ -5,13 +5,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "common/peak_rss.h"  // peak_rss_bytes(), for the peak_memory_bytes argument
 #include "server/precompute/build_args.h"
 #include "server/precompute/precompute.h"
 
 namespace pm {
-
-// Peak resident set size of this process so far (getrusage ru_maxrss), in bytes.
-uint64_t peak_rss_bytes();
 
 // The multi-line human summary (ends with a newline).
 std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& report,

@@ -62,15 +62,15 @@ Result<Mesh> parse(std::string_view file, uint8_t format) {
   }
 }
 
-// The checks read_mesh() adds after every parser (mesh_io.cpp): faces, indices, finite values.
-// The pipeline after read_mesh may rely on them.
+// The checks read_mesh() adds after every parser (mesh_io.cpp validate()): faces, indices in
+// range, finite coordinates of the vertices faces use (NaN/Inf in an unused vertex is accepted,
+// clean_mesh drops it). The pipeline after read_mesh may rely on them.
 bool read_mesh_accepts(const Mesh& m) {
   if (m.indices.empty() || m.indices.size() % 3 != 0 || m.positions.size() % 3 != 0) return false;
   for (uint32_t i : m.indices) {
     if (i >= m.vertex_count()) return false;
-  }
-  for (float f : m.positions) {
-    if (!std::isfinite(f)) return false;
+    const float* p = &m.positions[size_t(i) * 3];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) return false;
   }
   return true;
 }
