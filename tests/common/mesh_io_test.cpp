@@ -72,6 +72,13 @@ void expect_error(const std::string& path, const std::string& what) {
 
 const char kPlyXyzHeader[] = "property float x\nproperty float y\nproperty float z\n";
 
+// The header of an ASCII PLY with float x y z vertices and int-indexed faces.
+std::string ascii_ply_header(int vertices, int faces) {
+  return "ply\nformat ascii 1.0\nelement vertex " + std::to_string(vertices) + "\n" +
+         kPlyXyzHeader + "element face " + std::to_string(faces) +
+         "\nproperty list uchar int vertex_indices\nend_header\n";
+}
+
 std::string binary_ply(bool big_endian) {
   Bytes b(big_endian);
   b.raw(std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
@@ -98,11 +105,22 @@ void expect_binary_ply_mesh(const Mesh& m) {
   EXPECT_EQ(m.indices, (std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 0, 2, 1}));
 }
 
-// A GLB with one triangle mesh used by two nodes: one translated, one mirrored in x.
-std::string two_instance_glb() {
+// The positions of one triangle, as 9 little-endian floats (36 bytes), and the glTF mesh,
+// accessor and view that read them from buffer 0.
+std::string triangle_bin() {
   Bytes bin;
   const float pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   for (float f : pos) bin.put(f);
+  return bin.str();
+}
+constexpr const char* kTriangleGltfMesh = R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
+    "bufferViews":[{"buffer":0,"byteLength":36}],)";
+
+// A GLB with one triangle mesh used by two nodes: one translated, one mirrored in x.
+std::string two_instance_glb() {
+  Bytes bin;
+  bin.raw(triangle_bin());
   bin.put(uint16_t(0)).put(uint16_t(1)).put(uint16_t(2)).put(uint16_t(0));  // pad to 4
   std::string json = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
     "nodes":[{"children":[1,2]},{"mesh":0,"translation":[10,0,0]},{"mesh":0,"scale":[-1,1,1]}],
@@ -307,13 +325,8 @@ TEST(MeshIoTest, ReadsGlbWithNodeTransforms) {
 
 TEST(MeshIoTest, GltfBufferUrisCannotLeaveTheFilesFolder) {
   TempDir dir;
-  Bytes bin;
-  const float pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-  for (float f : pos) bin.put(f);
-  dir.write("inside.bin", bin.str());
-  const std::string body = R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
-    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
-    "bufferViews":[{"buffer":0,"byteLength":36}],)";
+  dir.write("inside.bin", triangle_bin());
+  const std::string body = kTriangleGltfMesh;
   for (const std::string uri : {"../inside.bin", "/etc/passwd", "sub/../../inside.bin",
                                 "%2E%2E/inside.bin"}) {
     const Result<Mesh> r = read_mesh(dir.write(
@@ -373,18 +386,11 @@ TEST(MeshIoTest, ReadsGltfWithDataUriAndExternalBuffer) {
 // extensions change no position or triangle, so files that require them still load.
 TEST(MeshIoTest, GltfRequiredExtensionsThatChangeGeometryAreRefused) {
   TempDir dir;
-  Bytes bin;
-  const float pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-  for (float f : pos) bin.put(f);
-  dir.write("tri.bin", bin.str());
+  dir.write("tri.bin", triangle_bin());
   auto gltf = [](const std::string& required, const std::string& extra_buffer) {
     return R"({"asset":{"version":"2.0"},"extensionsUsed":)" + required +
-           R"(,"extensionsRequired":)" + required +
-           R"(,"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
-      "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
-      "bufferViews":[{"buffer":0,"byteLength":36}],
-      "buffers":[{"byteLength":36,"uri":"tri.bin"})" +
-           extra_buffer + "]}";
+           R"(,"extensionsRequired":)" + required + "," + kTriangleGltfMesh +
+           R"("buffers":[{"byteLength":36,"uri":"tri.bin"})" + extra_buffer + "]}";
   };
   // As gltfpack -cc writes it: the uncompressed views live in a fallback buffer with no uri.
   expect_error(dir.write("meshopt.gltf",
@@ -401,7 +407,7 @@ TEST(MeshIoTest, GltfRequiredExtensionsThatChangeGeometryAreRefused) {
         R"(["KHR_materials_unlit","KHR_texture_transform","KHR_texture_basisu"])"}) {
     const Result<Mesh> ok = read_mesh(dir.write("ok.gltf", gltf(required, "")));
     ASSERT_TRUE(ok.is_ok()) << required << ": " << ok.status().message();
-    EXPECT_EQ(ok->positions, std::vector<float>(pos, pos + 9));
+    EXPECT_EQ(ok->positions, (std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0}));
   }
 }
 
@@ -611,10 +617,7 @@ TEST(MeshIoTest, MalformedStlNamesLine) {
 
 TEST(MeshIoTest, OutOfRangeIndexNamesFaceAndIndex) {
   TempDir dir;
-  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\n" +
-                           std::string(kPlyXyzHeader) +
-                           "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
-                           "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const std::string head = ascii_ply_header(3, 2) + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   expect_error(dir.write("a.ply", head + "3 0 1 3\n"),
                "line 14: face 1 has out-of-range vertex index 3 (the file has 3 vertices)");
   expect_error(dir.write("n.ply", head + "3 0 -1 2\n"), "face 1 has out-of-range vertex index -1");
@@ -657,9 +660,7 @@ TEST(MeshIoTest, NanOrInfCoordinateNamesVertex) {
 // pixels without a measurement, which no face uses. Such a file used to be refused whole.
 TEST(MeshIoTest, NanInVertexNoFaceUsesIsNotAnError) {
   TempDir dir;
-  const std::string ply = "ply\nformat ascii 1.0\nelement vertex 5\n" +
-                          std::string(kPlyXyzHeader) +
-                          "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+  const std::string ply = ascii_ply_header(5, 1) +
                           "nan nan nan\n0 0 0\n1 0 0\ninf 0 -inf\n0 1 0\n3 1 2 4\n";
   const Result<Mesh> r = read_mesh(dir.write("organized.ply", ply));
   ASSERT_TRUE(r.is_ok()) << r.status().message();
