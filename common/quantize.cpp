@@ -54,26 +54,15 @@ QuantizedMesh quantize(const Mesh& mesh, const Quantizer& q) {
   return out;
 }
 
-namespace {
-std::vector<float> to_model_positions(const std::vector<int32_t>& grid, const Quantizer& q) {
-  std::vector<float> out(grid.size());
+Mesh dequantize(QuantizedMesh mesh, const Quantizer& q) {
+  Mesh out;
+  const std::vector<int32_t>& grid = mesh.positions;
+  out.positions.resize(grid.size());
   for (size_t i = 0; i + 2 < grid.size(); i += 3) {
-    for (int a = 0; a < 3; ++a) out[i + size_t(a)] = float(q.to_model(grid[i + size_t(a)], a));
+    for (int a = 0; a < 3; ++a) {
+      out.positions[i + size_t(a)] = float(q.to_model(grid[i + size_t(a)], a));
+    }
   }
-  return out;
-}
-}  // namespace
-
-Mesh dequantize(const QuantizedMesh& mesh, const Quantizer& q) {
-  Mesh out;
-  out.positions = to_model_positions(mesh.positions, q);
-  out.indices = mesh.indices;
-  return out;
-}
-
-Mesh dequantize(QuantizedMesh&& mesh, const Quantizer& q) {
-  Mesh out;
-  out.positions = to_model_positions(mesh.positions, q);
   out.indices = std::move(mesh.indices);
   return out;
 }

@@ -33,9 +33,8 @@ Result<Quantizer> fit_quantizer(const Mesh& mesh, int bits);
 // Quantizes every position (faces are copied as they are).
 QuantizedMesh quantize(const Mesh& mesh, const Quantizer& q);
 
-// Converts grid positions back to model units. The second form takes the faces over instead of
-// copying them (a mesh of a million faces: 12 MB less to copy and fault in).
-Mesh dequantize(const QuantizedMesh& mesh, const Quantizer& q);
-Mesh dequantize(QuantizedMesh&& mesh, const Quantizer& q);
+// Converts grid positions back to model units. By value: a caller that moves its mesh in gives
+// the faces over instead of having them copied (a million faces: 12 MB less to copy and fault in).
+Mesh dequantize(QuantizedMesh mesh, const Quantizer& q);
 
 }  // namespace pm

@@ -1,6 +1,7 @@
 #include "client/cli/lod_writer.h"
 
 #include <cstdio>
+#include <utility>
 
 #include "common/checksum.h"
 #include "common/lod_mesh.h"
@@ -32,11 +33,7 @@ Status check_finest_checksum(const QuantizedMesh& grid, uint32_t expected,
   return Status::corrupt(msg).with_context(context);
 }
 
-Status write_lod(const QuantizedMesh& grid, const ProgressiveMesh& pm, const std::string& path) {
-  return write_mesh(path, dequantize(grid, pm.quantizer));
-}
-
-Status write_lod(QuantizedMesh&& grid, const ProgressiveMesh& pm, const std::string& path) {
+Status write_lod(QuantizedMesh grid, const ProgressiveMesh& pm, const std::string& path) {
   return write_mesh(path, dequantize(std::move(grid), pm.quantizer));
 }
 

@@ -22,8 +22,7 @@ Status check_finest_checksum(const QuantizedMesh& grid, uint32_t expected,
                              const std::string& context);
 
 // Writes `grid` in model units (pm's quantizer) as PLY or OBJ, by the extension of `path`.
-Status write_lod(const QuantizedMesh& grid, const ProgressiveMesh& pm, const std::string& path);
-// The same, taking the faces of `grid` over instead of copying them.
-Status write_lod(QuantizedMesh&& grid, const ProgressiveMesh& pm, const std::string& path);
+// By value, as dequantize: a moved-in mesh gives its faces over instead of having them copied.
+Status write_lod(QuantizedMesh grid, const ProgressiveMesh& pm, const std::string& path);
 
 }  // namespace pm::cli
