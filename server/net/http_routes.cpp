@@ -1,6 +1,7 @@
 #include "server/net/http_routes.h"
 
 #include <cstdio>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "server/net/byte_range.h"
@@ -133,10 +134,21 @@ HttpReply text_reply(http::status status, std::string text, ErrorKind error) {
   return r;
 }
 
-HttpReply metrics_reply(const Metrics& metrics) {
+HttpReply metrics_reply(const Metrics& metrics, const ModelStore& store) {
   HttpReply r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
   r.body = metrics.render();
+  constexpr ModelStore::State kStates[] = {ModelStore::State::kReady, ModelStore::State::kLoading,
+                                           ModelStore::State::kNotBuilt, ModelStore::State::kBuilding,
+                                           ModelStore::State::kFailed};
+  static_assert(size_t(ModelStore::State::kFailed) + 1 == std::size(kStates), "a state is missing");
+  unsigned count[std::size(kStates)] = {};
+  for (const ModelStore::Entry& e : store.list()) ++count[size_t(e.state)];
+  r.body += "# HELP pmstream_models Models of the models folder by state.\n# TYPE pmstream_models gauge\n";
+  for (ModelStore::State s : kStates) {
+    r.body += std::string("pmstream_models{state=\"") + model_state_name(s) + "\"} " +
+              std::to_string(count[size_t(s)]) + "\n";
+  }
   return r;
 }
 

@@ -68,7 +68,8 @@ bool constant_time_equal(std::string_view a, std::string_view b);
 bool is_authorized(const HttpRequest& req, std::string_view query, const std::string& token);
 
 HttpReply text_reply(http::status status, std::string text, ErrorKind error = ErrorKind::kCount);
-HttpReply metrics_reply(const Metrics& metrics);
+// The metrics, and a gauge of the models by state (pmstream_models{state="ready"}, ...).
+HttpReply metrics_reply(const Metrics& metrics, const ModelStore& store);
 HttpReply model_list_reply(const ModelStore& store);
 HttpReply model_detail_reply(const Model& model);
 // The file, or the single range the request asks for (206; 416 outside the file), or 304 when

@@ -147,7 +147,7 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       case RouteKind::kHealth:
         return send_reply(text_reply(http::status::ok, "ok"), keep_alive, head);
       case RouteKind::kMetrics:
-        return send_reply(metrics_reply(ctx_->metrics), keep_alive, head);
+        return send_reply(metrics_reply(ctx_->metrics, *ctx_->store), keep_alive, head);
       case RouteKind::kMethodNotAllowed: {
         HttpReply r = text_reply(http::status::method_not_allowed, "only GET and HEAD");
         r.headers.emplace_back(http::field::allow, "GET, HEAD");

@@ -16,7 +16,7 @@ namespace pm {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr std::array<const char*, 5> kMeshExtensions = {".ply", ".obj", ".stl", ".gltf", ".glb"};
+constexpr std::array<const char*, 6> kMeshExtensions = {".ply", ".obj", ".stl", ".off", ".gltf", ".glb"};
 
 bool is_mesh_extension(std::string ext) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -43,6 +43,7 @@ std::string model_fields(const Model& m) {
 const char* model_state_name(ModelStore::State state) {
   switch (state) {
     case ModelStore::State::kReady: return "ready";
+    case ModelStore::State::kLoading: return "loading";
     case ModelStore::State::kNotBuilt: return "not_built";
     case ModelStore::State::kBuilding: return "building";
     case ModelStore::State::kFailed: return "failed";
@@ -61,8 +62,14 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
                           ? (fs::path(options.models_dir) / ".pmcache").string()
                           : options.cache_dir;
   store->verify_checksum_ = options.verify_checksum;
+  store->load_ = options.load;
+  if (!store->load_) {
+    store->load_ = [verify = options.verify_checksum](const std::string& id, const std::string& path) {
+      return load_model(id, path, verify);
+    };
+  }
 
-  // Sorted, so that logs and the choice between equal ids are deterministic.
+  // Sorted, so that logs, the load order and the choice between equal ids are deterministic.
   std::vector<fs::path> files;
   for (fs::directory_iterator it(options.models_dir, ec), end; !ec && it != end; it.increment(ec)) {
     std::error_code fec;
@@ -85,42 +92,101 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
     slot.entry.id = id;
     slot.entry.source = p.string();
     if (is_pm) {
-      const auto t0 = std::chrono::steady_clock::now();
-      Result<std::shared_ptr<const Model>> m = load_model(id, p.string(), options.verify_checksum);
-      if (!m) {
-        log_event(LogLevel::kError, "model_refused",
-                  "model=" + id + " error=" + log_value(m.status().message()));
-        continue;
-      }
-      const double ms = std::chrono::duration<double, std::milli>(
-          std::chrono::steady_clock::now() - t0).count();
-      char t[32];
-      std::snprintf(t, sizeof t, " load_ms=%.1f", ms);
-      log_event(LogLevel::kInfo, "model_loaded", "model=" + id + model_fields(**m) + t);
-      slot.entry.state = State::kReady;
-      slot.entry.model = std::move(*m);
+      slot.entry.state = State::kLoading;
+      slot.load_path = p.string();
       store->slots_[id] = std::move(slot);  // a .pm replaces a mesh of the same id
       continue;
     }
     if (store->slots_.count(id)) continue;  // the .pm (or an earlier mesh) wins
     const fs::path cached = fs::path(store->cache_dir_) / (id + ".pm");
     if (is_fresh(cached, p)) {
-      Result<std::shared_ptr<const Model>> m = load_model(id, cached.string(), options.verify_checksum);
-      if (m) {
-        log_event(LogLevel::kInfo, "model_loaded",
-                  "model=" + id + " cached=" + log_value(cached.string()) + model_fields(**m));
-        slot.entry.state = State::kReady;
-        slot.entry.model = std::move(*m);
-      } else {
-        log_event(LogLevel::kWarn, "cache_refused",
-                  "model=" + id + " error=" + log_value(m.status().message()) + " action=rebuild");
-      }
+      slot.entry.state = State::kLoading;
+      slot.load_path = cached.string();
     }
     store->slots_[id] = std::move(slot);
   }
+  for (const auto& [id, slot] : store->slots_) {
+    if (slot.entry.state == State::kLoading) store->load_queue_.push_back(id);
+  }
   log_event(LogLevel::kInfo, "models_scanned",
-            "dir=" + log_value(options.models_dir) + " models=" + std::to_string(store->slots_.size()));
+            "dir=" + log_value(options.models_dir) + " models=" + std::to_string(store->slots_.size()) +
+                " to_load=" + std::to_string(store->load_queue_.size()));
+  if (!store->load_queue_.empty()) {
+    store->loader_running_ = true;
+    // Detached like a build: the thread owns a reference to the store.
+    std::thread([self = store] { self->load_queued(); }).detach();
+    if (!options.load_in_background) store->wait_until_loaded();
+  }
   return store;
+}
+
+void ModelStore::wait_until_loaded() const {
+  std::unique_lock lock(mutex_);
+  loader_done_.wait(lock, [this] { return !loader_running_; });
+}
+
+void ModelStore::load_queued() {
+  const auto t_start = std::chrono::steady_clock::now();
+  unsigned ready = 0, failed = 0;
+  for (;;) {
+    std::string id, path;
+    {
+      std::lock_guard lock(mutex_);
+      if (load_queue_.empty() || !accepting_) break;
+      id = std::move(load_queue_.front());
+      load_queue_.pop_front();
+      path = slots_.at(id).load_path;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    Result<std::shared_ptr<const Model>> m = load_(id, path);
+    const double ms = std::chrono::duration<double, std::milli>(
+        std::chrono::steady_clock::now() - t0).count();
+    char t[32];
+    std::snprintf(t, sizeof t, " load_ms=%.1f", ms);
+
+    // Waiters are called under the lock so that cancel_waiters() can promise none runs later.
+    std::lock_guard lock(mutex_);
+    Slot& slot = slots_.at(id);
+    const bool is_cache = path != slot.entry.source;
+    if (m) {
+      ++ready;
+      log_event(LogLevel::kInfo, "model_loaded",
+                "model=" + id + (is_cache ? " cached=" + log_value(path) : std::string()) +
+                    model_fields(**m) + t);
+      slot.entry.state = State::kReady;
+      slot.entry.model = *m;
+    } else if (is_cache) {
+      log_event(LogLevel::kWarn, "cache_refused",
+                "model=" + id + " error=" + log_value(m.status().message()) + " action=rebuild");
+      slot.entry.state = State::kNotBuilt;
+      if (!slot.waiters.empty() && accepting_) start_build_locked(id);
+      continue;
+    } else {
+      ++failed;
+      log_event(LogLevel::kError, "model_refused",
+                "model=" + id + " error=" + log_value(m.status().message()));
+      slot.entry.state = State::kFailed;
+      slot.entry.error = m.status().message();
+    }
+    std::vector<Done> waiters = std::move(slot.waiters);
+    slot.waiters.clear();
+    if (!accepting_) continue;
+    for (Done& w : waiters) {
+      if (m) {
+        w(*m);
+      } else {
+        w(Status::unsupported("model '" + id + "' could not be loaded: " + slot.entry.error));
+      }
+    }
+  }
+  std::lock_guard lock(mutex_);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  char fields[96];
+  std::snprintf(fields, sizeof fields, "ready=%u failed=%u left=%zu seconds=%.2f", ready, failed,
+                load_queue_.size(), s);
+  log_event(LogLevel::kInfo, "models_loaded", fields);
+  loader_running_ = false;
+  loader_done_.notify_all();
 }
 
 std::shared_ptr<const Model> ModelStore::find(const std::string& id) const {
@@ -147,20 +213,36 @@ void ModelStore::acquire(const std::string& id, Done done) {
     }
     case State::kFailed: {
       const std::string error = e.error;
+      const bool is_pm = fs::path(e.source).extension() == ".pm";
       lock.unlock();
-      done(Status::unsupported("model '" + id + "' could not be built: " + error));
+      done(Status::unsupported("model '" + id + "' could not be " + (is_pm ? "loaded: " : "built: ") +
+                               error));
+      return;
+    }
+    case State::kLoading: {
+      it->second.waiters.push_back(std::move(done));
+      // Someone waits for it: load it next (unless the loader has it already).
+      const auto q = std::find(load_queue_.begin(), load_queue_.end(), id);
+      if (q != load_queue_.end() && q != load_queue_.begin()) {
+        load_queue_.erase(q);
+        load_queue_.push_front(id);
+      }
       return;
     }
     case State::kBuilding:
       it->second.waiters.push_back(std::move(done));
       return;
     case State::kNotBuilt:
-      e.state = State::kBuilding;
       it->second.waiters.push_back(std::move(done));
-      // Detached: the thread owns a reference to the store, so it may outlive the server.
-      std::thread([self = shared_from_this(), id] { self->build(id); }).detach();
+      start_build_locked(id);
       return;
   }
+}
+
+void ModelStore::start_build_locked(const std::string& id) {
+  slots_.at(id).entry.state = State::kBuilding;
+  // Detached: the thread owns a reference to the store, so it may outlive the server.
+  std::thread([self = shared_from_this(), id] { self->build(id); }).detach();
 }
 
 void ModelStore::build(const std::string& id) {
@@ -200,7 +282,7 @@ void ModelStore::build(const std::string& id) {
       log_event(LogLevel::kInfo, "build_progress", "model=" + id + fields);
     });
     if (st) {
-      result = load_model(id, out.string(), verify_checksum_);
+      result = load_(id, out.string());
     } else {
       result = st;
     }

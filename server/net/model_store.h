@@ -1,9 +1,12 @@
-// The models of the models folder: .pm files loaded and validated at start, and mesh files
-// (.ply .obj .stl .gltf .glb) built into .pm files in the cache folder on first use, on a
-// background thread, with the build's progress in the logs. A loaded model is immutable and
-// shared (shared_ptr) by every session that streams it.
+// The models of the models folder: .pm files loaded and validated (on a loader thread, so that
+// a server with large models listens at once), and mesh files (.ply .obj .stl .off .gltf .glb)
+// built into .pm files in the cache folder on first use, on a background thread, with the
+// build's progress in the logs. A loaded model is immutable and shared (shared_ptr) by every
+// session that streams it.
 #pragma once
 
+#include <condition_variable>
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -18,13 +21,23 @@ namespace pm {
 
 class ModelStore : public std::enable_shared_from_this<ModelStore> {
  public:
+  using LoadFn = std::function<Result<std::shared_ptr<const Model>>(const std::string& id,
+                                                                    const std::string& path)>;
+
   struct Options {
     std::string models_dir;
     std::string cache_dir;  // empty: <models_dir>/.pmcache
     bool verify_checksum = true;
+    // Load and validate the .pm files (and fresh cached builds) on a loader thread: open()
+    // returns once the folder is scanned. A request for a model still loading waits for it,
+    // and that model is loaded next. Off: open() returns when every model is loaded.
+    bool load_in_background = false;
+    // How a .pm file becomes a Model; empty: load_model(id, path, verify_checksum). Tests
+    // replace it to hold a load back.
+    LoadFn load;
   };
 
-  enum class State { kReady, kNotBuilt, kBuilding, kFailed };
+  enum class State { kReady, kLoading, kNotBuilt, kBuilding, kFailed };
 
   struct Entry {
     std::string id;
@@ -36,25 +49,32 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
 
   using Done = std::function<void(Result<std::shared_ptr<const Model>>)>;
 
-  // Scans models_dir (not its subfolders). A .pm file that fails validation is logged and left
-  // out; so is a file whose name is not a valid model id. When both id.pm and a mesh file of
-  // the same id exist, the .pm wins. A mesh whose cached .pm is newer than it is loaded now.
-  // Fails only if models_dir is not a readable folder.
+  // Scans models_dir (not its subfolders) and loads its .pm files, and the cached .pm of each
+  // mesh file that is newer than the mesh, in id order (see Options::load_in_background). A
+  // .pm that fails validation is logged and listed as failed, with the error; a cached .pm
+  // that fails is rebuilt. A file whose name is not a valid model id is logged and left out.
+  // When both id.pm and a mesh file of the same id exist, the .pm wins. Fails only if
+  // models_dir is not a readable folder.
   static Result<std::shared_ptr<ModelStore>> open(const Options& options);
 
   // The ready model of `id`, or null (unknown, not built yet, failed).
   std::shared_ptr<const Model> find(const std::string& id) const;
 
   // Calls `done` with the model of `id`: right away (on this thread) if it is ready, unknown
-  // (kInvalidArgument "unknown model") or failed before; otherwise from the build thread
-  // once the build ends, starting the build if needed. Builds run one at a time.
+  // (kInvalidArgument "unknown model") or failed before; otherwise from the loader or build
+  // thread once the model is loaded or built, starting the build if needed (builds run one at
+  // a time) or moving the model to the front of the loader's queue.
   void acquire(const std::string& id, Done done);
+
+  // Waits until the loader thread has nothing left to load (at once if it never ran).
+  void wait_until_loaded() const;
 
   // Every model, sorted by id.
   std::vector<Entry> list() const;
 
-  // Drops the callers still waiting for a build, which are never called after this returns
-  // (the server calls it before its io_context goes away). A running build still finishes.
+  // Drops the callers still waiting for a build or a load, which are never called after this
+  // returns (the server calls it before its io_context goes away), and stops the loader after
+  // the model it is loading. A running build still finishes.
   void cancel_waiters();
 
   const std::string& cache_dir() const { return cache_dir_; }
@@ -63,15 +83,22 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   struct Slot {
     Entry entry;
     std::vector<Done> waiters;
+    std::string load_path;  // the .pm to load, when kLoading: the source or the cached build
   };
 
   void build(const std::string& id);
+  void load_queued();  // the loader thread: loads load_queue_ until it is empty
+  void start_build_locked(const std::string& id);
 
   std::string models_dir_;
   std::string cache_dir_;
   bool verify_checksum_ = true;
-  mutable std::mutex mutex_;  // guards slots_ and accepting_; never held while building
+  LoadFn load_;
+  mutable std::mutex mutex_;  // guards everything below; never held while loading or building
   std::map<std::string, Slot> slots_;
+  std::deque<std::string> load_queue_;  // ids in kLoading not yet taken by the loader
+  bool loader_running_ = false;
+  mutable std::condition_variable loader_done_;
   bool accepting_ = true;
   std::mutex build_mutex_;  // one build at a time: a build uses a whole core
 };

@@ -151,8 +151,9 @@ std::string server_usage() {
   return R"(Usage: pmstream-server --models DIR [options]
 
 Streams the progressive meshes of DIR over HTTP and WebSocket (proto/PROTOCOL.md section 6).
-Models are the .pm files in DIR (model id = file name without .pm); mesh files there (.ply
-.obj .stl .gltf .glb) are built into .pm files in the cache folder on first use.
+Models are the .pm files in DIR (model id = file name without .pm), validated in the
+background after the server starts listening; mesh files there (.ply .obj .stl .off .gltf
+.glb) are built into .pm files in the cache folder on first use.
 
   --models DIR               folder of models (required)
   --listen HOST:PORT         address to listen on (default 0.0.0.0:8080; port 0: any free one)

@@ -38,6 +38,11 @@ TEST_F(HttpTest, HealthAndMetrics) {
   EXPECT_NE(r.body().find("pmstream_bytes_sent_total "), std::string::npos);
   EXPECT_NE(r.body().find("pmstream_base_latency_seconds_bucket"), std::string::npos);
   EXPECT_EQ(r.body().find("pmstream_bytes_sent_total 0\n"), std::string::npos);
+  EXPECT_NE(r.body().find("pmstream_models{state=\"ready\"} " +
+                          std::to_string(ServerModels::get().size()) + "\n"),
+            std::string::npos)
+      << r.body();
+  EXPECT_NE(r.body().find("pmstream_models{state=\"loading\"} 0\n"), std::string::npos);
 }
 
 TEST_F(HttpTest, ModelListAndDetail) {

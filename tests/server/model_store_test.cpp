@@ -2,9 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <condition_variable>
 #include <filesystem>
 #include <future>
+#include <mutex>
+#include <string>
+#include <vector>
 
 #include "server/net/model.h"
 #include "server/net/stream_cursor.h"
@@ -16,6 +20,12 @@ namespace {
 
 using test::make_pm_bytes;
 using test::TempDir;
+
+ModelStore::Options store_options(const std::string& dir) {
+  ModelStore::Options o;
+  o.models_dir = dir;
+  return o;
+}
 
 class ModelTest : public ::testing::Test {
  protected:
@@ -148,16 +158,26 @@ TEST_F(ModelTest, StoreLoadsPmRefusesBadFilesAndBuildsMeshes) {
   test::write_file(dir.path() / "bad..name.pm", *bytes_);
   std::filesystem::copy_file(test::sample_path(), dir.path() / "lowres.ply");
 
-  Result<std::shared_ptr<ModelStore>> store = ModelStore::open({dir.str(), "", true});
+  Result<std::shared_ptr<ModelStore>> store = ModelStore::open(store_options(dir.str()));
   ASSERT_TRUE(store) << store.status().message();
   const std::vector<ModelStore::Entry> list = (*store)->list();
-  ASSERT_EQ(list.size(), 2u);  // broken.pm and bad..name.pm are left out
-  EXPECT_EQ(list[0].id, "cube");
-  EXPECT_EQ(list[0].state, ModelStore::State::kReady);
-  EXPECT_EQ(list[1].id, "lowres");
-  EXPECT_EQ(list[1].state, ModelStore::State::kNotBuilt);
+  ASSERT_EQ(list.size(), 3u);  // bad..name.pm is left out
+  EXPECT_EQ(list[0].id, "broken");
+  EXPECT_EQ(list[0].state, ModelStore::State::kFailed);
+  EXPECT_NE(list[0].error.find("broken.pm"), std::string::npos) << list[0].error;
+  EXPECT_EQ(list[1].id, "cube");
+  EXPECT_EQ(list[1].state, ModelStore::State::kReady);
+  EXPECT_EQ(list[2].id, "lowres");
+  EXPECT_EQ(list[2].state, ModelStore::State::kNotBuilt);
   EXPECT_TRUE((*store)->find("cube"));
   EXPECT_FALSE((*store)->find("broken"));
+
+  std::promise<Result<std::shared_ptr<const Model>>> refused;
+  (*store)->acquire("broken", [&](Result<std::shared_ptr<const Model>> r) { refused.set_value(r); });
+  const Result<std::shared_ptr<const Model>> rr = refused.get_future().get();
+  ASSERT_FALSE(rr);
+  EXPECT_NE(rr.status().message().find("could not be loaded"), std::string::npos)
+      << rr.status().message();
 
   std::promise<Result<std::shared_ptr<const Model>>> unknown;
   (*store)->acquire("nope", [&](Result<std::shared_ptr<const Model>> r) { unknown.set_value(r); });
@@ -176,13 +196,81 @@ TEST_F(ModelTest, StoreLoadsPmRefusesBadFilesAndBuildsMeshes) {
   EXPECT_TRUE(std::filesystem::exists(dir.path() / ".pmcache" / "lowres.pm"));
 
   // A second store finds the fresh cache and loads it at once.
-  Result<std::shared_ptr<ModelStore>> again = ModelStore::open({dir.str(), "", true});
+  Result<std::shared_ptr<ModelStore>> again = ModelStore::open(store_options(dir.str()));
   ASSERT_TRUE(again);
   EXPECT_TRUE((*again)->find("lowres"));
 }
 
+// The loader thread: open() returns before the models are loaded, a request waits for its
+// model, and the model someone waits for is loaded next.
+TEST_F(ModelTest, BackgroundLoaderServesWaitersAndLoadsTheWantedModelFirst) {
+  TempDir dir("store-bg");
+  for (const char* id : {"a", "b", "c"}) {
+    test::write_file(dir.path() / (std::string(id) + ".pm"), *bytes_);
+  }
+  std::mutex mutex;
+  std::vector<std::string> order;
+  std::promise<void> a_started, release_a;
+  std::shared_future<void> a_released = release_a.get_future().share();
+  ModelStore::Options options = store_options(dir.str());
+  options.load_in_background = true;
+  options.load = [&](const std::string& id, const std::string& path) {
+    {
+      std::lock_guard lock(mutex);
+      order.push_back(id);
+    }
+    if (id == "a") {  // "a" stands for a model that takes long to validate
+      a_started.set_value();
+      a_released.wait();
+    }
+    return load_model(id, path);
+  };
+  Result<std::shared_ptr<ModelStore>> store = ModelStore::open(options);
+  ASSERT_TRUE(store) << store.status().message();
+  a_started.get_future().wait();  // open() has returned while "a" is still loading
+  for (const ModelStore::Entry& e : (*store)->list()) {
+    EXPECT_EQ(e.state, ModelStore::State::kLoading) << e.id;
+  }
+  EXPECT_FALSE((*store)->find("c"));
+
+  std::promise<Result<std::shared_ptr<const Model>>> got_c;
+  (*store)->acquire("c", [&](Result<std::shared_ptr<const Model>> r) { got_c.set_value(r); });
+  std::future<Result<std::shared_ptr<const Model>>> c_future = got_c.get_future();
+  EXPECT_EQ(c_future.wait_for(std::chrono::milliseconds(50)), std::future_status::timeout);
+
+  release_a.set_value();
+  const Result<std::shared_ptr<const Model>> c = c_future.get();
+  (*store)->wait_until_loaded();  // before any ASSERT: the loader uses this test's locals
+  ASSERT_TRUE(c) << c.status().message();
+  EXPECT_EQ((*c)->id, "c");
+  EXPECT_EQ(order, (std::vector<std::string>{"a", "c", "b"}));
+  for (const ModelStore::Entry& e : (*store)->list()) {
+    EXPECT_EQ(e.state, ModelStore::State::kReady) << e.id;
+  }
+}
+
+// A cached build that no longer validates is rebuilt for the caller who waits for it.
+TEST_F(ModelTest, CorruptCachedBuildIsRebuiltForItsWaiter) {
+  TempDir dir("store-cache");
+  std::filesystem::copy_file(test::sample_path(), dir.path() / "lowres.ply");
+  std::filesystem::create_directories(dir.path() / ".pmcache");
+  std::vector<uint8_t> bad = *bytes_;
+  bad[40] ^= 1;
+  test::write_file(dir.path() / ".pmcache" / "lowres.pm", bad);  // newer than the mesh
+
+  ModelStore::Options options = store_options(dir.str());
+  options.load_in_background = true;
+  Result<std::shared_ptr<ModelStore>> store = ModelStore::open(options);
+  ASSERT_TRUE(store) << store.status().message();
+  std::promise<Result<std::shared_ptr<const Model>>> got;
+  (*store)->acquire("lowres", [&](Result<std::shared_ptr<const Model>> r) { got.set_value(r); });
+  const Result<std::shared_ptr<const Model>> m = got.get_future().get();
+  ASSERT_TRUE(m) << m.status().message();
+  EXPECT_EQ((*m)->header.full_faces, 3674u);  // the sample, not the cube of the corrupt file
+}
+
 TEST(ModelStoreTest, MissingFolderIsAnError) {
-  Result<std::shared_ptr<ModelStore>> s = ModelStore::open({"/nonexistent/pmstream-models", "", true});
+  Result<std::shared_ptr<ModelStore>> s = ModelStore::open(store_options("/nonexistent/pmstream-models"));
   ASSERT_FALSE(s);
   EXPECT_NE(s.status().message().find("/nonexistent/pmstream-models"), std::string::npos);
 }

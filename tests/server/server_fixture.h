@@ -64,6 +64,7 @@ class ServerModels {
   }
   const TestModel& operator[](const std::string& id) const { return models_.at(id); }
   std::string dir() const { return dir_->str(); }
+  size_t size() const { return models_.size(); }
 
  private:
   ServerModels() : dir_(std::make_unique<TempDir>("models")) {

@@ -25,6 +25,7 @@
 #include "common/quantize.h"
 #include "proto/pm_file.h"
 #include "server/net/server.h"
+#include "server/net/server_context.h"
 
 namespace pm::test {
 
@@ -96,6 +97,9 @@ inline std::unique_ptr<Server> start_server(const ServerOptions& options) {
     return nullptr;
   }
   (*s)->start();
+  // The server listens while its loader validates the models; tests that list them want them
+  // ready (tests/server/model_store_test.cpp covers requests during the load).
+  (*s)->context().store->wait_until_loaded();
   return std::move(*s);
 }
 
