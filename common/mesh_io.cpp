@@ -1,5 +1,5 @@
 // read_mesh / write_mesh: format dispatch, whole-file reads, the checks every format shares, and
-// the PLY and OBJ writers. The parsers live in mesh_io_{obj,ply,stl,gltf}.cpp.
+// the PLY and OBJ writers. The parsers live in mesh_io_{obj,ply,stl,off,gltf}.cpp.
 //
 // Own parsers rather than Draco's IO layer: on malformed input Draco 1.5 aborts (a PLY header
 // claiming 2^31 vertices throws std::length_error), segfaults (truncated binary PLY, edited glTF
@@ -26,7 +26,7 @@
 namespace pm {
 namespace {
 
-enum class Format { kObj, kPly, kStl, kGltf, kGlb, kUnknown };
+enum class Format { kObj, kPly, kStl, kOff, kGltf, kGlb, kUnknown };
 
 Format format_of(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
@@ -35,6 +35,7 @@ Format format_of(const std::string& path) {
   if (ext == ".obj") return Format::kObj;
   if (ext == ".ply") return Format::kPly;
   if (ext == ".stl") return Format::kStl;
+  if (ext == ".off") return Format::kOff;
   if (ext == ".gltf") return Format::kGltf;
   if (ext == ".glb") return Format::kGlb;
   return Format::kUnknown;
@@ -205,7 +206,7 @@ Result<std::string> read_file(const std::string& path) {
 Result<Mesh> read_mesh(const std::string& path) {
   const Format format = format_of(path);
   if (format == Format::kUnknown) {
-    return unknown_extension(path, ".obj, .ply, .stl, .gltf or .glb");
+    return unknown_extension(path, ".obj, .ply, .stl, .off, .gltf or .glb");
   }
   Result<std::string> data = mesh_io::read_file(path);
   if (!data) return data.status().with_context(path);
@@ -223,6 +224,9 @@ Result<Mesh> read_mesh(const std::string& path) {
       break;
     case Format::kStl:
       mesh = mesh_io::parse_stl(bytes);
+      break;
+    case Format::kOff:
+      mesh = mesh_io::parse_off(bytes);
       break;
     case Format::kGltf:
     case Format::kGlb: {

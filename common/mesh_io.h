@@ -1,4 +1,5 @@
-// Reading and writing mesh files: OBJ, PLY (ASCII and binary), STL (ASCII and binary), glTF/GLB.
+// Reading and writing mesh files: OBJ, PLY (ASCII and binary), STL (ASCII and binary), OFF
+// (ASCII), glTF/GLB.
 // Polygons are fan-triangulated. Only positions and faces are kept.
 #pragma once
 
@@ -10,7 +11,7 @@
 namespace pm {
 
 // Reads a mesh, choosing the format by the file extension (case-insensitive): .obj, .ply, .stl,
-// .gltf, .glb. Errors name the file and the problem (missing file, unknown format, truncated
+// .off, .gltf, .glb. Errors name the file and the problem (missing file, unknown format, truncated
 // data, out-of-range index, NaN/Inf coordinate of a vertex that a face uses, no faces, empty
 // file). Vertices no face uses may hold anything; clean_mesh drops them.
 Result<Mesh> read_mesh(const std::string& path);

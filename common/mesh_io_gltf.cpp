@@ -3,9 +3,11 @@
 // Reads every triangle primitive (modes 4, 5, 6; points and lines are skipped) of every mesh
 // instance in the default scene (or, without scenes, of every root node; without nodes, of every
 // mesh), with node transforms (matrix or TRS) applied to the positions; a mirroring transform
-// flips the winding back. Each instance adds its own vertices, in traversal order. Positions may
-// be float or (KHR_mesh_quantization) normalized or plain integers; KHR_draco_mesh_compression
-// is decoded with Draco's bitstream decoder. Sparse accessors are not supported, nor is any other
+// flips the winding back. A skinned mesh (its node has a skin) keeps its bind-pose coordinates,
+// with no node transform, as the spec ignores that node's transform and we pose no skins. Each
+// instance adds its own vertices, in traversal order. Positions may be float or
+// (KHR_mesh_quantization) normalized or plain integers; KHR_draco_mesh_compression is decoded
+// with Draco's bitstream decoder. Sparse accessors are not supported, nor is any other
 // extension in extensionsRequired that can change the geometry (EXT_meshopt_compression,
 // EXT_mesh_gpu_instancing, ...): such a file is refused with the extension's name.
 //
@@ -660,7 +662,10 @@ class GltfReader {
           return Status::parse_error(where + " refers to meshes[" + std::to_string(m) +
                                      "], which does not exist");
         }
-        instances_.push_back({m, world});
+        // glTF 2.0, skins: a skinned mesh is placed by its joints alone, and the
+        // transforms of the node that holds it (and of that node's parents) are ignored. Skins
+        // are not posed here, so the mesh stays in its bind-pose coordinates.
+        instances_.push_back({m, node->contains("skin") ? kIdentity : world});
       }
       std::vector<uint64_t> children;
       if (node->contains("children")) PM_RETURN_IF_ERROR(node_list(*node, "nodes", &children));

@@ -15,6 +15,7 @@ namespace pm::mesh_io {
 Result<Mesh> parse_obj(std::string_view data);
 Result<Mesh> parse_ply(std::string_view data);
 Result<Mesh> parse_stl(std::string_view data);
+Result<Mesh> parse_off(std::string_view data);
 // base_dir resolves relative buffer URIs of a .gltf; is_glb selects the binary container.
 Result<Mesh> parse_gltf(std::string_view data, bool is_glb, const std::string& base_dir);
 

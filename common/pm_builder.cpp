@@ -69,6 +69,9 @@ Status Builder::init() {
     const uint32_t* v = &corners_[3 * f];
     const Vec3 p0 = point(v[0]), p1 = point(v[1]), p2 = point(v[2]);
     const Quadric q = triangle_quadric(p0, p1, p2);
+    // Exact: the coordinates are integers below 2^24, so the products fit a double's mantissa.
+    const Vec3 n0 = cross(sub(p1, p0), sub(p2, p0));
+    if (n0[0] == 0 && n0[1] == 0 && n0[2] == 0) ++zero_area_faces_;
     for (int k = 0; k < 3; ++k) vert_[v[k]].q += q;
     for (int k = 0; k < 3; ++k) {
       const uint32_t c = 3 * f + k;
@@ -97,6 +100,70 @@ Status Builder::init() {
   reserve_huge(collapses_, nv_);  // 24 MB on a 1M-face mesh: else 6000 page faults
   recost_all();
   return Status::ok();
+}
+
+void Builder::count_components(const QuantizedMesh& mesh, BuildStats* stats) {
+  stats->zero_area_faces = zero_area_faces_;
+  // Union-find over the input's vertices (stamp_ as the parents): after mesh_clean every
+  // vertex has one fan, so faces that share a vertex are connected through edges.
+  std::vector<uint32_t>& parent = stamp_;
+  for (uint32_t v = 0; v < nv_; ++v) parent[v] = v;
+  auto find = [&](uint32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];  // path halving
+    return v;
+  };
+  for (uint32_t f = 0; f < nf_; ++f) {
+    const uint32_t* t = &mesh.indices[3 * size_t(f)];
+    const uint32_t r0 = find(t[0]);
+    for (int k = 1; k < 3; ++k) {
+      const uint32_t r = find(t[k]);
+      if (r != r0) parent[std::max(r, r0)] = std::min(r, r0);  // roots stay the smallest id
+    }
+  }
+  // Number the components in the order of their smallest vertex.
+  std::vector<uint32_t> component(nv_);
+  uint32_t n = 0;
+  for (uint32_t v = 0; v < nv_; ++v) {
+    const uint32_t r = find(v);
+    component[v] = r == v ? n++ : component[r];
+  }
+  struct Part {
+    uint32_t input_faces = 0, base_faces = 0;
+    bool open = false;
+    Int3 lo{INT32_MAX, INT32_MAX, INT32_MAX}, hi{INT32_MIN, INT32_MIN, INT32_MIN};
+  };
+  std::vector<Part> parts(n);
+  for (uint32_t v = 0; v < nv_; ++v) {
+    Part& p = parts[component[v]];
+    for (int k = 0; k < 3; ++k) {
+      p.lo[k] = std::min(p.lo[k], mesh.positions[3 * size_t(v) + k]);
+      p.hi[k] = std::max(p.hi[k], mesh.positions[3 * size_t(v) + k]);
+    }
+  }
+  for (uint32_t f = 0; f < nf_; ++f) ++parts[component[mesh.indices[3 * size_t(f)]]].input_faces;
+  // The mesh left: its faces keep their slots, and their vertices their ids.
+  for (uint32_t c = 0; c < 3 * nf_; ++c) {
+    if (corners_[c] == kInvalidIndex) continue;
+    Part& p = parts[component[corners_[c]]];
+    if (c % 3 == 0) ++p.base_faces;
+    if (opposite_[c] == kInvalidIndex) p.open = true;
+  }
+  stats->components = n;
+  for (const Part& p : parts) {
+    const bool at_minimum = p.base_faces == (p.open ? 1u : 4u);
+    if (!p.open) ++stats->closed_components;
+    if (at_minimum) ++(p.open ? stats->open_at_minimum : stats->closed_at_minimum);
+    if (p.base_faces == p.input_faces) {
+      ++stats->unsimplified_components;
+      stats->unsimplified_faces += p.base_faces;
+    }
+    bool small = !at_minimum;
+    for (int k = 0; k < 3; ++k) small = small && p.hi[k] - p.lo[k] <= kSmallComponentSteps;
+    if (small) {
+      ++stats->small_components;
+      stats->small_component_faces += p.base_faces;
+    }
+  }
 }
 
 ProgressiveMesh Builder::finish() const {
@@ -164,6 +231,7 @@ Result<ProgressiveMesh> build_progressive_mesh(const QuantizedMesh& mesh, const 
   PM_RETURN_IF_ERROR(builder.init());
   BuildStats local;
   builder.run(stats ? stats : &local);
+  if (stats) builder.count_components(mesh, stats);
   return builder.finish();
 }
 

@@ -137,11 +137,45 @@ inline BuildOptions fast_build_options() {
   return o;
 }
 
+// What the builder did, and the counts that explain a base mesh larger than asked for.
+// Rejections count each time an edge came to the top of the heap and was refused as planned
+// (an edge can be refused many times); the retry at an endpoint is not counted.
 struct BuildStats {
   uint32_t collapses = 0;
-  uint32_t rejected_link = 0;      // collapses refused by the link (manifold) condition
-  uint32_t rejected_geometry = 0;  // refused by the foldover / degenerate-triangle checks
+  uint32_t rejected_link = 0;      // refused by the link (manifold) condition: the sum of
+                                   // rejected_border + rejected_common + rejected_wing +
+                                   // rejected_valence
+  uint32_t rejected_geometry = 0;  // refused by the geometry checks: rejected_degenerate +
+                                   // rejected_foldover + rejected_needle
+  // The link condition, by cause.
+  uint32_t rejected_border = 0;   // interior edge between two border vertices (would pinch)
+  uint32_t rejected_common = 0;   // the ends have a common neighbour other than the wings
+  uint32_t rejected_wing = 0;     // a wing would be left with too few faces: the component is
+                                  // a tetrahedron (closed) or a lone triangle (open) around it
+  uint32_t rejected_valence = 0;  // an end has more than 1024 faces (waits for a later sweep)
+  // The geometry checks, by cause.
+  uint32_t rejected_degenerate = 0;  // a new triangle would have zero area on the grid
+  uint32_t rejected_foldover = 0;    // a triangle would flip
+  uint32_t rejected_needle = 0;      // a new triangle would be a needle, thinner than before
+  // The input (the mesh given to the builder), counted once before the collapses.
+  uint32_t zero_area_faces = 0;  // faces of zero area on the grid (slivers the cleaning kept)
+  // Connected components, counted after the collapses. Collapses neither join, split nor
+  // remove components, so they are also the input's.
+  uint32_t components = 0;
+  uint32_t closed_components = 0;        // with no border
+  uint32_t closed_at_minimum = 0;        // closed and down to 4 faces (a tetrahedron)
+  uint32_t open_at_minimum = 0;          // open and down to one triangle
+  uint32_t unsimplified_components = 0;  // not one collapse happened in them
+  uint32_t unsimplified_faces = 0;       // the faces of those
+  // Components, not at their minimum, whose input spans at most kSmallComponentSteps grid
+  // steps on every axis (the grid leaves few places to move a vertex to), and their faces in
+  // the base mesh.
+  uint32_t small_components = 0;
+  uint32_t small_component_faces = 0;
 };
+
+// Grid steps (per axis) up to which a component counts as small (BuildStats::small_components).
+inline constexpr int32_t kSmallComponentSteps = 16;
 
 // Simplifies `mesh` (an oriented manifold on the grid of `quantizer`, see mesh_clean.h) as far
 // as it can go, or down to options.base_faces, and returns the progressive mesh in PM order.

@@ -48,6 +48,9 @@ struct alignas(128) VertexData {
   Quadric q;
 };
 
+// What geometry_ok found: the first face of a fan that the move would spoil, and how.
+enum class GeometryCheck : uint8_t { kOk, kDegenerate, kFoldover, kNeedle };
+
 struct Candidate {
   Int3 target{};
   bool keep_a = true;  // the surviving vertex: a = vertex(next(c)) or b = vertex(prev(c))
@@ -82,6 +85,9 @@ class Builder {
   Status init();
   void run(BuildStats* stats);
   ProgressiveMesh finish() const;
+  // Fills the input and component counts of `stats` (zero_area_faces onwards) after run(),
+  // from the mesh left and the input `mesh` the builder was made from. Uses stamp_ as scratch.
+  void count_components(const QuantizedMesh& mesh, BuildStats* stats);
 
  private:
   Vec3 point(const int32_t* p) const { return {p[0] - center_, p[1] - center_, p[2] - center_}; }
@@ -137,8 +143,8 @@ class Builder {
   // fans_ready: fan_a_ / fan_b_ already hold the fans of the surviving and the removed vertex.
   bool is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats,
                 bool fans_ready = false);
-  bool geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
-                   const Int3& target) const;
+  GeometryCheck geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
+                            const Int3& target) const;
   // True if wing vertex w would be left degenerate by losing one face: it has one face only on
   // a border, or three faces around it inside (edge link condition: the tetrahedron case).
   bool wing_too_small(uint32_t w) const {
@@ -218,6 +224,7 @@ class Builder {
   std::vector<uint32_t> deferred_;
   float deferred_cost_ = INFINITY;  // cheapest edge put aside in this round
   uint32_t live_faces_ = 0;
+  uint32_t zero_area_faces_ = 0;  // of the input, counted by init()
   // Scratch fans, reused so the collapse loop does not allocate.
   std::vector<uint32_t> fan_a_, fan_b_;
   // recost_around: the edges around the centre and their far ends; run: the fans of an edge's

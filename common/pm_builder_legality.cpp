@@ -17,8 +17,8 @@ constexpr double kMinCompactness = 1e-3;
 
 // True if moving vertex `moving` to `target` keeps every face of `fan` (except those that also
 // contain `other`, which the collapse removes) non-degenerate and facing the same way.
-bool Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uint32_t other,
-                          const Int3& target) const {
+GeometryCheck Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving,
+                                   uint32_t other, const Int3& target) const {
   const Vec3 t = point(target);
   for (uint32_t c : fan) {
     const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
@@ -29,8 +29,9 @@ bool Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uin
     const Vec3 ea = sub(pa, t), eb = sub(pb, t);
     const Vec3 n1 = cross(ea, eb);
     const double area2 = dot(n1, n1);
-    if (area2 == 0) return false;  // exact in the integer grid: a degenerate triangle
-    if (dot(n0, n0) > 0 && dot(n0, n1) <= 0) return false;  // foldover
+    // Exact in the integer grid: a degenerate triangle.
+    if (area2 == 0) return GeometryCheck::kDegenerate;
+    if (dot(n0, n0) > 0 && dot(n0, n1) <= 0) return GeometryCheck::kFoldover;
     // Needle: compactness 4 sqrt(3) area / sum of squared edge lengths, below the threshold
     // and below the face's own before the move. (Slivers in the input may become no worse:
     // else a fan of thousands of thin triangles round one vertex could not simplify at all.)
@@ -40,10 +41,10 @@ bool Builder::geometry_ok(const std::vector<uint32_t>& fan, uint32_t moving, uin
     if (2 * std::sqrt(3.0) * area < kMinCompactness * perim2) {
       const Vec3 pa0 = sub(pa, p), pb0 = sub(pb, p);
       const double perim2_before = dot(pa0, pa0) + dot(pb0, pb0) + dot(ab, ab);
-      if (area * perim2_before < std::sqrt(dot(n0, n0)) * perim2) return false;
+      if (area * perim2_before < std::sqrt(dot(n0, n0)) * perim2) return GeometryCheck::kNeedle;
     }
   }
-  return true;
+  return GeometryCheck::kOk;
 }
 
 bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* stats,
@@ -70,7 +71,10 @@ bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* 
   }
   // An interior edge between two border vertices would pinch the surface.
   if (o != kInvalidIndex && !closed_s && !closed_t) {
-    if (stats) ++stats->rejected_link;
+    if (stats) {
+      ++stats->rejected_link;
+      ++stats->rejected_border;
+    }
     return false;
   }
   // Link condition: the only common neighbours of vs and vt are the wing vertices.
@@ -85,7 +89,10 @@ bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* 
   for (uint32_t k : fan_b_) {
     for (uint32_t x : {corners_[next_corner(k)], corners_[prev_corner(k)]}) {
       if (x != vs && x != w0 && x != w1 && stamp_[x] == stamp_id_) {
-        if (stats) ++stats->rejected_link;
+        if (stats) {
+          ++stats->rejected_link;
+          ++stats->rejected_common;
+        }
         return false;
       }
     }
@@ -93,11 +100,21 @@ bool Builder::is_legal(uint32_t c, bool keep_a, const Int3& target, BuildStats* 
   // A wing must keep at least one face (open fan) or three (closed fan), or the surface
   // degenerates (this is the edge part of the link condition, e.g. a tetrahedron).
   if (wing_too_small(w0) || (w1 != kInvalidIndex && wing_too_small(w1))) {
-    if (stats) ++stats->rejected_link;
+    if (stats) {
+      ++stats->rejected_link;
+      ++stats->rejected_wing;
+    }
     return false;
   }
-  if (!geometry_ok(fan_a_, vs, vt, target) || !geometry_ok(fan_b_, vt, vs, target)) {
-    if (stats) ++stats->rejected_geometry;
+  GeometryCheck check = geometry_ok(fan_a_, vs, vt, target);
+  if (check == GeometryCheck::kOk) check = geometry_ok(fan_b_, vt, vs, target);
+  if (check != GeometryCheck::kOk) {
+    if (stats) {
+      ++stats->rejected_geometry;
+      if (check == GeometryCheck::kDegenerate) ++stats->rejected_degenerate;
+      else if (check == GeometryCheck::kFoldover) ++stats->rejected_foldover;
+      else ++stats->rejected_needle;
+    }
     return false;
   }
   return true;

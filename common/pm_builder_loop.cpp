@@ -120,7 +120,10 @@ void Builder::run(BuildStats* stats) {
       // and a fan of 20000 faces took minutes.
       if (ring_fans_[0].size() > kMaxValence || ring_fans_[1].size() > kMaxValence) {
         heap_.remove(c);
-        if (stats) ++stats->rejected_link;
+        if (stats) {
+          ++stats->rejected_link;
+          ++stats->rejected_valence;
+        }
         continue;
       }
       // What the legality checks, the collapse and the re-costing will read of the ring,

@@ -510,7 +510,7 @@ TEST(MeshIoTest, MissingFileIsError) {
 
 TEST(MeshIoTest, UnknownExtensionIsError) {
   TempDir dir;
-  expect_error(dir.write("m.off", "OFF\n"), "unknown mesh file extension");
+  expect_error(dir.write("m.3ds", "OFF\n"), "unknown mesh file extension");
   expect_error(dir.write("noext", "x"), "unknown mesh file extension");
 }
 
@@ -718,6 +718,29 @@ TEST(MeshIoTest, MalformedGltfIsError) {
                "reached twice");
   expect_error(dir.write("f.gltf", R"({"buffers":[{"byteLength":8,"uri":"missing.bin"}]})"),
                "missing.bin");
+}
+
+
+// glTF 2.0 ignores the transform of a skinned mesh's node (and of its parents): only the joints
+// place it, and as skins are not posed the mesh keeps its bind-pose coordinates. The same node
+// without its skin is translated as usual.
+TEST(MeshIoTest, GltfSkinnedMeshIgnoresNodeTransform) {
+  TempDir dir;
+  dir.write("tri.bin", triangle_bin());
+  auto gltf = [](const std::string& skin) {
+    return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0,2]}],
+      "nodes":[{"children":[1],"translation":[0,0,5]},
+               {"mesh":0,)" + skin + R"("translation":[10,0,0]},
+               {"name":"joint"}],
+      "skins":[{"joints":[2]}],)" +
+           std::string(kTriangleGltfMesh) + R"("buffers":[{"byteLength":36,"uri":"tri.bin"}]})";
+  };
+  const Result<Mesh> skinned = read_mesh(dir.write("skinned.gltf", gltf(R"("skin":0,)")));
+  ASSERT_TRUE(skinned.is_ok()) << skinned.status().message();
+  EXPECT_EQ(skinned->positions, (std::vector<float>{0, 0, 0, 1, 0, 0, 0, 1, 0}));
+  const Result<Mesh> rigid = read_mesh(dir.write("rigid.gltf", gltf("")));
+  ASSERT_TRUE(rigid.is_ok()) << rigid.status().message();
+  EXPECT_EQ(rigid->positions, (std::vector<float>{10, 0, 5, 11, 0, 5, 10, 1, 5}));
 }
 
 }  // namespace

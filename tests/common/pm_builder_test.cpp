@@ -404,5 +404,139 @@ TEST(PmBuilderCorpusTest, EveryMeshReconstructsExactly) {
   }
 }
 
+// --- BuildStats: the counts that explain a poor simplification ------------------------------
+
+// `part` scaled by `scale` and moved by `offset`, appended to `m` as a separate component.
+void append_part(Mesh& m, const Mesh& part, float scale, std::array<float, 3> offset) {
+  const uint32_t base = m.vertex_count();
+  for (size_t i = 0; i < part.positions.size(); ++i) {
+    m.positions.push_back(part.positions[i] * scale + offset[i % 3]);
+  }
+  for (uint32_t v : part.indices) m.indices.push_back(base + v);
+}
+
+// n unit cubes (12 faces each) on a grid with a gap of one cube between them.
+Mesh separate_cubes(int n) {
+  Mesh m;
+  const Mesh cube = test::subdivided_cube(1);
+  for (int i = 0; i < n; ++i) {
+    append_part(m, cube, 1, {float(2 * (i % 10)), float(2 * (i / 10 % 10)), float(2 * (i / 100))});
+  }
+  return m;
+}
+
+// The causes add up to the totals the summary has always printed.
+void expect_rejections_add_up(const BuildStats& s) {
+  EXPECT_EQ(s.rejected_link,
+            s.rejected_border + s.rejected_common + s.rejected_wing + s.rejected_valence);
+  EXPECT_EQ(s.rejected_geometry, s.rejected_degenerate + s.rejected_foldover + s.rejected_needle);
+}
+
+TEST(PmBuilderStatsTest, ManySeparateCubesAreCountedAndAllEndAtTheirMinimum) {
+  const Mesh mesh = separate_cubes(500);
+  ASSERT_EQ(mesh.face_count(), 6000u);
+  const Built b = build(mesh);
+  EXPECT_EQ(b.pm.base_faces(), 2000u);
+  EXPECT_EQ(b.stats.components, 500u);
+  EXPECT_EQ(b.stats.closed_components, 500u);
+  EXPECT_EQ(b.stats.closed_at_minimum, 500u);
+  EXPECT_EQ(b.stats.open_at_minimum, 0u);
+  EXPECT_EQ(b.stats.unsimplified_components, 0u);
+  EXPECT_EQ(b.stats.small_components, 0u);
+  EXPECT_EQ(b.stats.zero_area_faces, 0u);
+  // What stops every cube is the tetrahedron case of the link condition.
+  EXPECT_GT(b.stats.rejected_wing, b.stats.rejected_link / 2);
+  expect_rejections_add_up(b.stats);
+  check_exact_reconstruction(b, 100);
+}
+
+TEST(PmBuilderStatsTest, OneClosedMeshIsOneComponent) {
+  const Built b = build(test::uv_sphere(12, 16));
+  EXPECT_EQ(b.stats.components, 1u);
+  EXPECT_EQ(b.stats.closed_components, 1u);
+  EXPECT_EQ(b.stats.closed_at_minimum, b.pm.base_faces() == 4 ? 1u : 0u);
+  EXPECT_EQ(b.stats.unsimplified_components, 0u);
+  expect_rejections_add_up(b.stats);
+
+  const Built open = build(test::open_cylinder(6, 12));
+  EXPECT_EQ(open.stats.components, 1u);
+  EXPECT_EQ(open.stats.closed_components, 0u);
+  EXPECT_EQ(open.stats.closed_at_minimum, 0u);
+  expect_rejections_add_up(open.stats);
+}
+
+TEST(PmBuilderStatsTest, TetrahedronIsUnsimplifiedAndAtItsMinimum) {
+  const Built b = build(test::tetrahedron());
+  EXPECT_EQ(b.stats.collapses, 0u);
+  EXPECT_EQ(b.stats.components, 1u);
+  EXPECT_EQ(b.stats.closed_at_minimum, 1u);
+  EXPECT_EQ(b.stats.unsimplified_components, 1u);
+  EXPECT_EQ(b.stats.unsimplified_faces, 4u);
+  EXPECT_GT(b.stats.rejected_wing, 0u);
+  EXPECT_EQ(b.stats.rejected_geometry, 0u);
+  expect_rejections_add_up(b.stats);
+}
+
+TEST(PmBuilderStatsTest, TinyComponentsNextToALargeOneAreCountedAsSmall) {
+  // A sphere spanning the grid, and 20 spheres about 3 grid steps across (14 bits).
+  Mesh mesh = test::uv_sphere(20, 40);
+  const Mesh tiny = test::uv_sphere(6, 8);
+  const float step = 2.0f / float((1 << 14) - 1);
+  for (int i = 0; i < 20; ++i) append_part(mesh, tiny, 1.5f * step, {0.1f * float(i), 0, 0});
+  const Built b = build(mesh);
+  EXPECT_EQ(b.stats.components, 21u);
+  EXPECT_EQ(b.stats.closed_components, 21u);
+  // Every tiny sphere that did not reach a tetrahedron is small; the large one never is.
+  EXPECT_GT(b.stats.small_components, 0u);
+  EXPECT_LE(b.stats.small_components, 20u);
+  EXPECT_GE(b.stats.small_components + b.stats.closed_at_minimum, 20u);
+  EXPECT_GT(b.stats.small_component_faces, 4 * b.stats.small_components);
+  EXPECT_GT(b.stats.zero_area_faces, 0u);   // the tiny spheres flatten on the grid
+  EXPECT_GT(b.stats.rejected_degenerate, 0u);
+  expect_rejections_add_up(b.stats);
+  // (Not check_exact_reconstruction: the input's own zero-area faces come back as such.)
+  EXPECT_EQ(b.pm.full_vertices(), b.mesh.vertex_count());
+}
+
+TEST(PmBuilderStatsTest, CountsZeroAreaInputFaces) {
+  // Three triangles of a strip and a zero-area triangle on its bottom border:
+  //   3 ----------- 4
+  //   | \         / |
+  //   |   \     /   |
+  //   0 --- 1 ----- 2      face (0, 2, 1) lies on the line 0-1-2
+  Mesh m;
+  for (float x : {0.0f, 1.0f, 2.0f}) m.positions.insert(m.positions.end(), {x, 0, 0});
+  for (float x : {0.0f, 2.0f}) m.positions.insert(m.positions.end(), {x, 1, 0});
+  m.indices = {0, 1, 3, 1, 2, 4, 1, 4, 3, 0, 2, 1};
+  ASSERT_TRUE(is_oriented_manifold(m.indices.data(), m.face_count(), m.vertex_count()));
+  const Built b = build(m);
+  EXPECT_EQ(b.stats.zero_area_faces, 1u);
+  EXPECT_EQ(b.stats.components, 1u);
+  EXPECT_EQ(b.stats.closed_components, 0u);
+  expect_rejections_add_up(b.stats);
+}
+
+TEST(PmBuilderStatsTest, CountingChangesNothingBuilt) {
+  // The stats are optional: the same PM with and without them.
+  const Mesh mesh = separate_cubes(20);
+  auto q = fit_quantizer(mesh, 14);
+  ASSERT_TRUE(q.is_ok());
+  const QuantizedMesh grid = quantize(mesh, *q);
+  BuildStats stats;
+  auto with = build_progressive_mesh(grid, *q, {}, &stats);
+  auto without = build_progressive_mesh(grid, *q, {});
+  ASSERT_TRUE(with.is_ok() && without.is_ok());
+  EXPECT_EQ(with->base.positions, without->base.positions);
+  EXPECT_EQ(with->base.indices, without->base.indices);
+  ASSERT_EQ(with->vsplits.size(), without->vsplits.size());
+  for (size_t i = 0; i < with->vsplits.size(); ++i) {
+    const VertexSplit &x = with->vsplits[i], &y = without->vsplits[i];
+    EXPECT_TRUE(x.vs == y.vs && x.vl == y.vl && x.vr == y.vr && x.vs_position == y.vs_position &&
+                x.vt_position == y.vt_position && x.error == y.error)
+        << "split " << i;
+  }
+  EXPECT_EQ(stats.components, 20u);
+}
+
 }  // namespace
 }  // namespace pm

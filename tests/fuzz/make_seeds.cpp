@@ -153,7 +153,7 @@ void write_pm_seeds(const fs::path& dir, const Mesh& bunny) {
 // --- mesh files -----------------------------------------------------------------------------
 
 // Control bytes of mesh_read_fuzzer: the format, and 14 quantization bits (kBits[3]).
-enum : uint8_t { kObj = 0, kPly = 1, kStl = 2, kGltf = 3, kGlb = 4, kBits14 = 3 << 5 };
+enum : uint8_t { kObj = 0, kPly = 1, kStl = 2, kGltf = 3, kGlb = 4, kOff = 5, kBits14 = 3 << 5 };
 
 std::string base64(std::string_view in) {
   static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -321,6 +321,23 @@ std::string ascii_stl(const Mesh& m) {
   return out + "endsolid seed\n";
 }
 
+// An ASCII OFF file: `keyword` then the counts (glued to it if it has no line end, as ModelNet
+// writes them), with `vertex_extra` (normals, colours) after each vertex's x y z.
+std::string off_text(const Mesh& m, const std::string& keyword, const std::string& vertex_extra) {
+  std::string out = keyword + std::to_string(m.vertex_count()) + " " +
+                    std::to_string(m.face_count()) + " 0\n";
+  for (size_t v = 0; v < m.vertex_count(); ++v) {
+    for (int c = 0; c < 3; ++c) out += std::to_string(m.positions[3 * v + c]) + " ";
+    out += vertex_extra + "\n";
+  }
+  for (size_t f = 0; f < m.face_count(); ++f) {
+    out += "3";
+    for (int c = 0; c < 3; ++c) out += " " + std::to_string(m.indices[3 * f + c]);
+    out += "\n";
+  }
+  return out;
+}
+
 std::string binary_stl(const Mesh& m) {
   std::string out(80, ' ');
   out.replace(0, 10, "binary STL");
@@ -443,6 +460,16 @@ void write_mesh_seeds(const fs::path& dir, const std::string& bunny_bytes) {
   write_seed(dir, "tetrahedron-one-line.stl", kStl | kBits14,
              with_line_ends(ascii_stl(tet), ' '));
   write_seed(dir, "cube-binary.stl", kStl | kBits14 | 8, binary_stl(cube));
+
+  write_seed(dir, "sphere.off", kOff | kBits14, off_text(sphere, "OFF\n", ""));
+  // ModelNet's glued header; COFF colours after vertices and faces, comments, a pentagon.
+  write_seed(dir, "cube-modelnet.off", kOff | kBits14 | 16, off_text(cube, "OFF", ""));
+  write_seed(dir, "tetrahedron-colors.off", kOff | (1 << 5),
+             "# seed\nCOFF\n6 3 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255 # red\n"
+             "1 1 0 0 0 255 255\n0 1 0 9 9 9 9\n0.5 0.5 1 1 1 1 1\n\n0 0 -1 0 0 0 0\n"
+             "5 0 1 2 3 5 0.5 0.5 0.5 1\n3 0 4 1\n4 1 4 2 3 1 1 1\n");
+  write_seed(dir, "tetrahedron-noff-cr.off", kOff | kBits14,
+             with_line_ends(off_text(tet, "NOFF\n", " 0 0 1"), '\r'));
 
   size_t pos_bytes = 0, index_bytes = 0;
   const std::string bin = gltf_buffer(cube, &pos_bytes, &index_bytes);

@@ -3,7 +3,7 @@
 // LodMesh, encode_pm and decode_pm.
 //
 // Input: byte 0 is a control byte, the rest is the file.
-//   bits 0-2: format, (value % 5): OBJ, PLY, STL, glTF (JSON), GLB
+//   bits 0-2: format, (value % 6): OBJ, PLY, STL, glTF (JSON), GLB, OFF
 //   bit 3:    quadric metric (area / area average); bit 4: collapse mode (full / half-edge)
 //   bits 5-7: quantization bits, kBits[value]
 // Any Status error is fine. Findings are crashes, sanitizer reports, leaks, timeouts, and
@@ -57,8 +57,10 @@ Result<Mesh> parse(std::string_view file, uint8_t format) {
       return mesh_io::parse_stl(file);
     case 3:
       return mesh_io::parse_gltf(file, false, kGltfBaseDir);
-    default:
+    case 4:
       return mesh_io::parse_gltf(file, true, kGltfBaseDir);
+    default:
+      return mesh_io::parse_off(file);
   }
 }
 
@@ -128,7 +130,7 @@ void build_and_reconstruct(const Mesh& cleaned, uint8_t control) {
 }
 
 void run(std::string_view file, uint8_t control) {
-  Result<Mesh> mesh = parse(file, uint8_t((control & 7) % 5));
+  Result<Mesh> mesh = parse(file, uint8_t((control & 7) % 6));
   if (!mesh.is_ok() || !read_mesh_accepts(*mesh)) return;
   if (mesh->face_count() > kMaxCleanFaces) return;
   CleanReport report;

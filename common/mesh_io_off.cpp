@@ -1,0 +1,260 @@
+// OFF reader (Geomview's Object File Format, as the Princeton Shape Benchmark, ModelNet, CGAL and
+// Geomview write it), ASCII only.
+//
+//   [ST][C][N][n]OFF      header keyword, optional: a file may begin with the counts
+//   [Ndim]                only after nOFF; must be 3
+//   NVertices NFaces [NEdges]
+//   x y z [normal, colour, texture coordinates ...]            NVertices lines
+//   n i0 i1 ... i(n-1) [colour ...]                            NFaces lines
+//
+// The counts may sit on the keyword's line, or be glued to it: ModelNet writes "OFF490 518 0".
+// The edge count is ignored, as is anything after x y z on a vertex line and after the n indices
+// on a face line. Indices are 0-based; polygons are fan-triangulated, as in the OBJ reader. A `#`
+// starts a comment to the end of its line; blank lines may come anywhere. Each vertex and each
+// face is one line. 4OFF (homogeneous 4D vertices), nOFF with a dimension other than 3 and
+// "OFF BINARY" are refused as unsupported. The counts are checked against the bytes left before
+// anything is allocated: a vertex line takes at least 6 bytes ("0 0 0\n"), a face line 8.
+// Lines may end in "\n", "\r\n" or a lone "\r"; a UTF-8 byte order mark is skipped.
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "common/mesh_io_internal.h"
+#include "common/mesh_io_text.h"
+
+namespace pm::mesh_io {
+namespace {
+
+constexpr uint64_t kMinVertexLineBytes = 6;  // "0 0 0\n"
+constexpr uint64_t kMinFaceLineBytes = 8;    // "3 0 1 2\n"
+
+// The line-oriented view of an OFF file over TextCursor: tokens with comments cut off, and a
+// token taken from the header keyword (ModelNet's glued count) handed out before the next one.
+class OffCursor {
+ public:
+  explicit OffCursor(std::string_view text) : cur_(text) {}
+
+  // Next token on the current line, or "" at its end or at a `#`.
+  std::string_view token() {
+    if (!pending_.empty()) return std::exchange(pending_, std::string_view());
+    if (in_comment_) return {};
+    std::string_view t = cur_.token();
+    const size_t hash = t.find('#');
+    if (hash != std::string_view::npos) {
+      in_comment_ = true;
+      t = t.substr(0, hash);
+    }
+    return t;
+  }
+
+  // First token of the next line that holds one, from the current line on (blank and comment
+  // lines are skipped), or "" at the end of the text. line() is then that token's line.
+  std::string_view first_token() {
+    for (;;) {
+      const std::string_view t = token();
+      if (!t.empty()) {
+        last_line_ = cur_.line();
+        return t;
+      }
+      if (cur_.at_end()) return {};
+      next_line();
+    }
+  }
+
+  // Next token, on this line or a later one (the header's counts may be split across lines).
+  std::string_view token_any_line() {
+    const std::string_view t = token();
+    if (!t.empty()) return t;
+    next_line();
+    return first_token();
+  }
+
+  void next_line() {
+    cur_.next_line();
+    in_comment_ = false;
+  }
+  void push_back(std::string_view t) { pending_ = t; }
+
+  // "line N", N the line of the last record or header token found (not the line after it, where
+  // the cursor sits at the end of a file that ends in a line end).
+  std::string where() const { return "line " + std::to_string(last_line_); }
+  uint64_t bytes_left(std::string_view text) const { return text.size() - cur_.offset(); }
+
+ private:
+  TextCursor cur_;
+  std::string_view pending_;
+  bool in_comment_ = false;
+  size_t last_line_ = 1;
+};
+
+// Parses a count of the header; false if it is not a non-negative integer.
+bool parse_count(std::string_view t, uint64_t* out) {
+  return !t.empty() && t[0] != '-' && parse_number(t, out);
+}
+
+// Reads the header keyword if there is one, and leaves the cursor before the first count.
+Status parse_keyword(OffCursor& cur) {
+  const std::string_view first = cur.first_token();
+  if (first.empty()) {
+    return Status::parse_error("the file has no OFF header (only blanks or comments)");
+  }
+  const size_t off = first.find("OFF");
+  if (off == std::string_view::npos) {
+    uint64_t count = 0;
+    // No keyword (Geomview makes it optional): the file begins with the vertex count.
+    if (parse_count(first, &count)) {
+      cur.push_back(first);
+      return Status::ok();
+    }
+    return Status::parse_error(cur.where() + ": not an OFF file: it begins with " + quote(first) +
+                               ", not 'OFF'");
+  }
+  const std::string_view prefix = first.substr(0, off);
+  bool dimension = false;
+  for (size_t i = 0; i < prefix.size(); ++i) {
+    const char c = prefix[i];
+    if (std::string_view("STCN4n").find(c) == std::string_view::npos ||
+        prefix.find(c, i + 1) != std::string_view::npos) {
+      return Status::parse_error(cur.where() + ": unknown OFF header keyword " + quote(first));
+    }
+    if (c == '4') {
+      return Status::unsupported(cur.where() + ": " + quote(first) +
+                                 ": 4D homogeneous vertices (4OFF) are not supported");
+    }
+    dimension |= c == 'n';
+  }
+  // What follows the keyword on its line: BINARY, or (glued or not) the first number.
+  std::string_view rest = first.substr(off + 3);
+  if (rest.empty()) rest = cur.token();
+  if (rest == "BINARY") {
+    return Status::unsupported(cur.where() + ": binary OFF files are not supported");
+  }
+  cur.push_back(rest);
+  if (dimension) {
+    const std::string_view t = cur.token_any_line();
+    uint64_t dim = 0;
+    if (!parse_count(t, &dim)) {
+      return Status::parse_error(cur.where() + ": bad nOFF dimension " + quote(t));
+    }
+    if (dim != 3) {
+      return Status::unsupported(cur.where() + ": nOFF with " + std::to_string(dim) +
+                                 "-dimensional vertices is not supported (only 3)");
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<Mesh> parse_off(std::string_view data) {
+  if (data.substr(0, 3) == "\xEF\xBB\xBF") data.remove_prefix(3);
+  OffCursor cur(data);
+  PM_RETURN_IF_ERROR(parse_keyword(cur));
+
+  // The counts; the edge count, or anything else after the face count, is ignored.
+  uint64_t counts[2];
+  const char* const kWhat[2] = {"vertex", "face"};
+  for (int i = 0; i < 2; ++i) {
+    const std::string_view t = cur.token_any_line();
+    if (t.empty()) {
+      return Status::truncated(cur.where() + ": the OFF header ends before its " + kWhat[i] +
+                               " count");
+    }
+    if (!parse_count(t, &counts[i])) {
+      return Status::parse_error(cur.where() + ": bad " + kWhat[i] + " count " + quote(t));
+    }
+  }
+  const uint64_t vertex_count = counts[0], face_count = counts[1];
+  const std::string header_line = cur.where();
+  cur.next_line();
+  if (vertex_count > UINT32_MAX) {
+    return Status::unsupported(header_line + ": the header claims " +
+                               std::to_string(vertex_count) + " vertices, more than 2^32-1");
+  }
+  // +1: the last line may end the file without a line end.
+  const uint64_t left = cur.bytes_left(data) + 1;
+  if (vertex_count > left / kMinVertexLineBytes ||
+      face_count > (left - vertex_count * kMinVertexLineBytes) / kMinFaceLineBytes) {
+    return Status::truncated(
+        header_line + ": the header claims " + std::to_string(vertex_count) + " vertices and " +
+        std::to_string(face_count) + " faces, which take at least " +
+        std::to_string(kMinVertexLineBytes) + " and " + std::to_string(kMinFaceLineBytes) +
+        " bytes each, but only " + std::to_string(left - 1) + " bytes are left (truncated file?)");
+  }
+
+  Mesh mesh;
+  mesh.positions.resize(3 * vertex_count);
+  for (uint64_t v = 0; v < vertex_count; ++v) {
+    std::string_view t = cur.first_token();
+    if (t.empty()) {
+      return Status::truncated(cur.where() + ": the file ends after " + std::to_string(v) +
+                               " of the " + std::to_string(vertex_count) +
+                               " vertices that the header claims (truncated file?)");
+    }
+    for (int c = 0; c < 3; ++c, t = cur.token()) {
+      if (t.empty()) {
+        return Status::parse_error(cur.where() + ": vertex " + std::to_string(v) + " has " +
+                                   std::to_string(c) + " coordinates, needs 3");
+      }
+      if (!parse_number(t, &mesh.positions[3 * v + c])) {
+        return Status::parse_error(cur.where() + ": bad coordinate " + quote(t) + " of vertex " +
+                                   std::to_string(v));
+      }
+    }
+    cur.next_line();  // normals, colours, texture coordinates
+  }
+
+  // Most faces are triangles; the count fits in the bytes left (checked above).
+  mesh.indices.reserve(3 * face_count);
+  for (uint64_t f = 0; f < face_count; ++f) {
+    const std::string_view first = cur.first_token();
+    if (first.empty()) {
+      return Status::truncated(cur.where() + ": the file ends after " + std::to_string(f) +
+                               " of the " + std::to_string(face_count) +
+                               " faces that the header claims (truncated file?)");
+    }
+    uint64_t corners = 0;
+    if (!parse_count(first, &corners)) {
+      return Status::parse_error(cur.where() + ": bad vertex count " + quote(first) +
+                                 " of face " + std::to_string(f));
+    }
+    if (corners < 3) {
+      return Status::parse_error(cur.where() + ": face " + std::to_string(f) + " has " +
+                                 std::to_string(corners) + " vertices, needs at least 3");
+    }
+    // Fan triangulation, as the OBJ reader does: (first, prev, v) for each corner after two.
+    // The loop reads one token per corner, so a huge corner count ends with the line.
+    uint32_t first_index = 0, prev = 0;
+    for (uint64_t k = 0; k < corners; ++k) {
+      const std::string_view t = cur.token();
+      if (t.empty()) {
+        return Status::parse_error(cur.where() + ": face " + std::to_string(f) + " has " +
+                                   std::to_string(k) + " of its " + std::to_string(corners) +
+                                   " vertex indices");
+      }
+      int64_t index = 0;
+      if (!parse_number(t, &index)) {
+        return Status::parse_error(cur.where() + ": bad vertex index " + quote(t) + " in face " +
+                                   std::to_string(f));
+      }
+      // In range here names the line; read_mesh()'s validate() checks again.
+      if (index < 0 || uint64_t(index) >= vertex_count) {
+        return Status::parse_error(cur.where() + ": face " + std::to_string(f) +
+                                   " has out-of-range vertex index " + std::to_string(index) +
+                                   " (" + std::to_string(vertex_count) + " vertices)");
+      }
+      const uint32_t v = uint32_t(index);
+      if (k == 0) {
+        first_index = v;
+      } else if (k >= 2) {
+        mesh.indices.insert(mesh.indices.end(), {first_index, prev, v});
+      }
+      prev = v;
+    }
+    cur.next_line();  // face colour
+  }
+  return mesh;
+}
+
+}  // namespace pm::mesh_io
