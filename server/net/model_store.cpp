@@ -153,8 +153,6 @@ void ModelStore::load_queued() {
       log_event(LogLevel::kInfo, "model_loaded",
                 "model=" + id + (is_cache ? " cached=" + log_value(path) : std::string()) +
                     model_fields(**m) + t);
-      slot.entry.state = State::kReady;
-      slot.entry.model = *m;
     } else if (is_cache) {
       log_event(LogLevel::kWarn, "cache_refused",
                 "model=" + id + " error=" + log_value(m.status().message()) + " action=rebuild");
@@ -165,19 +163,8 @@ void ModelStore::load_queued() {
       ++failed;
       log_event(LogLevel::kError, "model_refused",
                 "model=" + id + " error=" + log_value(m.status().message()));
-      slot.entry.state = State::kFailed;
-      slot.entry.error = m.status().message();
     }
-    std::vector<Done> waiters = std::move(slot.waiters);
-    slot.waiters.clear();
-    if (!accepting_) continue;
-    for (Done& w : waiters) {
-      if (m) {
-        w(*m);
-      } else {
-        w(Status::unsupported("model '" + id + "' could not be loaded: " + slot.entry.error));
-      }
-    }
+    settle_locked(id, slot, m, "loaded");
   }
   std::lock_guard lock(mutex_);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
@@ -300,6 +287,12 @@ void ModelStore::build(const std::string& id) {
   // Waiters are called under the lock so that cancel_waiters() can promise none runs later.
   std::lock_guard lock(mutex_);
   Slot& slot = slots_.at(id);
+  settle_locked(id, slot, result, "built");
+}
+
+void ModelStore::settle_locked(const std::string& id, Slot& slot,
+                               const Result<std::shared_ptr<const Model>>& result,
+                               const char* verb) {
   if (result) {
     slot.entry.state = State::kReady;
     slot.entry.model = *result;
@@ -314,7 +307,7 @@ void ModelStore::build(const std::string& id) {
     if (result) {
       w(*result);
     } else {
-      w(Status::unsupported("model '" + id + "' could not be built: " + slot.entry.error));
+      w(Status::unsupported("model '" + id + "' could not be " + verb + ": " + slot.entry.error));
     }
   }
 }

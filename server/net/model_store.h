@@ -89,6 +89,9 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   void build(const std::string& id);
   void load_queued();  // the loader thread: loads load_queue_ until it is empty
   void start_build_locked(const std::string& id);
+  // Stores the outcome of a load or build ("loaded", "built") and calls the slot's waiters.
+  void settle_locked(const std::string& id, Slot& slot,
+                     const Result<std::shared_ptr<const Model>>& result, const char* verb);
 
   std::string models_dir_;
   std::string cache_dir_;
