@@ -86,6 +86,12 @@ step_serve() {
   done
   [ -n "$port" ] || { cat "$server_log" >&2; fail "the server did not say its port within 10 s"; }
   echo "listening on 127.0.0.1:$port"
+  # The server validates its models after it starts listening: wait for "models_loaded" so that
+  # the list shows the model's figures rather than "loading".
+  for i in $(seq 100); do
+    grep -q 'event=models_loaded' "$server_log" && break
+    sleep 0.1
+  done
   echo "GET /v1/models:"
   http_get "$port" /v1/models
   echo
