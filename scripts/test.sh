@@ -84,7 +84,10 @@ echo "PMSTREAM_TEST_MESHES=${PMSTREAM_TEST_MESHES:-(unset: corpus tests skip)}"
 
 run_stage release "$root/build" -DCMAKE_BUILD_TYPE=Release -DPM_SANITIZE=OFF
 if [ "$asan" = 1 ]; then
-  run_stage asan "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPM_SANITIZE=ON
+  # -O1 -g1: the sanitizers still see every access, and the Beast units compile in about
+  # 60 % of the -O2 -g time (the stage is mostly compile time; its tests take about 3 minutes).
+  run_stage asan "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPM_SANITIZE=ON \
+    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 fi
 if [ "$fuzz" = 1 ]; then
   t0=$(date +%s)

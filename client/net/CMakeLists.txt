@@ -12,6 +12,8 @@ add_library(pm_client_net STATIC
   server_messages.cpp
   stream_receiver.cpp
   stream_session.cpp
+  stream_session_tcp.cpp
+  stream_session_tls.cpp
   url.cpp)
 add_library(pm::client_net ALIAS pm_client_net)
 target_include_directories(pm_client_net PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)

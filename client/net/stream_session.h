@@ -100,6 +100,17 @@ void start_stream_session(boost::asio::io_context& ioc, boost::asio::ssl::contex
                           const StreamRequest& request, const SessionOptions& options,
                           StreamObserver* observer, StreamDone done);
 
+// Internal: start_stream_session for each transport, one translation unit each
+// (stream_session_tcp.cpp, stream_session_tls.cpp: the Beast stack is instantiated once per
+// transport, and the two compile in parallel).
+namespace session_detail {
+void start_tcp_session(boost::asio::io_context& ioc, const StreamRequest& request,
+                       const SessionOptions& options, StreamObserver* observer, StreamDone done);
+void start_tls_session(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
+                       const StreamRequest& request, const SessionOptions& options,
+                       StreamObserver* observer, StreamDone done);
+}  // namespace session_detail
+
 // A TLS client context: the system's trusted roots (or `ca_file` when not empty) and peer
 // verification, or no verification at all when `insecure` (self-signed test servers).
 Result<std::shared_ptr<boost::asio::ssl::context>> make_tls_context(bool insecure,

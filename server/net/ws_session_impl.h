@@ -1,3 +1,8 @@
+// The WebSocket stream session as a template over its transport (plain TCP with zero-copy
+// sends, or TLS). Included only by ws_session_tcp.cpp and ws_session_tls.cpp, one
+// instantiation each, so that the two heavy Beast instantiations compile in parallel.
+#pragma once
+
 #include "server/net/ws_session.h"
 
 #include <boost/asio/steady_timer.hpp>
@@ -20,7 +25,7 @@
 #include "server/net/zero_copy_stream.h"
 
 namespace pm {
-namespace {
+namespace ws_detail {
 
 namespace beast = boost::beast;
 namespace net = boost::asio;
@@ -30,7 +35,7 @@ using nlohmann::json;
 
 inline constexpr size_t kMaxClientMessageBytes = 4096;
 
-double seconds_since(Clock::time_point t) {
+inline double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
@@ -518,26 +523,5 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   bool closing_ = false;  // the close is under way or the connection is gone
 };
 
-}  // namespace
-
-void start_ws_session(beast::tcp_stream stream, HttpRequest req, UpgradedStream request,
-                      std::shared_ptr<ServerContext> ctx) {
-  // The session holds the model, so the model's bytes outlive the stream.
-  const SendfileMode mode = ctx->options.sendfile;
-  const ModelBytes* file = mode == SendfileMode::kOff ? nullptr : &request.model->bytes;
-  const int64_t min_streams = mode == SendfileMode::kAuto ? ctx->options.sendfile_sessions : 0;
-  ZeroCopyTcpStream next(std::move(stream), file, ctx->metrics, min_streams);
-  std::make_shared<WsSession<ZeroCopyTcpStream>>(std::move(next),
-                                                 std::move(req), std::move(request),
-                                                 std::move(ctx))
-      ->run();
-}
-
-void start_ws_session(beast::ssl_stream<beast::tcp_stream> stream, HttpRequest req,
-                      UpgradedStream request, std::shared_ptr<ServerContext> ctx) {
-  std::make_shared<WsSession<beast::ssl_stream<beast::tcp_stream>>>(
-      std::move(stream), std::move(req), std::move(request), std::move(ctx))
-      ->run();
-}
-
+}  // namespace ws_detail
 }  // namespace pm
