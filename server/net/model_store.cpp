@@ -112,9 +112,14 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
             "dir=" + log_value(options.models_dir) + " models=" + std::to_string(store->slots_.size()) +
                 " to_load=" + std::to_string(store->load_queue_.size()));
   if (!store->load_queue_.empty()) {
-    store->loader_running_ = true;
-    // Detached like a build: the thread owns a reference to the store.
-    std::thread([self = store] { self->load_queued(); }).detach();
+    const size_t threads =
+        std::clamp<size_t>(options.load_threads, 1, store->load_queue_.size());
+    store->loaders_running_ = unsigned(threads);
+    store->loads_started_ = std::chrono::steady_clock::now();
+    // Detached like a build: each thread owns a reference to the store.
+    for (size_t i = 0; i < threads; ++i) {
+      std::thread([self = store] { self->load_queued(); }).detach();
+    }
     if (!options.load_in_background) store->wait_until_loaded();
   }
   return store;
@@ -122,12 +127,10 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
 
 void ModelStore::wait_until_loaded() const {
   std::unique_lock lock(mutex_);
-  loader_done_.wait(lock, [this] { return !loader_running_; });
+  loader_done_.wait(lock, [this] { return loaders_running_ == 0; });
 }
 
 void ModelStore::load_queued() {
-  const auto t_start = std::chrono::steady_clock::now();
-  unsigned ready = 0, failed = 0;
   for (;;) {
     std::string id, path;
     {
@@ -149,7 +152,7 @@ void ModelStore::load_queued() {
     Slot& slot = slots_.at(id);
     const bool is_cache = path != slot.entry.source;
     if (m) {
-      ++ready;
+      ++loads_ready_;
       log_event(LogLevel::kInfo, "model_loaded",
                 "model=" + id + (is_cache ? " cached=" + log_value(path) : std::string()) +
                     model_fields(**m) + t);
@@ -160,19 +163,20 @@ void ModelStore::load_queued() {
       if (!slot.waiters.empty() && accepting_) start_build_locked(id);
       continue;
     } else {
-      ++failed;
+      ++loads_failed_;
       log_event(LogLevel::kError, "model_refused",
                 "model=" + id + " error=" + log_value(m.status().message()));
     }
     settle_locked(id, slot, m, "loaded");
   }
   std::lock_guard lock(mutex_);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  if (--loaders_running_ > 0) return;  // the last loader to finish reports
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - loads_started_).count();
   char fields[96];
-  std::snprintf(fields, sizeof fields, "ready=%u failed=%u left=%zu seconds=%.2f", ready, failed,
-                load_queue_.size(), s);
+  std::snprintf(fields, sizeof fields, "ready=%u failed=%u left=%zu seconds=%.2f", loads_ready_,
+                loads_failed_, load_queue_.size(), s);
   log_event(LogLevel::kInfo, "models_loaded", fields);
-  loader_running_ = false;
   loader_done_.notify_all();
 }
 
@@ -208,7 +212,7 @@ void ModelStore::acquire(const std::string& id, Done done) {
     }
     case State::kLoading: {
       it->second.waiters.push_back(std::move(done));
-      // Someone waits for it: load it next (unless the loader has it already).
+      // Someone waits for it: load it next (unless a loader has it already).
       const auto q = std::find(load_queue_.begin(), load_queue_.end(), id);
       if (q != load_queue_.end() && q != load_queue_.begin()) {
         load_queue_.erase(q);

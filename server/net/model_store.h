@@ -5,6 +5,7 @@
 // session that streams it.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -32,6 +33,10 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     // returns once the folder is scanned. A request for a model still loading waits for it,
     // and that model is loaded next. Off: open() returns when every model is loaded.
     bool load_in_background = false;
+    // Loader threads (at most one per model to load; 0 is taken as 1). Validation applies
+    // every split of a model once, a core's work: the server loads on as many threads as it
+    // has I/O threads.
+    unsigned load_threads = 1;
     // How a .pm file becomes a Model; empty: load_model(id, path, verify_checksum). Tests
     // replace it to hold a load back.
     LoadFn load;
@@ -66,7 +71,7 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   // a time) or moving the model to the front of the loader's queue.
   void acquire(const std::string& id, Done done);
 
-  // Waits until the loader thread has nothing left to load (at once if it never ran).
+  // Waits until the loader threads have nothing left to load (at once if none ran).
   void wait_until_loaded() const;
 
   // Every model, sorted by id.
@@ -87,7 +92,7 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   };
 
   void build(const std::string& id);
-  void load_queued();  // the loader thread: loads load_queue_ until it is empty
+  void load_queued();  // a loader thread: loads load_queue_ until it is empty
   void start_build_locked(const std::string& id);
   // Stores the outcome of a load or build ("loaded", "built") and calls the slot's waiters.
   void settle_locked(const std::string& id, Slot& slot,
@@ -99,8 +104,10 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   LoadFn load_;
   mutable std::mutex mutex_;  // guards everything below; never held while loading or building
   std::map<std::string, Slot> slots_;
-  std::deque<std::string> load_queue_;  // ids in kLoading not yet taken by the loader
-  bool loader_running_ = false;
+  std::deque<std::string> load_queue_;  // ids in kLoading not yet taken by a loader
+  unsigned loaders_running_ = 0;
+  unsigned loads_ready_ = 0, loads_failed_ = 0;  // for the models_loaded line
+  std::chrono::steady_clock::time_point loads_started_;
   mutable std::condition_variable loader_done_;
   bool accepting_ = true;
   std::mutex build_mutex_;  // one build at a time: a build uses a whole core

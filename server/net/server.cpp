@@ -58,6 +58,7 @@ Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   store_options.cache_dir = options.cache_dir;
   // Listen at once: validating a large .pm applies every split (seconds for millions of faces).
   store_options.load_in_background = true;
+  store_options.load_threads = ctx->options.threads;
   PM_ASSIGN_OR_RETURN(ctx->store, ModelStore::open(store_options));
 
   boost::system::error_code ec;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
@@ -244,6 +245,49 @@ TEST_F(ModelTest, BackgroundLoaderServesWaitersAndLoadsTheWantedModelFirst) {
   ASSERT_TRUE(c) << c.status().message();
   EXPECT_EQ((*c)->id, "c");
   EXPECT_EQ(order, (std::vector<std::string>{"a", "c", "b"}));
+  for (const ModelStore::Entry& e : (*store)->list()) {
+    EXPECT_EQ(e.state, ModelStore::State::kReady) << e.id;
+  }
+}
+
+// With two loader threads, a model that takes long to validate holds back only its own
+// thread: the others load meanwhile, and the models_loaded count waits for all of them.
+TEST_F(ModelTest, TwoLoaderThreadsLoadAroundASlowModel) {
+  TempDir dir("store-threads");
+  for (const char* id : {"a", "b", "c"}) {
+    test::write_file(dir.path() / (std::string(id) + ".pm"), *bytes_);
+  }
+  std::promise<void> a_started, release_a, others_loaded;
+  std::shared_future<void> a_released = release_a.get_future().share();
+  std::atomic<int> others{0};
+  ModelStore::Options options = store_options(dir.str());
+  options.load_in_background = true;
+  options.load_threads = 2;
+  options.load = [&](const std::string& id, const std::string& path) {
+    if (id == "a") {
+      a_started.set_value();
+      a_released.wait();
+      return load_model(id, path);
+    }
+    Result<std::shared_ptr<const Model>> m = load_model(id, path);
+    if (++others == 2) others_loaded.set_value();
+    return m;
+  };
+  Result<std::shared_ptr<ModelStore>> store = ModelStore::open(options);
+  ASSERT_TRUE(store) << store.status().message();
+  a_started.get_future().wait();
+  // One thread is held in "a"; the other loads "b" and "c". (A bounded wait: with one thread
+  // this would never happen, and the test fails instead of hanging.)
+  const std::future_status others_status =
+      others_loaded.get_future().wait_for(std::chrono::seconds(60));
+  std::vector<ModelStore::Entry> during = (*store)->list();
+  release_a.set_value();
+  (*store)->wait_until_loaded();  // before any ASSERT: the loaders use this test's locals
+  ASSERT_EQ(others_status, std::future_status::ready);
+  ASSERT_EQ(during.size(), 3u);
+  EXPECT_EQ(during[0].state, ModelStore::State::kLoading);  // "a", still held
+  EXPECT_EQ(during[1].state, ModelStore::State::kReady);
+  EXPECT_EQ(during[2].state, ModelStore::State::kReady);
   for (const ModelStore::Entry& e : (*store)->list()) {
     EXPECT_EQ(e.state, ModelStore::State::kReady) << e.id;
   }
