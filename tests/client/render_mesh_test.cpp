@@ -95,6 +95,11 @@ TEST(RenderMeshTest, NormalsMatchAreaWeightedNormalsInModelSpace) {
       ++compared;
     }
     EXPECT_GT(compared, m.vertex_count() * 9 / 10);
+    // normal_of(), computed on demand, is bitwise the buffer's normal.
+    for (uint32_t v = 0; v < m.vertex_count(); ++v) {
+      const std::array<float, 3> n = m.normal_of(v);
+      ASSERT_EQ(std::memcmp(n.data(), &m.normals()[3 * size_t(v)], sizeof n), 0) << "vertex " << v;
+    }
   }
 }
 
