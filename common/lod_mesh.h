@@ -126,7 +126,7 @@ class LodMesh {
   [[gnu::always_inline]] void prefetch_corner_slot(uint32_t v) const {
     if (v < vertex_corner_.size()) __builtin_prefetch(&vertex_corner_[v], 1);
   }
-  void prefetch_fan(uint32_t v) const {
+  [[gnu::always_inline]] void prefetch_fan(uint32_t v) const {
     if (v >= vertex_corner_.size()) return;
     const uint32_t c = vertex_corner_[v];
     if (c < corners_.size()) {

@@ -61,19 +61,11 @@ namespace {
 constexpr uint32_t kPrefetchFromFaces = 32768;
 constexpr uint32_t kFar = 24;
 
-[[gnu::always_inline]] inline void prefetch_face(const LodMesh& mesh, uint32_t c) {
-  if (c >= mesh.indices().size()) return;  // also kInvalidIndex
-  const uint32_t first = c - c % 3;
-  __builtin_prefetch(&mesh.indices()[first]);
-  __builtin_prefetch(&mesh.opposite_nexts()[first]);
-}
-
 [[gnu::always_inline]] inline void prefetch_candidate(const LodMesh& mesh, uint32_t v) {
-  const uint32_t n = mesh.vertex_count();
-  if (v + kFar < n) {
-    const uint32_t c = mesh.vertex_corner(v + kFar);
-    prefetch_face(mesh, c);
-    __builtin_prefetch(&mesh.positions()[3 * size_t(v + kFar)]);
+  const uint32_t ahead = v + kFar;
+  if (ahead < mesh.vertex_count()) {
+    mesh.prefetch_fan(ahead);
+    __builtin_prefetch(&mesh.positions()[3 * size_t(ahead)]);
   }
 }
 

@@ -2,13 +2,13 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
 #include <future>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "server/net/model.h"
@@ -257,9 +257,8 @@ TEST_F(ModelTest, TwoLoaderThreadsLoadAroundASlowModel) {
   for (const char* id : {"a", "b", "c"}) {
     test::write_file(dir.path() / (std::string(id) + ".pm"), *bytes_);
   }
-  std::promise<void> a_started, release_a, others_loaded;
+  std::promise<void> a_started, release_a;
   std::shared_future<void> a_released = release_a.get_future().share();
-  std::atomic<int> others{0};
   ModelStore::Options options = store_options(dir.str());
   options.load_in_background = true;
   options.load_threads = 2;
@@ -267,27 +266,28 @@ TEST_F(ModelTest, TwoLoaderThreadsLoadAroundASlowModel) {
     if (id == "a") {
       a_started.set_value();
       a_released.wait();
-      return load_model(id, path);
     }
-    Result<std::shared_ptr<const Model>> m = load_model(id, path);
-    if (++others == 2) others_loaded.set_value();
-    return m;
+    return load_model(id, path);
   };
   Result<std::shared_ptr<ModelStore>> store = ModelStore::open(options);
   ASSERT_TRUE(store) << store.status().message();
   a_started.get_future().wait();
   // One thread is held in "a"; the other loads "b" and "c". (A bounded wait: with one thread
-  // this would never happen, and the test fails instead of hanging.)
-  const std::future_status others_status =
-      others_loaded.get_future().wait_for(std::chrono::seconds(60));
+  // they would never load, and the test fails instead of hanging.)
+  auto ready = [](const ModelStore::Entry& e) { return e.state == ModelStore::State::kReady; };
   std::vector<ModelStore::Entry> during = (*store)->list();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!(ready(during.at(1)) && ready(during.at(2))) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    during = (*store)->list();
+  }
   release_a.set_value();
   (*store)->wait_until_loaded();  // before any ASSERT: the loaders use this test's locals
-  ASSERT_EQ(others_status, std::future_status::ready);
   ASSERT_EQ(during.size(), 3u);
   EXPECT_EQ(during[0].state, ModelStore::State::kLoading);  // "a", still held
-  EXPECT_EQ(during[1].state, ModelStore::State::kReady);
-  EXPECT_EQ(during[2].state, ModelStore::State::kReady);
+  EXPECT_TRUE(ready(during[1])) << "b: " << model_state_name(during[1].state);
+  EXPECT_TRUE(ready(during[2])) << "c: " << model_state_name(during[2].state);
   for (const ModelStore::Entry& e : (*store)->list()) {
     EXPECT_EQ(e.state, ModelStore::State::kReady) << e.id;
   }
