@@ -1,4 +1,4 @@
-// The models of the models folder: .pm files loaded and validated (on a loader thread, so that
+// The models of the models folder: .pm files loaded and validated (on loader threads, so that
 // a server with large models listens at once), and mesh files (.ply .obj .stl .off .gltf .glb)
 // built into .pm files in the cache folder on first use, on a background thread, with the
 // build's progress in the logs. A loaded model is immutable and shared (shared_ptr) by every
@@ -29,7 +29,7 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     std::string models_dir;
     std::string cache_dir;  // empty: <models_dir>/.pmcache
     bool verify_checksum = true;
-    // Load and validate the .pm files (and fresh cached builds) on a loader thread: open()
+    // Load and validate the .pm files (and fresh cached builds) on loader threads: open()
     // returns once the folder is scanned. A request for a model still loading waits for it,
     // and that model is loaded next. Off: open() returns when every model is loaded.
     bool load_in_background = false;
