@@ -2,6 +2,7 @@
 
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/post.hpp>
+#include <algorithm>
 #include <csignal>
 #include <exception>
 #include <filesystem>
@@ -58,7 +59,9 @@ Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   store_options.cache_dir = options.cache_dir;
   // Listen at once: validating a large .pm applies every split (seconds for millions of faces).
   store_options.load_in_background = true;
-  store_options.load_threads = ctx->options.threads;
+  // One loader per I/O thread, at most 8: each holds a whole model's finest mesh while it
+  // validates it.
+  store_options.load_threads = std::min(ctx->options.threads, 8u);
   PM_ASSIGN_OR_RETURN(ctx->store, ModelStore::open(store_options));
 
   boost::system::error_code ec;

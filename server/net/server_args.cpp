@@ -157,8 +157,8 @@ background after the server starts listening; mesh files there (.ply .obj .stl .
 
   --models DIR               folder of models (required)
   --listen HOST:PORT         address to listen on (default 0.0.0.0:8080; port 0: any free one)
-  --threads N                I/O threads, and threads that load the models at startup
-                             (default: hardware threads)
+  --threads N                I/O threads (default: hardware threads); as many threads, at
+                             most 8, load the models at startup
   --tls-cert FILE            PEM certificate chain; with --tls-key serves https and wss
   --tls-key FILE             PEM private key
   --token T                  require "Authorization: Bearer T" (or ?token=T) on /v1/
