@@ -1,5 +1,5 @@
 // OFF reader (Geomview's Object File Format, as the Princeton Shape Benchmark, ModelNet, CGAL and
-// Geomview write it), ASCII only.
+// Geomview write it), ASCII and binary.
 //
 //   [ST][C][N][n]OFF      header keyword, optional: a file may begin with the counts
 //   [Ndim]                only after nOFF; must be 3
@@ -11,11 +11,17 @@
 // The edge count is ignored, as is anything after x y z on a vertex line and after the n indices
 // on a face line. Indices are 0-based; polygons are fan-triangulated, as in the OBJ reader. A `#`
 // starts a comment to the end of its line; blank lines may come anywhere. Each vertex and each
-// face is one line. 4OFF (homogeneous 4D vertices), nOFF with a dimension other than 3 and
-// "OFF BINARY" are refused as unsupported. The counts are checked against the bytes left before
-// anything is allocated: a vertex line takes at least 6 bytes ("0 0 0\n"), a face line 8.
-// Lines may end in "\n", "\r\n" or a lone "\r"; a UTF-8 byte order mark is skipped.
+// face is one line. 4OFF (homogeneous 4D vertices) and nOFF with a dimension other than 3 are
+// refused as unsupported. The counts are checked against the bytes left before anything is
+// allocated: a vertex line takes at least 6 bytes ("0 0 0\n"), a face line 8. Lines may end in
+// "\n", "\r\n" or a lone "\r"; a UTF-8 byte order mark is skipped.
+//
+// Binary ("[ST][C][N]OFF BINARY", then a line end): big-endian 32-bit values, as Geomview writes
+// them. int32 NVertices NFaces NEdges; per vertex float32 x y z, then 3 normal floats (N),
+// 4 colour floats (C) and 2 texture floats (ST), skipped; per face int32 n, n int32 indices,
+// int32 NColours (0 to 4) and that many colour floats, skipped. nOFF BINARY is refused.
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -80,6 +86,7 @@ class OffCursor {
   // the cursor sits at the end of a file that ends in a line end).
   std::string where() const { return "line " + std::to_string(last_line_); }
   uint64_t bytes_left(std::string_view text) const { return text.size() - cur_.offset(); }
+  size_t offset() const { return cur_.offset(); }
 
  private:
   TextCursor cur_;
@@ -93,8 +100,15 @@ bool parse_count(std::string_view t, uint64_t* out) {
   return !t.empty() && t[0] != '-' && parse_number(t, out);
 }
 
-// Reads the header keyword if there is one, and leaves the cursor before the first count.
-Status parse_keyword(OffCursor& cur) {
+// What the header keyword says beyond "OFF".
+struct OffKeyword {
+  bool binary = false;
+  uint32_t extra_vertex_floats = 0;  // normal (N), colour (C), texture (ST): binary records only
+};
+
+// Reads the header keyword if there is one, and leaves the cursor before the first count (for
+// a binary file: at the start of the line after the keyword, where the binary data begins).
+Status parse_keyword(OffCursor& cur, OffKeyword* keyword) {
   const std::string_view first = cur.first_token();
   if (first.empty()) {
     return Status::parse_error("the file has no OFF header (only blanks or comments)");
@@ -124,11 +138,19 @@ Status parse_keyword(OffCursor& cur) {
     }
     dimension |= c == 'n';
   }
+  keyword->extra_vertex_floats = (prefix.find('N') != std::string_view::npos ? 3 : 0) +
+                                 (prefix.find('C') != std::string_view::npos ? 4 : 0) +
+                                 (prefix.find("ST") != std::string_view::npos ? 2 : 0);
   // What follows the keyword on its line: BINARY, or (glued or not) the first number.
   std::string_view rest = first.substr(off + 3);
   if (rest.empty()) rest = cur.token();
   if (rest == "BINARY") {
-    return Status::unsupported(cur.where() + ": binary OFF files are not supported");
+    if (dimension) {
+      return Status::unsupported(cur.where() + ": binary nOFF files are not supported");
+    }
+    keyword->binary = true;
+    cur.next_line();
+    return Status::ok();
   }
   cur.push_back(rest);
   if (dimension) {
@@ -145,12 +167,133 @@ Status parse_keyword(OffCursor& cur) {
   return Status::ok();
 }
 
+
+// Big-endian 32-bit values from data[pos...], each read checked against the end.
+class BinaryCursor {
+ public:
+  BinaryCursor(std::string_view data, size_t pos) : data_(data), pos_(pos) {}
+  bool u32(uint32_t* out) {
+    if (data_.size() - pos_ < 4) return false;
+    const auto* b = reinterpret_cast<const unsigned char*>(data_.data() + pos_);
+    *out = uint32_t(b[0]) << 24 | uint32_t(b[1]) << 16 | uint32_t(b[2]) << 8 | uint32_t(b[3]);
+    pos_ += 4;
+    return true;
+  }
+  bool i32(int32_t* out) {
+    uint32_t u = 0;
+    if (!u32(&u)) return false;
+    *out = int32_t(u);
+    return true;
+  }
+  bool f32(float* out) {
+    uint32_t u = 0;
+    if (!u32(&u)) return false;
+    std::memcpy(out, &u, 4);
+    return true;
+  }
+  bool skip_words(uint64_t n) {
+    if (n > (data_.size() - pos_) / 4) return false;
+    pos_ += 4 * n;
+    return true;
+  }
+  uint64_t left() const { return data_.size() - pos_; }
+  std::string where() const { return "byte " + std::to_string(pos_); }
+
+ private:
+  std::string_view data_;
+  size_t pos_;
+};
+
+Result<Mesh> parse_off_binary(std::string_view data, size_t start, const OffKeyword& keyword) {
+  BinaryCursor cur(data, start);
+  int32_t counts[3];
+  const char* const kWhat[3] = {"vertex", "face", "edge"};
+  for (int i = 0; i < 3; ++i) {
+    const std::string where = cur.where();
+    if (!cur.i32(&counts[i])) {
+      return Status::truncated(where + ": the binary OFF header ends before its " + kWhat[i] +
+                               " count");
+    }
+    if (counts[i] < 0) {
+      return Status::parse_error(where + ": negative " + std::string(kWhat[i]) + " count " +
+                                 std::to_string(counts[i]));
+    }
+  }
+  const uint64_t vertex_count = uint64_t(counts[0]), face_count = uint64_t(counts[1]);
+  const uint64_t vertex_words = 3 + keyword.extra_vertex_floats;
+  constexpr uint64_t kMinFaceWords = 5;  // n, 3 indices, the colour count
+  // Checked against the bytes left before anything is allocated.
+  const uint64_t words = cur.left() / 4;
+  if (vertex_count > words / vertex_words ||
+      face_count > (words - vertex_count * vertex_words) / kMinFaceWords) {
+    return Status::truncated(
+        "the binary OFF header claims " + std::to_string(vertex_count) + " vertices and " +
+        std::to_string(face_count) + " faces, which take at least " +
+        std::to_string(4 * vertex_words) + " and " + std::to_string(4 * kMinFaceWords) +
+        " bytes each, but only " + std::to_string(cur.left()) + " bytes are left (truncated file?)");
+  }
+  Mesh mesh;
+  mesh.positions.resize(3 * vertex_count);
+  for (uint64_t v = 0; v < vertex_count; ++v) {
+    for (int c = 0; c < 3; ++c) {
+      float x = 0;
+      cur.f32(&x);  // (in the bytes checked above)
+      mesh.positions[3 * v + c] = x;
+    }
+    cur.skip_words(keyword.extra_vertex_floats);
+  }
+  mesh.indices.reserve(3 * face_count);
+  for (uint64_t f = 0; f < face_count; ++f) {
+    const std::string where = cur.where();
+    int32_t corners = 0;
+    if (!cur.i32(&corners)) {
+      return Status::truncated(where + ": the file ends after " + std::to_string(f) + " of the " +
+                               std::to_string(face_count) +
+                               " faces that the header claims (truncated file?)");
+    }
+    if (corners < 3) {
+      return Status::parse_error(where + ": face " + std::to_string(f) + " has " +
+                                 std::to_string(corners) + " vertices, needs at least 3");
+    }
+    if (uint64_t(corners) + 1 > cur.left() / 4) {
+      return Status::truncated(where + ": face " + std::to_string(f) + " claims " +
+                               std::to_string(corners) + " vertices, more than the bytes left");
+    }
+    uint32_t first_index = 0, prev = 0;
+    for (int32_t k = 0; k < corners; ++k) {
+      int32_t index = 0;
+      cur.i32(&index);  // (in the bytes checked above)
+      if (index < 0 || uint64_t(index) >= vertex_count) {
+        return Status::parse_error(where + ": face " + std::to_string(f) +
+                                   " has out-of-range vertex index " + std::to_string(index) +
+                                   " (" + std::to_string(vertex_count) + " vertices)");
+      }
+      const uint32_t v = uint32_t(index);
+      if (k == 0) {
+        first_index = v;
+      } else if (k >= 2) {
+        mesh.indices.insert(mesh.indices.end(), {first_index, prev, v});
+      }
+      prev = v;
+    }
+    int32_t colours = 0;
+    cur.i32(&colours);  // (in the bytes checked above)
+    if (colours < 0 || colours > 4 || !cur.skip_words(uint64_t(colours))) {
+      return Status::parse_error(where + ": face " + std::to_string(f) + " has a bad colour count " +
+                                 std::to_string(colours) + " (0 to 4, and the floats must follow)");
+    }
+  }
+  return mesh;
+}
+
 }  // namespace
 
 Result<Mesh> parse_off(std::string_view data) {
   if (data.substr(0, 3) == "\xEF\xBB\xBF") data.remove_prefix(3);
   OffCursor cur(data);
-  PM_RETURN_IF_ERROR(parse_keyword(cur));
+  OffKeyword keyword;
+  PM_RETURN_IF_ERROR(parse_keyword(cur, &keyword));
+  if (keyword.binary) return parse_off_binary(data, cur.offset(), keyword);
 
   // The counts; the edge count, or anything else after the face count, is ignored.
   uint64_t counts[2];

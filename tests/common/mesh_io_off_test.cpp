@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <charconv>
+#include <cstring>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -188,11 +189,107 @@ TEST(MeshIoOffTest, MalformedLinesNameTheLine) {
                    "has 3 of its 99999999999999999 vertex indices");
 }
 
+// Binary OFF as Geomview writes it: big-endian int32 and float32 words after the keyword line.
+class BinaryOff {
+ public:
+  explicit BinaryOff(const std::string& keyword) : bytes_(keyword + " BINARY\n") {}
+  BinaryOff& i(int32_t v) { return word(uint32_t(v)); }
+  BinaryOff& f(float v) {
+    uint32_t u;
+    std::memcpy(&u, &v, 4);
+    return word(u);
+  }
+  std::string str() const { return bytes_; }
+
+ private:
+  BinaryOff& word(uint32_t u) {
+    for (int k = 3; k >= 0; --k) bytes_ += char((u >> (8 * k)) & 0xff);
+    return *this;
+  }
+  std::string bytes_;
+};
+
+// The cube in binary OFF; `extra` floats after each vertex's x y z (normal, colour ...), and
+// each face with `colours` colour floats.
+std::string binary_cube(const std::string& keyword, int extra, int colours) {
+  BinaryOff b(keyword);
+  b.i(8).i(6).i(12);
+  for (size_t v = 0; v < 8; ++v) {
+    for (int c = 0; c < 3; ++c) b.f(kCubePositions[3 * v + c]);
+    for (int k = 0; k < extra; ++k) b.f(0.5f);
+  }
+  const int quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                           {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  for (const auto& q : quads) {
+    b.i(4).i(q[0]).i(q[1]).i(q[2]).i(q[3]).i(colours);
+    for (int k = 0; k < colours; ++k) b.f(0.25f);
+  }
+  return b.str();
+}
+
+TEST(MeshIoOffTest, ReadsBinaryOff) {
+  TempDir dir;
+  // Plain, with face colours, and with the per-vertex extras of N (3), C (4), NC and STCN (9).
+  const struct {
+    const char* keyword;
+    int extra, colours;
+  } cases[] = {{"OFF", 0, 0}, {"OFF", 0, 3}, {"NOFF", 3, 0}, {"COFF", 4, 4}, {"CNOFF", 7, 1},
+               {"STCNOFF", 9, 0}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.keyword);
+    const Result<Mesh> m = read_off(dir, binary_cube(c.keyword, c.extra, c.colours));
+    ASSERT_TRUE(m.is_ok()) << m.status().message();
+    EXPECT_EQ(m->positions, kCubePositions);
+    EXPECT_EQ(m->indices, kCubeIndices);
+  }
+}
+
+TEST(MeshIoOffTest, BadBinaryOffSaysWhatAndWhere) {
+  // The header: counts cut short, negative, or more than the bytes hold (before allocating).
+  expect_off_error(BinaryOff("OFF").i(8).str(), StatusCode::kTruncated,
+                   "byte 15: the binary OFF header ends before its face count");
+  expect_off_error(BinaryOff("OFF").i(-1).i(1).i(0).str(), StatusCode::kParseError,
+                   "byte 11: negative vertex count -1");
+  expect_off_error(BinaryOff("OFF").i(2000000000).i(1).i(0).str(), StatusCode::kTruncated,
+                   "claims 2000000000 vertices and 1 faces, which take at least 12 and 20 bytes");
+  // Faces: too few corners, a corner count past the end, an index out of range, bad colours.
+  std::string cube = binary_cube("OFF", 0, 0);
+  const size_t first_face = 11 + 12 + 8 * 12;
+  auto with_word = [&](size_t at, int32_t v) {
+    std::string b = cube;
+    for (int k = 3; k >= 0; --k) b[at + size_t(3 - k)] = char((uint32_t(v) >> (8 * k)) & 0xff);
+    return b;
+  };
+  expect_off_error(with_word(first_face, 2), StatusCode::kParseError,
+                   "byte " + std::to_string(first_face) + ": face 0 has 2 vertices, needs at least 3");
+  expect_off_error(with_word(first_face, 1000000), StatusCode::kTruncated,
+                   "face 0 claims 1000000 vertices, more than the bytes left");
+  expect_off_error(with_word(first_face + 4, 8), StatusCode::kParseError,
+                   "face 0 has out-of-range vertex index 8 (8 vertices)");
+  expect_off_error(with_word(first_face + 20, 5), StatusCode::kParseError,
+                   "face 0 has a bad colour count 5");
+  // NaN coordinates are caught as in every format.
+  std::string nan = cube;
+  for (int k = 0; k < 4; ++k) nan[23 + size_t(k)] = char(k == 0 ? 0x7f : k == 1 ? 0xc0 : 0);
+  expect_off_error(nan, StatusCode::kParseError, "NaN or Inf");
+}
+
+// Every prefix of a binary file is rejected cleanly: a binary file has no optional line end.
+TEST(MeshIoOffTest, EveryBinaryTruncationIsRejected) {
+  const std::string file = binary_cube("COFF", 4, 3);
+  ASSERT_TRUE(mesh_io::parse_off(file).is_ok());
+  for (size_t n = 0; n < file.size(); ++n) {
+    const std::vector<char> prefix(file.begin(), file.begin() + n);  // own buffer, for ASan
+    const Result<Mesh> r = mesh_io::parse_off(std::string_view(prefix.data(), prefix.size()));
+    EXPECT_FALSE(r.is_ok()) << "prefix " << n << " gives " << r->face_count() << " faces";
+  }
+}
+
 TEST(MeshIoOffTest, UnsupportedVariantsAreRefused) {
   expect_off_error("4OFF\n3 1 0\n0 0 0 1\n1 0 0 1\n0 1 0 1\n3 0 1 2\n", StatusCode::kUnsupported,
                    "4D homogeneous vertices (4OFF) are not supported");
-  expect_off_error(std::string("OFF BINARY\n") + std::string(40, '\0'), StatusCode::kUnsupported,
-                   "binary OFF files are not supported");
+  expect_off_error(std::string("nOFF BINARY\n") + std::string(40, '\0'), StatusCode::kUnsupported,
+                   "binary nOFF files are not supported");
   expect_off_error("nOFF\n4\n3 1 0\n", StatusCode::kUnsupported,
                    "nOFF with 4-dimensional vertices is not supported");
 }
@@ -246,6 +343,18 @@ TEST(MeshIoOffTest, SampleRoundTripsThroughOff) {
   ASSERT_TRUE(off.is_ok()) << off.status().message();
   EXPECT_EQ(off->positions, ply->positions);
   EXPECT_EQ(off->indices, ply->indices);
+  // And as binary OFF.
+  BinaryOff b("OFF");
+  b.i(int32_t(ply->vertex_count())).i(int32_t(ply->face_count())).i(0);
+  for (const float x : ply->positions) b.f(x);
+  for (size_t t = 0; t < ply->face_count(); ++t) {
+    b.i(3).i(int32_t(ply->indices[3 * t])).i(int32_t(ply->indices[3 * t + 1]));
+    b.i(int32_t(ply->indices[3 * t + 2])).i(0);
+  }
+  const Result<Mesh> binary = read_off(dir, b.str());
+  ASSERT_TRUE(binary.is_ok()) << binary.status().message();
+  EXPECT_EQ(binary->positions, ply->positions);
+  EXPECT_EQ(binary->indices, ply->indices);
 }
 
 }  // namespace

@@ -338,6 +338,35 @@ std::string off_text(const Mesh& m, const std::string& keyword, const std::strin
   return out;
 }
 
+void append_be(std::string* out, uint32_t v) {
+  for (int k = 3; k >= 0; --k) out->push_back(char((v >> (8 * k)) & 0xff));
+}
+
+// A binary OFF file (big-endian words), with `vertex_extra` floats after each x y z and one
+// colour float after each face.
+std::string binary_off(const Mesh& m, const std::string& keyword, int vertex_extra) {
+  std::string out = keyword + " BINARY\n";
+  auto f32 = [&out](float x) {
+    uint32_t u;
+    std::memcpy(&u, &x, 4);
+    append_be(&out, u);
+  };
+  append_be(&out, uint32_t(m.vertex_count()));
+  append_be(&out, uint32_t(m.face_count()));
+  append_be(&out, 0);
+  for (size_t v = 0; v < m.vertex_count(); ++v) {
+    for (int c = 0; c < 3; ++c) f32(m.positions[3 * v + c]);
+    for (int k = 0; k < vertex_extra; ++k) f32(1);
+  }
+  for (size_t f = 0; f < m.face_count(); ++f) {
+    append_be(&out, 3);
+    for (int c = 0; c < 3; ++c) append_be(&out, m.indices[3 * f + c]);
+    append_be(&out, 1);
+    f32(0.5f);
+  }
+  return out;
+}
+
 std::string binary_stl(const Mesh& m) {
   std::string out(80, ' ');
   out.replace(0, 10, "binary STL");
@@ -470,6 +499,8 @@ void write_mesh_seeds(const fs::path& dir, const std::string& bunny_bytes) {
              "5 0 1 2 3 5 0.5 0.5 0.5 1\n3 0 4 1\n4 1 4 2 3 1 1 1\n");
   write_seed(dir, "tetrahedron-noff-cr.off", kOff | kBits14,
              with_line_ends(off_text(tet, "NOFF\n", " 0 0 1"), '\r'));
+  write_seed(dir, "sphere-binary.off", kOff | kBits14, binary_off(sphere, "OFF", 0));
+  write_seed(dir, "cube-binary-cn.off", kOff | kBits14, binary_off(cube, "CNOFF", 7));
 
   size_t pos_bytes = 0, index_bytes = 0;
   const std::string bin = gltf_buffer(cube, &pos_bytes, &index_bytes);
