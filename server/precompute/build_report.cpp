@@ -120,10 +120,6 @@ SimplificationCheck check_simplification(const PrecomputeReport& r, int bits) {
                       " grid steps and keep " + std::to_string(b.small_component_faces) +
                       " faces");
     out.causes.push_back("small_components");
-    if (bits < kMaxQuantBits) {
-      hints.push_back("more --bits (now " + std::to_string(bits) + ", up to " +
-                      std::to_string(kMaxQuantBits) + ") gives small parts room to simplify");
-    }
   }
   if (b.unsimplified_components > 0 && explains(b.unsimplified_faces) && reasons.empty()) {
     reasons.push_back(count_of(b.unsimplified_components, "component", "components") + " (" +
@@ -138,6 +134,18 @@ SimplificationCheck check_simplification(const PrecomputeReport& r, int bits) {
                       std::to_string(b.rejected_degenerate + b.rejected_needle) +
                       " collapses were refused for degenerate or needle triangles");
     out.causes.push_back("zero_area_faces");
+  }
+  // Both causes above are the grid being too coarse for the part: one hint for either.
+  const bool small = std::find(out.causes.begin(), out.causes.end(), "small_components") !=
+                     out.causes.end();
+  const bool flat = std::find(out.causes.begin(), out.causes.end(), "zero_area_faces") !=
+                    out.causes.end();
+  if ((small || flat) && bits < kMaxQuantBits) {
+    const char* parts = small && flat ? "small and thin parts"
+                        : small       ? "small parts"
+                                      : "thin parts";
+    hints.push_back("more --bits (now " + std::to_string(bits) + ", up to " +
+                    std::to_string(kMaxQuantBits) + ") gives " + parts + " room to simplify");
   }
   // Non-manifold input: the clean-up's cuts and splits leave borders that must not be pinched.
   if ((r.clean.cut_edges > 0 || r.clean.split_vertices > 0) && b.rejected_border > 0) {

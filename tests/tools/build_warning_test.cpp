@@ -1,6 +1,7 @@
 // pmstream-build's warning when the base mesh stays much larger than asked for
 // (check_simplification, server/precompute/build_report.h): the rule in process, and the real
-// executable on a mesh of many separate cubes, on tiny parts and on the bundled sample.
+// executable on a mesh of many separate cubes, on tiny and thin parts and on the bundled
+// sample.
 #include "server/precompute/build_report.h"
 
 #include <gtest/gtest.h>
@@ -82,6 +83,26 @@ std::string sphere_with_tiny_spheres_obj(int count, double radius) {
   return out.str();
 }
 
+// An OBJ of a flat strip, 1 long and `width` wide, of 3 x 999 quads (5994 faces): at 14 bits
+// a width under the grid step puts all its vertices on one grid line.
+std::string thin_strip_obj(double width) {
+  std::ostringstream out;
+  out.precision(9);
+  constexpr int kColumns = 1000, kRows = 4;
+  for (int j = 0; j < kRows; ++j) {
+    for (int i = 0; i < kColumns; ++i) {
+      out << "v " << double(i) / (kColumns - 1) << " " << width * j / (kRows - 1) << " 0\n";
+    }
+  }
+  for (int j = 0; j + 1 < kRows; ++j) {
+    for (int i = 0; i + 1 < kColumns; ++i) {
+      const int a = j * kColumns + i + 1, b = a + 1, c = a + kColumns, d = c + 1;
+      out << "f " << a << " " << b << " " << d << "\nf " << a << " " << d << " " << c << "\n";
+    }
+  }
+  return out.str();
+}
+
 json parse_json(const std::string& text) {
   json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   EXPECT_FALSE(j.is_discarded()) << "not one JSON object: " << text;
@@ -152,6 +173,25 @@ TEST_F(BuildWarningTest, TinyPartsWarnAndHintAtMoreBitsWhichHelps) {
   EXPECT_LT(jf["base_faces"].get<uint32_t>(), j["base_faces"].get<uint32_t>() / 2);
 }
 
+TEST_F(BuildWarningTest, ThinPartsWarnAndHintAtMoreBitsWhichHelps) {
+  // 1e-5 wide: a sixth of a grid step at 14 bits, 168 steps at 24.
+  const std::string in = file("thin.obj");
+  write_text(in, thin_strip_obj(1e-5));
+  const RunResult rj = build({in, "-o", file("thin.pm"), "--json"});
+  ASSERT_EQ(rj.exit_code, 0) << rj.err;
+  const json j = parse_json(rj.out);
+  EXPECT_EQ(j["poor_simplification"], true) << rj.out;
+  EXPECT_TRUE(has_cause(j, "zero_area_faces")) << j["warning_causes"];
+  const std::string hint = j["warning_hint"];
+  EXPECT_NE(hint.find("more --bits (now 14, up to 24) gives thin parts"), std::string::npos)
+      << hint;
+  const RunResult fine = build({in, "-o", file("thin.pm"), "--json", "--bits", "24"});
+  ASSERT_EQ(fine.exit_code, 0) << fine.err;
+  const json jf = parse_json(fine.out);
+  EXPECT_EQ(jf["poor_simplification"], false) << fine.out;
+  EXPECT_LT(jf["base_faces"].get<uint32_t>(), j["base_faces"].get<uint32_t>() / 10);
+}
+
 TEST_F(BuildWarningTest, SampleBuildsWithoutWarning) {
   const RunResult r = build({sample_path(), "-o", file("bunny.pm")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -216,11 +256,18 @@ TEST(CheckSimplificationTest, NamesACauseOnlyWhenTheCountsShowIt) {
   c = check_simplification(r, 14);
   EXPECT_EQ(c.causes, std::vector<std::string>{"zero_area_faces"});
   EXPECT_NE(c.summary.find("7 input faces have zero area"), std::string::npos) << c.summary;
+  // Faces flattened by the grid: finer grids give them back their area.
+  EXPECT_NE(c.hint.find("more --bits (now 14, up to 24) gives thin parts"), std::string::npos)
+      << c.hint;
+  EXPECT_EQ(check_simplification(r, 24).hint.find("--bits"), std::string::npos);
   r.build.small_components = 90;
   r.build.small_component_faces = 1500;
   c = check_simplification(r, 24);
   EXPECT_EQ(c.causes, (std::vector<std::string>{"small_components", "zero_area_faces"}));
   EXPECT_EQ(c.hint.find("--bits"), std::string::npos) << c.hint;  // already at the most bits
+  c = check_simplification(r, 14);
+  EXPECT_NE(c.hint.find("gives small and thin parts room"), std::string::npos) << c.hint;
+  EXPECT_EQ(c.hint.find("--bits"), c.hint.rfind("--bits")) << c.hint;  // one hint for both
 }
 
 }  // namespace
