@@ -5,7 +5,7 @@
 //   client_refine   RenderMesh::refine over every split, with take_changes() after each batch of
 //                   the stream (normals, positions and change lists brought up to date)
 //   client_refine_1take  the same with a single take_changes() at the end
-//   client_coarsen  RenderMesh::coarsen from the full mesh back to the base, one take_changes()
+//   client_coarsen  RenderMesh::coarsen(span) from the full mesh back to the base, one take
 //   stream_feed     StreamingMesh::feed of the whole .pm stream (decoding included)
 //   geomorph_build  StreamingMesh::geomorph(n/2, n) (coarsen to n/2, logged refine to n)
 //   geomorph_eval   Geomorph::evaluate at alpha 0.5 (positions and normals)
@@ -135,7 +135,7 @@ void bench(const Model& m, int runs) {
         }
         Stopwatch sw;
         sw.start();
-        for (size_t k = pm.vsplits.size(); k-- > 0;) check(full.coarsen(pm.vsplits[k]), "coarsen");
+        check(full.coarsen(pm.vsplits, nullptr), "coarsen");
         full.take_changes();
         sw.stop();
         return sw.elapsed();

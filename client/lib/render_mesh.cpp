@@ -578,6 +578,62 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
   return st;
 }
 
+Status RenderMesh::coarsen(std::span<const VertexSplit> splits, size_t* undone) {
+  // As refine(span): coarsen() waits on the fans of vt (LodMesh::coarsen gives its corners back
+  // to vs) and of vs (the normal sums of its ring), on the ring's vertex slots and on the fan
+  // faces' flags, all scattered. The d-th split undone from now is splits[n - 1 - d], whose vt
+  // is then the last vertex but d: its slot and corner are fetched kFar splits ahead, and the
+  // two fans walked kNear ahead (two walks a split, within FanPrefetcher::kMaxWalks).
+  constexpr size_t kFar = 16, kNear = 6;
+  const size_t n = splits.size();
+  auto prefetch_vertex = [this](uint32_t v) { __builtin_prefetch(slots_.data() + v); };
+  auto prefetch_flags = [this](uint32_t f) { __builtin_prefetch(fflags_.data() + f); };
+  auto split_at = [&](size_t d) -> const VertexSplit& { return splits[n - 1 - d]; };
+  // vt of the split undone d-th from now, or kInvalidIndex past the base.
+  auto vt_at = [this](size_t d) {
+    const uint32_t nv = vertex_count();
+    return d < splits_applied() && d < nv ? nv - 1 - uint32_t(d) : kInvalidIndex;
+  };
+  prefetch_.clear();
+  const bool walk = face_count() >= kWalkFaces;
+  if (walk) {
+    for (size_t d = 0; d < n && d < kNear; ++d) {
+      prefetch_.start(lod_, vt_at(d));
+      prefetch_.start(lod_, split_at(d).vs);
+    }
+  }
+  size_t done = 0;
+  Status st;
+  for (; done < n; ++done) {
+    const uint32_t nv = vertex_count();
+    if (done + kFar < n) {
+      const VertexSplit& a = split_at(done + kFar);
+      for (const uint32_t v : {a.vs, vt_at(kFar)}) {
+        if (v < nv) {
+          lod_.prefetch_vertex(v);
+          prefetch_vertex(v);
+        }
+      }
+    }
+    if (walk) {
+      if (done + kNear < n) {
+        prefetch_.start(lod_, vt_at(kNear));
+        prefetch_.start(lod_, split_at(done + kNear).vs);
+      }
+      prefetch_.step(lod_, prefetch_vertex, prefetch_flags);
+    } else if (done + 4 < n) {
+      const VertexSplit& a = split_at(done + 4);
+      lod_.prefetch_fan(a.vs);
+      lod_.prefetch_fan(vt_at(4));
+      if (a.vs < nv) prefetch_vertex(a.vs);
+    }
+    st = coarsen(split_at(done));
+    if (!st.is_ok()) break;
+  }
+  if (undone != nullptr) *undone = done;
+  return st;
+}
+
 Status RenderMesh::coarsen(const VertexSplit& s) {
   const uint32_t nv = vertex_count(), nf_before = face_count();
   const uint32_t removed = s.face_count();

@@ -78,6 +78,11 @@ class RenderMesh {
   // Applies the splits in order, the same as refine() on each, faster (it prefetches ahead);
   // stops at the first refused one. `applied` (may be null) receives how many were applied.
   Status refine(std::span<const VertexSplit> splits, size_t* applied);
+  // Undoes the splits from the last one back, the same as coarsen() on splits.back(), then on
+  // the one before it, and so on, faster (it prefetches ahead): `splits` are the last splits
+  // applied, in the order they were applied. Stops at the first refused one; `undone` (may be
+  // null) receives how many were undone.
+  Status coarsen(std::span<const VertexSplit> splits, size_t* undone);
 
   // Brings positions(), normals() and faces() up to date with the mesh and returns what
   // changed in them since the previous call. Cost: proportional to the elements touched since

@@ -145,8 +145,9 @@ void StreamingMesh::drop_from(size_t batch) {
 
 Status StreamingMesh::move_to(size_t n) {
   n = std::min(n, splits_.size());
-  while (lod() > n) {
-    if (Status st = render_.coarsen(splits_[lod() - 1]); !st.is_ok()) {
+  if (lod() > n) {
+    const std::span<const VertexSplit> undo(splits_.data() + n, lod() - n);
+    if (Status st = render_.coarsen(undo, nullptr); !st.is_ok()) {
       return fail(Status::internal("coarsen to LOD " + std::to_string(lod() - 1) + ": " +
                                    st.message()));
     }
@@ -168,10 +169,9 @@ Status StreamingMesh::move_to(size_t n) {
                               std::to_string(batch + 1 < batch_starts_.size()
                                                  ? size_t(batch_starts_[batch + 1])
                                                  : splits_.size()) + ")";
-    while (lod() > start) {
-      if (Status back = render_.coarsen(splits_[lod() - 1]); !back.is_ok()) {
-        return fail(Status::internal("undoing " + where + ": " + back.message()));
-      }
+    const std::span<const VertexSplit> undo(splits_.data() + start, lod() - start);
+    if (Status back = render_.coarsen(undo, nullptr); !back.is_ok()) {
+      return fail(Status::internal("undoing " + where + ": " + back.message()));
     }
     drop_from(batch);
     return fail(st.with_context(where + " refused, mesh kept at LOD " + std::to_string(start)));

@@ -159,6 +159,72 @@ TEST(RenderMeshTest, BatchRefinesOfALargeMeshEqualSingleRefines) {
   EXPECT_TRUE(batch.lod().validate().is_ok());
 }
 
+// coarsen(span) walks the fans of the coming vt and vs ahead in the same way: batch after
+// batch down to the base, it must give exactly what single coarsens give, on a mesh past
+// kWalkFaces and below it.
+TEST(RenderMeshTest, BatchCoarsensEqualSingleCoarsens) {
+  const test::NamedPm p = test::make_named_pm("open_cylinder(130,160)", test::open_cylinder(130, 160));
+  const size_t n = p.pm.vsplits.size();
+  RenderMesh batch, single;
+  ASSERT_TRUE(batch.reset(p.pm.base, p.pm.quantizer).is_ok());
+  ASSERT_TRUE(single.reset(p.pm.base, p.pm.quantizer).is_ok());
+  ASSERT_TRUE(batch.refine(p.pm.vsplits, nullptr).is_ok());
+  ASSERT_TRUE(single.refine(p.pm.vsplits, nullptr).is_ok());
+  batch.take_changes();
+  single.take_changes();
+  const std::span<const VertexSplit> all(p.pm.vsplits);
+  for (size_t k = n; k > 0;) {
+    const size_t count = std::min<size_t>(k, 3000);
+    size_t undone = 0;
+    ASSERT_TRUE(batch.coarsen(all.subspan(k - count, count), &undone).is_ok());
+    ASSERT_EQ(undone, count);
+    for (size_t i = k; i-- > k - count;) ASSERT_TRUE(single.coarsen(p.pm.vsplits[i]).is_ok());
+    k -= count;
+    ASSERT_EQ(batch.splits_applied(), k);
+    const ChangeSet cb = batch.take_changes(), cs = single.take_changes();
+    ASSERT_EQ(batch.lod().indices(), single.lod().indices()) << "at " << k;
+    ASSERT_EQ(batch.lod().positions(), single.lod().positions()) << "at " << k;
+    EXPECT_EQ(cb.positions, cs.positions) << "at " << k;
+    EXPECT_EQ(cb.normals, cs.normals) << "at " << k;
+    EXPECT_EQ(cb.faces, cs.faces) << "at " << k;
+    EXPECT_TRUE(same_floats(batch.normals(), single.normals())) << "at " << k;
+  }
+  expect_buffers_equal(batch, reference(p.pm, 0), "base mesh");
+  EXPECT_TRUE(batch.lod().validate().is_ok());
+}
+
+// A record that does not undo the last split applied: refused, and nothing undone.
+TEST(RenderMeshTest, BatchCoarsenStopsAtARefusedRecord) {
+  const test::NamedPm p = test::make_named_pm("open_cylinder(40,30)", test::open_cylinder(40, 30));
+  const size_t n = p.pm.vsplits.size();
+  ASSERT_GT(n, 20u);
+  RenderMesh m;
+  ASSERT_TRUE(m.reset(p.pm.base, p.pm.quantizer).is_ok());
+  ASSERT_TRUE(m.refine(std::span<const VertexSplit>(p.pm.vsplits).first(n - 10), nullptr).is_ok());
+  m.take_changes();
+  const std::vector<uint32_t> faces = m.lod().indices();
+  std::vector<VertexSplit> mangled(p.pm.vsplits.begin(), p.pm.vsplits.end() - 10);
+  mangled.back().vs = 1u << 30;  // the first one undone
+  size_t undone = 99;
+  EXPECT_FALSE(m.coarsen(mangled, &undone).is_ok());
+  EXPECT_EQ(undone, 0u);
+  EXPECT_EQ(m.splits_applied(), n - 10);
+  EXPECT_EQ(m.lod().indices(), faces);
+  EXPECT_TRUE(m.take_changes().empty());
+  // A bad record fifth from the end: the four after it are undone.
+  mangled.back() = p.pm.vsplits[n - 11];
+  mangled[mangled.size() - 5].vs = 1u << 30;
+  EXPECT_FALSE(m.coarsen(mangled, &undone).is_ok());
+  EXPECT_EQ(undone, 4u);
+  EXPECT_EQ(m.splits_applied(), n - 14);
+  // The right ones: all undone.
+  EXPECT_TRUE(m.coarsen(std::span<const VertexSplit>(p.pm.vsplits).first(n - 14), &undone).is_ok());
+  EXPECT_EQ(undone, n - 14);
+  EXPECT_EQ(m.splits_applied(), 0u);
+  m.take_changes();
+  expect_buffers_equal(m, reference(p.pm, 0), "base mesh");
+}
+
 // take_changes() walks the dirty vertices and faces in index order (a bitmap for many, a sort
 // for few) and keeps each vertex's flags beside its normal sum: per-batch takes on a mesh large
 // enough for the bitmap, down again (slots reused) and up, must list exactly what differs from
