@@ -6,6 +6,7 @@
 #include <array>
 #include <random>
 #include <span>
+#include <string>
 
 #include "client_test_util.h"
 
@@ -129,6 +130,17 @@ TEST(RenderMeshTest, RoundTripsToRandomLodsGiveIdenticalBuffers) {
   }
 }
 
+// Takes the changes of both meshes, which must be in the same state and list the same.
+void expect_same_takes(RenderMesh& batch, RenderMesh& single, const std::string& where) {
+  const ChangeSet cb = batch.take_changes(), cs = single.take_changes();
+  ASSERT_EQ(batch.lod().indices(), single.lod().indices()) << where;
+  ASSERT_EQ(batch.lod().positions(), single.lod().positions()) << where;
+  EXPECT_EQ(cb.positions, cs.positions) << where;
+  EXPECT_EQ(cb.normals, cs.normals) << where;
+  EXPECT_EQ(cb.faces, cs.faces) << where;
+  EXPECT_TRUE(same_floats(batch.normals(), single.normals())) << where;
+}
+
 // refine(span) walks the fans of coming splits ahead once the mesh has kWalkFaces (32768)
 // faces (common/fan_prefetch.h): only loads, so a batch refine must give exactly what single
 // refines give, batch after batch, on a mesh past that size (open: the walks turn at borders).
@@ -147,13 +159,7 @@ TEST(RenderMeshTest, BatchRefinesOfALargeMeshEqualSingleRefines) {
     ASSERT_EQ(applied, count);
     for (size_t i = k; i < k + count; ++i) ASSERT_TRUE(single.refine(p.pm.vsplits[i]).is_ok());
     k += count;
-    const ChangeSet cb = batch.take_changes(), cs = single.take_changes();
-    ASSERT_EQ(batch.lod().indices(), single.lod().indices()) << "after " << k;
-    ASSERT_EQ(batch.lod().positions(), single.lod().positions()) << "after " << k;
-    EXPECT_EQ(cb.positions, cs.positions) << "after " << k;
-    EXPECT_EQ(cb.normals, cs.normals) << "after " << k;
-    EXPECT_EQ(cb.faces, cs.faces) << "after " << k;
-    EXPECT_TRUE(same_floats(batch.normals(), single.normals())) << "after " << k;
+    expect_same_takes(batch, single, "after " + std::to_string(k));
   }
   expect_buffers_equal(batch, reference(p.pm, n), "full mesh");
   EXPECT_TRUE(batch.lod().validate().is_ok());
@@ -181,13 +187,7 @@ TEST(RenderMeshTest, BatchCoarsensEqualSingleCoarsens) {
     for (size_t i = k; i-- > k - count;) ASSERT_TRUE(single.coarsen(p.pm.vsplits[i]).is_ok());
     k -= count;
     ASSERT_EQ(batch.splits_applied(), k);
-    const ChangeSet cb = batch.take_changes(), cs = single.take_changes();
-    ASSERT_EQ(batch.lod().indices(), single.lod().indices()) << "at " << k;
-    ASSERT_EQ(batch.lod().positions(), single.lod().positions()) << "at " << k;
-    EXPECT_EQ(cb.positions, cs.positions) << "at " << k;
-    EXPECT_EQ(cb.normals, cs.normals) << "at " << k;
-    EXPECT_EQ(cb.faces, cs.faces) << "at " << k;
-    EXPECT_TRUE(same_floats(batch.normals(), single.normals())) << "at " << k;
+    expect_same_takes(batch, single, "at " + std::to_string(k));
   }
   expect_buffers_equal(batch, reference(p.pm, 0), "base mesh");
   EXPECT_TRUE(batch.lod().validate().is_ok());
