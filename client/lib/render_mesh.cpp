@@ -661,20 +661,31 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
   log_vertex(vs, old_vs);
   log_vertex(vt, old_vt);
   lod_.corners_around(vs, fan_);
-  int64_t n_old[3], n_new[3], d[3];
+  // Each face (vs, va, vb) of the new fan had vs or vt at its first corner, which moves to the
+  // position of vs: with e = pa - pb, face_cross(p, pa, pb) = pa x pb + p x e, so the face's
+  // normal changes by (p(vs) - p(before)) x e, one cross product, added to va and vb. vs ends
+  // with the faces of both stars but the two removed, vt with none, so
+  //   sum(vs) = sum(vs) + sum(vt) - 2 n(removed faces) + the changes of the fan's faces,
+  // exactly (the sums are wrapping integers, see add_face_normal()).
+  const int32_t* const p_vs = pos(vs);
+  const int64_t from_vs[3] = {int64_t(p_vs[0]) - old_vs[0], int64_t(p_vs[1]) - old_vs[1],
+                              int64_t(p_vs[2]) - old_vs[2]};
+  const int64_t from_vt[3] = {int64_t(p_vs[0]) - old_vt[0], int64_t(p_vs[1]) - old_vt[1],
+                              int64_t(p_vs[2]) - old_vt[2]};
+  int64_t acc[3] = {0, 0, 0}, d[3], n_old[3];
   for (const uint32_t c : fan_) {
     const uint32_t f = c / 3;
     const bool was_vt = fflags_[f] & kMark;
     const uint32_t va = ix[next_corner(c)], vb = ix[prev_corner(c)];
-    log_vertex(va, pos(va));
-    log_vertex(vb, pos(vb));
-    face_cross(was_vt ? old_vt : old_vs, pos(va), pos(vb), n_old);
-    face_cross(pos(vs), pos(va), pos(vb), n_new);
-    sub_face_normal(was_vt ? vt : vs, n_old);
-    add_face_normal(vs, n_new);
-    for (int k = 0; k < 3; ++k) d[k] = n_new[k] - n_old[k];
+    const int32_t *pa = pos(va), *pb = pos(vb);
+    log_vertex(va, pa);
+    log_vertex(vb, pb);
+    const int64_t e[3] = {int64_t(pa[0]) - pb[0], int64_t(pa[1]) - pb[1],
+                          int64_t(pa[2]) - pb[2]};
+    cross(was_vt ? from_vt : from_vs, e, d);
     add_face_normal(va, d);
     add_face_normal(vb, d);
+    for (int k = 0; k < 3; ++k) acc[k] += d[k];
     mark_vertex(va);
     mark_vertex(vb);
     if (was_vt) {
@@ -682,7 +693,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
       mark_face(f);
     }
   }
-  // The removed faces take their normal out of vs, vt and the wing.
+  // The removed faces take their normal out of their wing (and, above, out of vs twice).
   for (uint32_t r = 0; r < removed; ++r) {
     const uint32_t* t = removed_corners + 3 * r;
     const int32_t* q[3];
@@ -691,13 +702,19 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
       log_vertex(t[k], q[k]);
     }
     face_cross(q[0], q[1], q[2], n_old);
+    for (int k = 0; k < 3; ++k) acc[k] -= 2 * n_old[k];
     for (int k = 0; k < 3; ++k) {
-      sub_face_normal(t[k], n_old);
-      if (t[k] != vt) mark_vertex(t[k]);
+      if (t[k] != vs && t[k] != vt) {
+        sub_face_normal(t[k], n_old);
+        mark_vertex(t[k]);
+      }
     }
   }
+  for (int k = 0; k < 3; ++k) {
+    slots_[vs].sum[k] += slots_[vt].sum[k] + uint64_t(acc[k]);
+    slots_[vt].sum[k] = 0;
+  }
   mark_moved(vs);
-  assert(slots_[vt].sum[0] == 0 && slots_[vt].sum[1] == 0 && slots_[vt].sum[2] == 0);
   return Status::ok();
 }
 
