@@ -672,7 +672,8 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
                               int64_t(p_vs[2]) - old_vs[2]};
   const int64_t from_vt[3] = {int64_t(p_vs[0]) - old_vt[0], int64_t(p_vs[1]) - old_vt[1],
                               int64_t(p_vs[2]) - old_vt[2]};
-  int64_t acc[3] = {0, 0, 0}, d[3], n_old[3];
+  uint64_t acc[3] = {0, 0, 0};  // wrapping, as the sums (a fan may be thousands of faces)
+  int64_t d[3], n_old[3];
   for (const uint32_t c : fan_) {
     const uint32_t f = c / 3;
     const bool was_vt = fflags_[f] & kMark;
@@ -685,7 +686,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
     cross(was_vt ? from_vt : from_vs, e, d);
     add_face_normal(va, d);
     add_face_normal(vb, d);
-    for (int k = 0; k < 3; ++k) acc[k] += d[k];
+    for (int k = 0; k < 3; ++k) acc[k] += uint64_t(d[k]);
     mark_vertex(va);
     mark_vertex(vb);
     if (was_vt) {
@@ -693,7 +694,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
       mark_face(f);
     }
   }
-  // The removed faces take their normal out of their wing (and, above, out of vs twice).
+  // The removed faces take their normal out of their wing, and twice out of vs (in acc).
   for (uint32_t r = 0; r < removed; ++r) {
     const uint32_t* t = removed_corners + 3 * r;
     const int32_t* q[3];
@@ -702,7 +703,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
       log_vertex(t[k], q[k]);
     }
     face_cross(q[0], q[1], q[2], n_old);
-    for (int k = 0; k < 3; ++k) acc[k] -= 2 * n_old[k];
+    for (int k = 0; k < 3; ++k) acc[k] -= 2 * uint64_t(n_old[k]);
     for (int k = 0; k < 3; ++k) {
       if (t[k] != vs && t[k] != vt) {
         sub_face_normal(t[k], n_old);
@@ -711,7 +712,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
     }
   }
   for (int k = 0; k < 3; ++k) {
-    slots_[vs].sum[k] += slots_[vt].sum[k] + uint64_t(acc[k]);
+    slots_[vs].sum[k] += slots_[vt].sum[k] + acc[k];
     slots_[vt].sum[k] = 0;
   }
   mark_moved(vs);
