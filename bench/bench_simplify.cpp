@@ -232,6 +232,7 @@ MeshReport run_mesh(const std::string& path, const Args& args) {
 
   const SimplifyOptions options{args.max_runs};
   std::vector<std::pair<std::string, std::function<SimplifyResult()>>> tools;
+  tools.reserve(6);  // (also keeps GCC 12's -Warray-bounds false positive on the first insert away)
   if (!args.skip_pmstream) {
     // The default (quality) options, and the fast preset (plain area-weighted QEM).
     tools.emplace_back("pmstream", [&] {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "common/mesh.h"
 #include "common/status.h"
@@ -21,5 +22,30 @@ Result<Mesh> parse_gltf(std::string_view data, bool is_glb, const std::string& b
 
 // Reads a whole file; the error names only the problem (e.g. "cannot open: No such file").
 Result<std::string> read_file(const std::string& path);
+
+// True if `index` names one of `vertex_count` vertices.
+inline bool is_vertex_index(int64_t index, uint64_t vertex_count) {
+  return index >= 0 && uint64_t(index) < vertex_count;
+}
+
+// Fan triangulation of a polygon read corner by corner, the way every reader here splits
+// polygons: corner k >= 2 adds the triangle (corner 0, corner k-1, corner k). The caller checks
+// the indices.
+class FanTriangulator {
+ public:
+  explicit FanTriangulator(std::vector<uint32_t>* indices) : indices_(indices) {}
+  void add(uint64_t k, uint32_t v) {
+    if (k == 0) {
+      first_ = v;
+    } else if (k >= 2) {
+      indices_->insert(indices_->end(), {first_, prev_, v});
+    }
+    prev_ = v;
+  }
+
+ private:
+  std::vector<uint32_t>* indices_;
+  uint32_t first_ = 0, prev_ = 0;
+};
 
 }  // namespace pm::mesh_io

@@ -46,7 +46,7 @@ Result<Mesh> parse_obj(std::string_view data) {
       }
     } else if (keyword == "f") {
       const int64_t vertex_count = int64_t(mesh.positions.size() / 3);
-      uint32_t first = 0, prev = 0;
+      FanTriangulator fan(&mesh.indices);
       int corners = 0;
       for (std::string_view t = cur.token(); !t.empty(); t = cur.token(), ++corners) {
         if (t[0] == '#') break;  // a comment after the corners, as some exporters write
@@ -65,12 +65,7 @@ Result<Mesh> parse_obj(std::string_view data) {
                                      " vertices read so far)");
         }
         if (v >= vertex_count) forward_refs.push_back({cur.line(), face, index});
-        if (corners == 0) {
-          first = uint32_t(v);
-        } else if (corners >= 2) {
-          mesh.indices.insert(mesh.indices.end(), {first, prev, uint32_t(v)});
-        }
-        prev = uint32_t(v);
+        fan.add(uint64_t(corners), uint32_t(v));
       }
       if (corners < 3) {
         return Status::parse_error(cur.line_prefix() + ": face " + std::to_string(face) + " has " +

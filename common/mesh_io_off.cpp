@@ -170,27 +170,6 @@ Status parse_keyword(OffCursor& cur, OffKeyword* keyword) {
 
 // Fan triangulation of a face, corner by corner, as the OBJ reader does: (first, prev, v) for
 // each corner after two. add() is false for an index out of range (nothing is added then).
-class FanTriangulator {
- public:
-  FanTriangulator(uint64_t vertex_count, Mesh* mesh) : vertex_count_(vertex_count), mesh_(mesh) {}
-  bool add(uint64_t k, int64_t index) {
-    if (index < 0 || uint64_t(index) >= vertex_count_) return false;
-    const uint32_t v = uint32_t(index);
-    if (k == 0) {
-      first_ = v;
-    } else if (k >= 2) {
-      mesh_->indices.insert(mesh_->indices.end(), {first_, prev_, v});
-    }
-    prev_ = v;
-    return true;
-  }
-
- private:
-  uint64_t vertex_count_;
-  Mesh* mesh_;
-  uint32_t first_ = 0, prev_ = 0;
-};
-
 Status index_out_of_range(const std::string& where, uint64_t face, int64_t index,
                           uint64_t vertex_count) {
   return Status::parse_error(where + ": face " + std::to_string(face) +
@@ -289,11 +268,14 @@ Result<Mesh> parse_off_binary(std::string_view data, size_t start, const OffKeyw
       return Status::truncated(where + ": face " + std::to_string(f) + " claims " +
                                std::to_string(corners) + " vertices, more than the bytes left");
     }
-    FanTriangulator fan(vertex_count, &mesh);
+    FanTriangulator fan(&mesh.indices);
     for (int32_t k = 0; k < corners; ++k) {
       int32_t index = 0;
       cur.i32(&index);  // (in the bytes checked above)
-      if (!fan.add(uint64_t(k), index)) return index_out_of_range(where, f, index, vertex_count);
+      if (!is_vertex_index(index, vertex_count)) {
+        return index_out_of_range(where, f, index, vertex_count);
+      }
+      fan.add(uint64_t(k), uint32_t(index));
     }
     int32_t colours = 0;
     cur.i32(&colours);  // (in the bytes checked above)
@@ -387,7 +369,7 @@ Result<Mesh> parse_off(std::string_view data) {
     }
     // Fan-triangulated as the OBJ reader does. The loop reads one token per corner, so a huge
     // corner count ends with the line.
-    FanTriangulator fan(vertex_count, &mesh);
+    FanTriangulator fan(&mesh.indices);
     for (uint64_t k = 0; k < corners; ++k) {
       const std::string_view t = cur.token();
       if (t.empty()) {
@@ -401,7 +383,10 @@ Result<Mesh> parse_off(std::string_view data) {
                                    std::to_string(f));
       }
       // In range here names the line; read_mesh()'s validate() checks again.
-      if (!fan.add(k, index)) return index_out_of_range(cur.where(), f, index, vertex_count);
+      if (!is_vertex_index(index, vertex_count)) {
+        return index_out_of_range(cur.where(), f, index, vertex_count);
+      }
+      fan.add(k, uint32_t(index));
     }
     cur.next_line();  // face colour
   }

@@ -237,6 +237,7 @@ class PlyBodyReader {
         header_(header),
         pos_(header.body_offset),
         text_(data.substr(pos_), header.body_line) {}
+  PlyBodyReader(const PlyBodyReader&) = delete;  // fan_ points into this object's mesh_
 
   Result<Mesh> read() {
     PM_RETURN_IF_ERROR(find_roles());
@@ -363,14 +364,8 @@ class PlyBodyReader {
 
   // Adds corner k of a polygon, fan-triangulating; false if the index is out of range.
   bool add_corner(int64_t k, int64_t index) {
-    if (index < 0 || uint64_t(index) >= vertex_count_) return false;
-    const uint32_t v = uint32_t(index);
-    if (k == 0) {
-      first_ = v;
-    } else if (k >= 2) {
-      mesh_.indices.insert(mesh_.indices.end(), {first_, prev_, v});
-    }
-    prev_ = v;
+    if (!is_vertex_index(index, vertex_count_)) return false;
+    fan_.add(uint64_t(k), uint32_t(index));
     return true;
   }
 
@@ -385,7 +380,7 @@ class PlyBodyReader {
       strip_length_ = 0;
       return true;
     }
-    if (index < 0 || uint64_t(index) >= vertex_count_) return false;
+    if (!is_vertex_index(index, vertex_count_)) return false;
     const uint32_t v = uint32_t(index);
     if (strip_length_ >= 2) {
       if (strip_length_ % 2 == 0) {
@@ -604,10 +599,10 @@ class PlyBodyReader {
   int strip_element_ = -1;
   ElementRole role_;
   uint64_t vertex_count_ = 0;
-  uint32_t first_ = 0, prev_ = 0;       // fan triangulation state
   uint32_t strip_a_ = 0, strip_b_ = 0;  // the last two indices of the current strip
   uint64_t strip_length_ = 0;           // indices read in the current strip
   Mesh mesh_;
+  FanTriangulator fan_{&mesh_.indices};  // (after mesh_, which it writes to)
 };
 
 }  // namespace
