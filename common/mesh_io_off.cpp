@@ -168,8 +168,6 @@ Status parse_keyword(OffCursor& cur, OffKeyword* keyword) {
 }
 
 
-// Fan triangulation of a face, corner by corner, as the OBJ reader does: (first, prev, v) for
-// each corner after two. add() is false for an index out of range (nothing is added then).
 Status index_out_of_range(const std::string& where, uint64_t face, int64_t index,
                           uint64_t vertex_count) {
   return Status::parse_error(where + ": face " + std::to_string(face) +
