@@ -87,6 +87,9 @@ std::string Metrics::render() const {
                 get(batches_sent_total));
   append_metric(out, "pmstream_streams_completed_total", "counter",
                 "Streams that ended with an end message.", get(streams_completed_total));
+  append_metric(out, "pmstream_streams_image_total", "counter",
+                "Completed streams sent whole from the model's stream image.",
+                get(streams_image_total));
   append_metric(out, "pmstream_streams_reused_total", "counter",
                 "Streams started again on an open WebSocket (stream message).",
                 get(streams_reused_total));

@@ -55,6 +55,7 @@ struct Metrics {
   std::atomic<uint64_t> sendfile_bytes_total{0};  // of which sent by sendfile(2) (--sendfile)
   std::atomic<uint64_t> batches_sent_total{0};  // VSPL chunks sent
   std::atomic<uint64_t> streams_completed_total{0};  // streams that ended with `end`
+  std::atomic<uint64_t> streams_image_total{0};  // of which sent whole as the stream image
   // Streams started again on an open connection (`stream` message, PROTOCOL.md 6.7).
   std::atomic<uint64_t> streams_reused_total{0};
   // Bytes handed to a write that has not completed yet, over all sessions. Each session has at

@@ -5,12 +5,14 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "common/status.h"
 #include "proto/pm_format.h"
 #include "server/net/model_bytes.h"
+#include "server/net/stream_image.h"
 
 namespace pm {
 
@@ -37,6 +39,9 @@ struct Model {
   std::vector<BatchInfo> batches;    // header.batch_count entries
   uint64_t largest_unit = 0;         // bytes of the largest unit
   uint32_t file_crc = 0;             // CRC-32C of the whole file, for the ETag
+  // The whole unshaped stream, framed (stream_image.h); null when the server did not ask for
+  // one (index_model's image_frame_bytes) or the kernel has no memfd for it.
+  std::shared_ptr<const StreamImage> image;
   std::string etag;                  // "\"<file crc hex>-<size hex>\""
 
   uint32_t units() const { return uint32_t(unit_begin.size() - 1); }
@@ -49,12 +54,15 @@ struct Model {
 // Validates `bytes` as a complete .pm stream (every check of PmStreamDecoder, plus the
 // finest-LOD checksum when verify_checksum: all splits are applied once) and indexes it.
 // Errors name `path` and say what is wrong, e.g. "m.pm: bad CRC in chunk VSPL at byte 812".
+// With image_frame_bytes, the model also gets its stream image for that frame plan.
 Result<std::shared_ptr<const Model>> index_model(std::string id, std::string path,
                                                  std::vector<uint8_t> bytes,
-                                                 bool verify_checksum = true);
+                                                 bool verify_checksum = true,
+                                                 std::optional<uint64_t> image_frame_bytes = {});
 
 // Reads `path` and calls index_model.
 Result<std::shared_ptr<const Model>> load_model(std::string id, const std::string& path,
-                                                bool verify_checksum = true);
+                                                bool verify_checksum = true,
+                                                std::optional<uint64_t> image_frame_bytes = {});
 
 }  // namespace pm

@@ -64,8 +64,9 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
   store->verify_checksum_ = options.verify_checksum;
   store->load_ = options.load;
   if (!store->load_) {
-    store->load_ = [verify = options.verify_checksum](const std::string& id, const std::string& path) {
-      return load_model(id, path, verify);
+    store->load_ = [verify = options.verify_checksum, frames = options.image_frame_bytes](
+                       const std::string& id, const std::string& path) {
+      return load_model(id, path, verify, frames);
     };
   }
 

@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,8 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     std::string models_dir;
     std::string cache_dir;  // empty: <models_dir>/.pmcache
     bool verify_checksum = true;
+    // Set: each model gets its stream image for this frame plan (model.h, stream_image.h).
+    std::optional<uint64_t> image_frame_bytes;
     // Load and validate the .pm files (and fresh cached builds) on loader threads: open()
     // returns once the folder is scanned. A request for a model still loading waits for it,
     // and that model is loaded next. Off: open() returns when every model is loaded.

@@ -62,6 +62,8 @@ Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   // One loader per I/O thread, at most 8: each holds a whole model's finest mesh while it
   // validates it.
   store_options.load_threads = std::min(ctx->options.threads, 8u);
+  // Whole unshaped streams go out with one sendfile from each model's stream image.
+  if (options.sendfile != SendfileMode::kOff) store_options.image_frame_bytes = options.max_frame_bytes;
   PM_ASSIGN_OR_RETURN(ctx->store, ModelStore::open(store_options));
 
   boost::system::error_code ec;

@@ -61,6 +61,9 @@ class StreamCursor {
   // The first batch not sent: what a later from_batch would ask for.
   uint32_t next_batch() const;
   bool resumed() const { return resumed_; }
+  bool has_limits() const {
+    return limits_.max_faces || limits_.max_error || limits_.max_bytes;
+  }
   const Model& model() const { return *model_; }
 
  private:

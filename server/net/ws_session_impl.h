@@ -16,11 +16,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <type_traits>
 #include <nlohmann/json.hpp>
 
 #include "server/net/log.h"
 #include "server/net/rate_limiter.h"
 #include "server/net/stream_cursor.h"
+#include "server/net/stream_image.h"
 #include "server/net/tcp_rate.h"
 #include "server/net/zero_copy_stream.h"
 
@@ -118,11 +120,61 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
                  {"finest_checksum", checksum},
                  {"rate", bucket_.rate()}}
                 .dump();
+    image_armed_ = arm_stream_image();
     write_text();
   }
 
+  // A stream that nothing shapes (from the start, no limits, no rate cap, not paused or
+  // stopped) goes out as the model's stream image behind its hello, in one write: a sendfile
+  // or a few instead of a write, a handler and a frame header per frame. The frames and the
+  // end message are the ones the frame-by-frame path would send without a link estimate.
+  bool arm_stream_image() {
+    if constexpr (std::is_same_v<NextLayer, ZeroCopyTcpStream>) {
+      const StreamImage* image = model_->image.get();
+      if (image == nullptr || image->max_frame_bytes != ctx_->options.max_frame_bytes) return false;
+      if (cursor_.resumed() || cursor_.bytes_sent() != 0 || cursor_.has_limits() ||
+          bucket_.rate() != 0 || paused_ || stop_requested_ || close_code_ || closing_) {
+        return false;
+      }
+      return ws_.next_layer().arm_tail(image);
+    }
+    return false;
+  }
+
+  // Whatever changes the plan (a control message, a close) ends the image at a frame boundary.
+  void stop_stream_image() {
+    if constexpr (std::is_same_v<NextLayer, ZeroCopyTcpStream>) {
+      if (image_armed_) ws_.next_layer().stop_tail();
+    }
+  }
+
+  // Books what the hello's write sent of the stream image (`sent` bytes of it) as the frame by
+  // frame path would have: the cursor, the counters, the base latency, and the end when the
+  // image went out whole. A stopped image leaves the rest to start_next_write.
+  void account_stream_image(uint64_t sent, bool by_sendfile) {
+    const StreamImage& image = *model_->image;
+    uint64_t payload = 0;
+    const uint32_t batches_before = cursor_.batches_sent();
+    for (const StreamImage::Frame& f : image.frames) {
+      if (f.image_end > sent) break;
+      cursor_.sent(StreamFrame{f.first_unit, f.end_unit, model_->unit_data(f.first_unit), f.payload});
+      payload += f.payload;
+      if (f.first_unit <= 1 && f.end_unit > 1) {
+        ctx_->metrics.base_latency_seconds.observe(seconds_since(stream_start_));
+      }
+    }
+    ctx_->metrics.bytes_sent_total.fetch_add(payload, std::memory_order_relaxed);
+    if (by_sendfile) ctx_->metrics.sendfile_bytes_total.fetch_add(payload, std::memory_order_relaxed);
+    ctx_->metrics.batches_sent_total.fetch_add(cursor_.batches_sent() - batches_before,
+                                               std::memory_order_relaxed);
+    if (sent == image.size()) {
+      mark_ended("complete");
+      ctx_->metrics.streams_image_total.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
   void write_text() {
-    cork(true);
+    if (!image_armed_) cork(true);  // an image's tail goes with MSG_MORE, in full segments
     write_in_flight_ = true;
     ws_.text(true);
     ws_.async_write(net::buffer(text_),
@@ -131,6 +183,14 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
 
   void on_write_text(beast::error_code ec, size_t) {
     write_in_flight_ = false;
+    if constexpr (std::is_same_v<NextLayer, ZeroCopyTcpStream>) {
+      if (image_armed_) {
+        image_armed_ = false;
+        const bool by_sendfile = ws_.next_layer().tail_by_sendfile();
+        const uint64_t sent = ws_.next_layer().take_tail();
+        if (!ec) account_stream_image(sent, by_sendfile);
+      }
+    }
     if (ec) return fail(ec, "write");
     if (!reading_) {
       reading_ = true;
@@ -243,24 +303,25 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   void send_end(const char* reason) {
+    mark_ended(reason);
+    text_ = stream_end_text(reason, cursor_.bytes_sent(), cursor_.batches_sent(),
+                            cursor_.next_batch());
+    write_text();
+  }
+
+  void mark_ended(const char* reason) {
     ending_ = true;
     ended_at_ = Clock::now();
     outcome_ = reason;
     if (outcome_ == "complete") {
       ctx_->metrics.streams_completed_total.fetch_add(1, std::memory_order_relaxed);
     }
-    text_ = json{{"type", "end"},
-                 {"reason", reason},
-                 {"bytes_sent", cursor_.bytes_sent()},
-                 {"batches_sent", cursor_.batches_sent()},
-                 {"next_batch", cursor_.next_batch()}}
-                .dump();
-    write_text();
   }
 
   // Ends the session with `code` once the write in flight (if any) is done.
   void close_with(websocket::close_code code, const char* reason, const char* outcome) {
     if (closing_ || close_code_) return;
+    stop_stream_image();
     close_code_ = code;
     close_reason_ = reason;
     if (!ending_ || outcome_.empty()) outcome_ = outcome;
@@ -327,6 +388,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
 
   // Applies a control message; returns the reason text of a 1008 close, or null.
   const char* handle_message(const json& msg) {
+    stop_stream_image();  // every message changes what comes next
     const std::string& type = msg["type"].get_ref<const std::string&>();
     if (type == "pause") {
       paused_ = true;
@@ -516,6 +578,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   bool reading_ = false;
   bool write_in_flight_ = false;
   bool corked_ = false;  // TCP_CORK is on (see cork())
+  bool image_armed_ = false;  // the hello's write carries the stream image (arm_stream_image)
   bool timer_pending_ = false;
   bool paused_ = false;
   bool stop_requested_ = false;

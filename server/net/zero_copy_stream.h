@@ -6,6 +6,10 @@
 // reader then copies from pages that every session shares, as with nginx's sendfile. Reads,
 // text and control frames, and any buffer outside the model go through the tcp_stream as
 // before, and Beast still serializes all writes (one in flight, pongs and the close included).
+//
+// A write may also carry a tail (arm_tail): the bytes of the model's stream image
+// (stream_image.h) behind its own buffers, sent with as few sendfile calls as the socket takes.
+// The tail is part of that one Beast write, so no pong or ping of Beast's can fall inside it.
 #pragma once
 
 #include <sys/sendfile.h>
@@ -13,6 +17,7 @@
 
 #include <boost/asio/compose.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/beast/core/buffers_suffix.hpp>
 #include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/websocket/teardown.hpp>
 #include <atomic>
@@ -22,6 +27,7 @@
 
 #include "server/net/metrics.h"
 #include "server/net/model_bytes.h"
+#include "server/net/stream_image.h"
 
 namespace pm {
 
@@ -47,6 +53,31 @@ class ZeroCopyTcpStream {
   }
 
   executor_type get_executor() noexcept { return next_.get_executor(); }
+
+  // The next write sends, after its own buffers, image bytes from `begin` on, and completes
+  // with only its own bytes counted. The tail stops early at the end of the frame in progress
+  // once the socket was full (a slow reader: the session goes on frame by frame, where Beast's
+  // pings may go between frames) or after stop_tail(). False if the socket cannot be made
+  // non-blocking (then nothing is armed).
+  bool arm_tail(const StreamImage* image, uint64_t begin = 0) {
+    boost::beast::error_code ec;
+    next_.socket().native_non_blocking(true, ec);
+    if (ec) return false;
+    tail_image_ = image;
+    tail_begin_ = tail_pos_ = begin;
+    tail_stop_ = false;
+    tail_sendfile_ = use_sendfile();
+    return true;
+  }
+  // Whether the armed tail goes by sendfile (else by send from the image's mapping).
+  bool tail_by_sendfile() const { return tail_sendfile_; }
+  // The session's plan changed (a control message, a close): end the tail at a frame boundary.
+  void stop_tail() { tail_stop_ = true; }
+  // Disarms the tail and returns how far into the image it got.
+  uint64_t take_tail() {
+    tail_image_ = nullptr;
+    return tail_pos_;
+  }
   boost::beast::tcp_stream& next_layer() noexcept { return next_; }
   const boost::beast::tcp_stream& next_layer() const noexcept { return next_; }
 
@@ -59,6 +90,10 @@ class ZeroCopyTcpStream {
   template <class ConstBufferSequence, class WriteHandler>
   BOOST_BEAST_ASYNC_RESULT2(WriteHandler)
   async_write_some(const ConstBufferSequence& buffers, WriteHandler&& handler) {
+    if (tail_image_ != nullptr) {
+      return boost::asio::async_compose<WriteHandler, void(boost::beast::error_code, std::size_t)>(
+          TailWriteOp<ConstBufferSequence>(*this, buffers), handler, next_.socket());
+    }
     if (!touches_file(buffers)) {
       return next_.async_write_some(buffers, std::forward<WriteHandler>(handler));
     }
@@ -67,13 +102,16 @@ class ZeroCopyTcpStream {
   }
 
  private:
+  // --sendfile on, or auto with enough streams open (ServerOptions::sendfile_sessions).
+  bool use_sendfile() const {
+    return file_ != nullptr &&
+           (min_streams_ == 0 ||
+            metrics_->sessions_active.load(std::memory_order_relaxed) >= min_streams_);
+  }
+
   template <class Buffers>
   bool touches_file(const Buffers& buffers) const {
-    if (file_ == nullptr) return false;
-    if (min_streams_ > 0 &&
-        metrics_->sessions_active.load(std::memory_order_relaxed) < min_streams_) {
-      return false;
-    }
+    if (!use_sendfile()) return false;
     for (auto it = boost::asio::buffer_sequence_begin(buffers);
          it != boost::asio::buffer_sequence_end(buffers); ++it) {
       const boost::asio::const_buffer b = *it;
@@ -86,7 +124,8 @@ class ZeroCopyTcpStream {
   // other buffers with send() (MSG_MORE while more follows). Returns the bytes written, up to
   // the first short write; ec is would_block only when nothing could be written.
   template <class Buffers>
-  std::size_t send_now(const Buffers& buffers, boost::beast::error_code& ec) {
+  std::size_t send_now(const Buffers& buffers, boost::beast::error_code& ec,
+                       bool more_after = false) {
     ec = {};
     const int s = next_.socket().native_handle();
     std::size_t total = 0;
@@ -98,12 +137,12 @@ class ZeroCopyTcpStream {
         continue;
       }
       ssize_t n;
-      if (file_->file_contains(b.data(), b.size())) {
+      if (file_ != nullptr && file_->file_contains(b.data(), b.size())) {
         off_t offset = off_t(file_->offset_of(b.data()));
         n = ::sendfile(s, file_->fd(), &offset, b.size());
         if (n > 0) metrics_->sendfile_bytes_total.fetch_add(uint64_t(n), std::memory_order_relaxed);
       } else {
-        const bool more = std::next(it) != end;
+        const bool more = more_after || std::next(it) != end;
         n = ::send(s, b.data(), b.size(), MSG_NOSIGNAL | MSG_DONTWAIT | (more ? MSG_MORE : 0));
       }
       if (n < 0) {
@@ -154,10 +193,99 @@ class ZeroCopyTcpStream {
     }
   };
 
+  // Sends tail bytes up to the image's end (after tail_stop_, the end of the frame in progress).
+  // True when nothing is left; else ec says why (would_block: the socket is full).
+  bool send_tail(boost::beast::error_code& ec) {
+    ec = {};
+    const int s = next_.socket().native_handle();
+    for (;;) {
+      if (tail_stop_ && tail_pos_ == tail_begin_) return true;  // nothing of it started
+      const uint64_t limit = tail_stop_ ? tail_image_->boundary_after(tail_pos_) : tail_image_->size();
+      if (tail_pos_ >= limit) return true;
+      ssize_t n;
+      if (tail_sendfile_) {
+        off_t offset = off_t(tail_pos_);
+        n = ::sendfile(s, tail_image_->bytes.fd(), &offset, limit - tail_pos_);
+      } else {
+        n = ::send(s, tail_image_->bytes.data() + tail_pos_, limit - tail_pos_,
+                   MSG_NOSIGNAL | MSG_DONTWAIT);
+      }
+      if (n > 0) {
+        tail_pos_ += uint64_t(n);
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+        ec = boost::asio::error::would_block;
+      } else {
+        ec = n == 0 ? boost::beast::error_code(boost::asio::error::eof)
+                    : boost::beast::error_code(errno, boost::system::system_category());
+      }
+      return false;
+    }
+  }
+
+  // One async_write_some with a tail: the write's own buffers, then the tail; completes with
+  // the size of its own buffers (Beast's frame) once the tail is done or stopped.
+  template <class Buffers>
+  struct TailWriteOp {
+    TailWriteOp(ZeroCopyTcpStream& s, const Buffers& b)
+        : stream(s), head(b), head_size(boost::asio::buffer_size(b)) {}
+
+    ZeroCopyTcpStream& stream;
+    boost::beast::buffers_suffix<Buffers> head;  // the write's own bytes not yet sent
+    std::size_t head_size;
+    bool waited = false;  // completion from a wait may be direct; from the initiation, posted
+    bool posted = false;
+    boost::beast::error_code result;
+
+    template <class Self>
+    void operator()(Self& self, boost::beast::error_code ec = {}) {
+      if (posted) return self.complete(result, result ? 0 : head_size);
+      if (ec) return finish(self, ec);
+      for (;;) {
+        if (boost::asio::buffer_size(head) > 0) {
+          const std::size_t n = stream.send_now(head, ec, /*more_after=*/true);
+          head.consume(n);
+          if (!ec) continue;
+        } else if (stream.send_tail(ec)) {
+          return finish(self, {});
+        } else if (ec == boost::asio::error::would_block && !stream.tail_stop_) {
+          // A full socket: finish the frame in progress, then frame by frame. Until then
+          // its rest is in flight, as a frame write's would be.
+          stream.tail_stop_ = true;
+          stream.tail_in_flight_ = stream.tail_image_->boundary_after(stream.tail_pos_) - stream.tail_pos_;
+          stream.metrics_->bytes_in_flight.fetch_add(int64_t(stream.tail_in_flight_),
+                                                     std::memory_order_relaxed);
+        }
+        if (ec != boost::asio::error::would_block) return finish(self, ec);
+        waited = true;
+        return stream.next_.socket().async_wait(boost::asio::socket_base::wait_write,
+                                                std::move(self));
+      }
+    }
+
+    template <class Self>
+    void finish(Self& self, boost::beast::error_code ec) {
+      stream.metrics_->bytes_in_flight.fetch_sub(int64_t(std::exchange(stream.tail_in_flight_, 0)),
+                                                 std::memory_order_relaxed);
+      if (waited) return self.complete(ec, ec ? 0 : head_size);
+      result = ec;
+      posted = true;
+      boost::asio::post(std::move(self));
+    }
+  };
+
   boost::beast::tcp_stream next_;
   const ModelBytes* file_;
   Metrics* metrics_;
   int64_t min_streams_;
+  const StreamImage* tail_image_ = nullptr;  // armed: the next write carries the tail
+  uint64_t tail_begin_ = 0;
+  uint64_t tail_pos_ = 0;  // image offset sent so far
+  bool tail_stop_ = false;
+  bool tail_sendfile_ = false;
+  uint64_t tail_in_flight_ = 0;  // counted in Metrics::bytes_in_flight while the tail waits
 };
 
 // Beast's WebSocket close ends with a TCP teardown of the next layer; the tcp_stream's does it.

@@ -65,7 +65,14 @@ TEST(WsSendfileTest, ResumeAfterADropGivesTheExactMesh) {
   EXPECT_EQ(test::check_stream(joined, true), "");
 }
 
-TEST(WsSendfileTest, AStalledReaderCostsAtMostOneFrameAndFreesOnClose) {
+// A whole stream goes out as the stream image behind the hello (ws_image_test.cpp); a rate
+// cap sends it frame by frame. Both meet the full socket in sendfile.
+class WsSendfileStallTest : public ::testing::TestWithParam<const char*> {};
+
+INSTANTIATE_TEST_SUITE_P(ImageAndFrames, WsSendfileStallTest,
+                         ::testing::Values("/v1/stream/sphere", "/v1/stream/sphere?rate=1000000000"));
+
+TEST_P(WsSendfileStallTest, AStalledReaderCostsAtMostOneFrameAndFreesOnClose) {
   const test::TestModel& m = ServerModels::get()["sphere"];
   ServerOptions o = test::test_options(ServerModels::get().dir());
   o.sendfile = SendfileMode::kOn;
@@ -78,8 +85,8 @@ TEST(WsSendfileTest, AStalledReaderCostsAtMostOneFrameAndFreesOnClose) {
   ws.next_layer().set_option(test::net::socket_base::receive_buffer_size(2048));
   ws.next_layer().connect({test::net::ip::make_address("127.0.0.1"), server->port()});
   test::set_socket_timeout(ws.next_layer(), 10);
-  ws.handshake("127.0.0.1", "/v1/stream/sphere");
-  ASSERT_TRUE(test::eventually([&] { return sendfile_bytes(*server) > 0; }, 2));
+  ws.handshake("127.0.0.1", GetParam());
+  ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_LE(uint64_t(server->metrics().bytes_in_flight.load()), m.largest_unit() + 12);
   EXPECT_LT(server->metrics().bytes_sent_total.load(), m.bytes.size());  // it did stall

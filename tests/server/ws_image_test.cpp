@@ -1,0 +1,296 @@
+// Whole streams sent from the model's stream image (server/net/stream_image.h): the same
+// frames, bytes and end message as the frame-by-frame path, shaped streams left to that path,
+// and control messages, pings and a full socket handled at frame boundaries.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "server/net/model.h"
+#include "server/net/stream_image.h"
+#include "server_fixture.h"
+
+namespace pm {
+namespace {
+
+using test::json;
+using test::ServerModels;
+using test::StreamResult;
+using test::WsClient;
+
+// The image's frames, parsed as a client would: {opcode, payload}.
+std::vector<std::pair<int, std::string>> parse_frames(const StreamImage& image) {
+  std::vector<std::pair<int, std::string>> out;
+  const uint8_t* p = image.bytes.data();
+  const uint8_t* end = p + image.size();
+  while (p + 2 <= end) {
+    const int opcode = p[0] & 0x0f;
+    EXPECT_EQ(p[0] & 0xf0, 0x80);  // FIN, no RSV bits
+    EXPECT_EQ(p[1] & 0x80, 0);     // not masked
+    uint64_t len = p[1] & 0x7f;
+    p += 2;
+    const int extra = len == 126 ? 2 : len == 127 ? 8 : 0;
+    if (extra) {
+      len = 0;
+      for (int i = 0; i < extra; ++i) len = (len << 8) | *p++;
+    }
+    if (uint64_t(end - p) < len) {
+      ADD_FAILURE() << "frame runs past the image";
+      break;
+    }
+    out.emplace_back(opcode, std::string(reinterpret_cast<const char*>(p), len));
+    p += len;
+  }
+  EXPECT_EQ(p, end);
+  return out;
+}
+
+TEST(StreamImageTest, FramesAreTheModelThenTheEndMessage) {
+  for (uint64_t max_frame : {uint64_t(0), uint64_t(4096), uint64_t(256000)}) {
+    for (const char* id : {"cube", "bunny"}) {
+      const test::TestModel& m = ServerModels::get()[id];
+      Result<std::shared_ptr<const Model>> model = index_model(id, "x.pm", m.bytes, false, max_frame);
+      ASSERT_TRUE(model) << model.status().message();
+      const StreamImage* image = (*model)->image.get();
+      ASSERT_NE(image, nullptr);
+      EXPECT_EQ(image->max_frame_bytes, max_frame);
+      const auto frames = parse_frames(*image);
+      ASSERT_EQ(frames.size(), image->frames.size() + 1) << id;
+      std::string joined;
+      for (size_t i = 0; i < image->frames.size(); ++i) {
+        EXPECT_EQ(frames[i].first, 2) << id << " frame " << i;
+        EXPECT_EQ(frames[i].second.size(), image->frames[i].payload);
+        joined += frames[i].second;
+      }
+      EXPECT_EQ(joined, std::string(m.bytes.begin(), m.bytes.end())) << id;
+      // With frames of whole units grouped, the opening frame is signature + HEAD + BASE: the
+      // base mesh after one frame (one unit per frame: signature + HEAD alone).
+      if (max_frame > 0) {
+        EXPECT_EQ(image->frames[0].payload, m.batch_offset(0)) << id;
+      } else {
+        EXPECT_LT(image->frames[0].payload, m.batch_offset(0)) << id;
+      }
+      EXPECT_EQ(frames.back().first, 1);
+      const json end = json::parse(frames.back().second);
+      EXPECT_EQ(end["type"], "end");
+      EXPECT_EQ(end["reason"], "complete");
+      EXPECT_EQ(end["bytes_sent"], m.bytes.size());
+      EXPECT_EQ(end["batches_sent"], m.header.batch_count);
+      EXPECT_EQ(end["next_batch"], m.header.batch_count);
+      // A session may stop at the end of any frame, and only there.
+      uint64_t start = 0;
+      for (const StreamImage::Frame& f : image->frames) {
+        EXPECT_EQ(image->boundary_after(start + 1), f.image_end);
+        EXPECT_EQ(image->boundary_after(f.image_end), f.image_end);
+        start = f.image_end;
+      }
+      EXPECT_EQ(image->boundary_after(start + 1), image->size());
+    }
+  }
+  // Without the frame plan asked for, no image.
+  Result<std::shared_ptr<const Model>> plain = index_model("cube", "x.pm", ServerModels::get()["cube"].bytes);
+  ASSERT_TRUE(plain);
+  EXPECT_EQ((*plain)->image, nullptr);
+}
+
+std::unique_ptr<Server> start_with(uint64_t max_frame, SendfileMode mode = SendfileMode::kOn) {
+  ServerOptions o = test::test_options(ServerModels::get().dir());
+  o.max_frame_bytes = max_frame;
+  o.frame_time = std::chrono::microseconds(0);
+  o.sendfile = mode;
+  return test::start_server(o);
+}
+
+uint64_t image_streams(const Server& s) { return s.metrics().streams_image_total.load(); }
+
+// The frame-by-frame path without a link estimate sends the frames the image holds.
+TEST(WsImageTest, AWholeStreamIsTheImageWithTheFramesOfTheFramePath) {
+  for (uint64_t max_frame : {uint64_t(0), uint64_t(4096), uint64_t(256000)}) {
+    std::unique_ptr<Server> server = start_with(max_frame);
+    ASSERT_TRUE(server);
+    const test::TestModel& m = ServerModels::get()["bunny"];
+    // A rate cap far above loopback speed takes the frame path and shapes nothing else
+    // (frames stay under a tenth of a second's worth: 100 MB here).
+    const StreamResult framed = test::stream(server->port(), "/v1/stream/bunny?rate=1000000000");
+    EXPECT_EQ(image_streams(*server), 0u);
+    const StreamResult whole = test::stream(server->port(), "/v1/stream/bunny");
+    EXPECT_EQ(image_streams(*server), 1u);
+    test::expect_whole_model(whole, m, "bunny");
+    EXPECT_EQ(whole.frame_sizes, framed.frame_sizes) << max_frame;
+    EXPECT_EQ(whole.end, framed.end);
+    EXPECT_EQ(whole.hello["rate"], 0);
+    EXPECT_EQ(server->metrics().bytes_sent_total.load(), 2 * m.bytes.size());
+    EXPECT_EQ(server->metrics().sendfile_bytes_total.load(), 2 * m.bytes.size());
+    EXPECT_EQ(server->metrics().streams_completed_total.load(), 2u);
+    EXPECT_EQ(server->metrics().batches_sent_total.load(), 2u * m.header.batch_count);
+    EXPECT_EQ(server->metrics().base_latency_seconds.count(), 2u);
+  }
+}
+
+TEST(WsImageTest, ShapedStreamsGoFrameByFrame) {
+  std::unique_ptr<Server> server = start_with(4096);
+  ASSERT_TRUE(server);
+  const test::TestModel& m = ServerModels::get()["sphere"];
+  char sum[12];
+  std::snprintf(sum, sizeof sum, "%08x", m.header.finest_checksum);
+  const std::vector<std::string> queries = {"?rate=50000000", "?max_faces=200", "?max_bytes=3000",
+                                            "?max_error=1e9", std::string("?from_batch=1&checksum=") + sum};
+  for (const std::string& query : queries) {
+    const StreamResult r = test::stream(server->port(), "/v1/stream/sphere" + query);
+    ASSERT_EQ(r.status, 101) << query;
+    EXPECT_FALSE(r.end.is_null()) << query;
+    EXPECT_EQ(image_streams(*server), 0u) << query;
+  }
+}
+
+TEST(WsImageTest, EveryStreamOfAKeptOpenConnectionIsAnImage) {
+  std::unique_ptr<Server> server = start_with(256000);
+  ASSERT_TRUE(server);
+  const test::TestModel& m = ServerModels::get()["bunny"];
+  WsClient c(server->port());
+  ASSERT_EQ(c.handshake("/v1/stream/bunny?keep_open=1"), 101);
+  for (int i = 0; i < 4; ++i) {
+    if (i > 0) c.send_text(R"({"type":"stream"})");
+    StreamResult r;
+    c.read_all(r, [](WsClient&, bool binary, const std::string& msg) {
+      return binary || json::parse(msg).value("type", "") != "end";
+    });
+    EXPECT_EQ(r.bytes, m.bytes) << i;
+    EXPECT_EQ(r.end["reason"], "complete") << i;
+  }
+  // Booked when the server's write completes, which may be after the client read the end.
+  EXPECT_TRUE(test::eventually([&] { return image_streams(*server) == 4; }));
+  // A shaped stream on the same connection goes frame by frame, and the next whole one is an
+  // image again.
+  c.send_text(R"({"type":"stream","max_faces":100})");
+  StreamResult limited;
+  c.read_all(limited, [](WsClient&, bool binary, const std::string& msg) {
+    return binary || json::parse(msg).value("type", "") != "end";
+  });
+  EXPECT_EQ(limited.end["reason"], "limit");
+  c.send_text(R"({"type":"stream"})");
+  StreamResult again;
+  c.read_all(again, [](WsClient&, bool binary, const std::string& msg) {
+    return binary || json::parse(msg).value("type", "") != "end";
+  });
+  EXPECT_EQ(again.bytes, m.bytes);
+  EXPECT_TRUE(test::eventually([&] { return image_streams(*server) == 5; }));
+}
+
+// A reader with tiny buffers stalls the image inside its first frames: what it sends then
+// acts at the end of the frame in progress, and pings are answered between frames.
+struct StalledClient {
+  explicit StalledClient(uint16_t port, const std::string& target) {
+    ws.next_layer().open(test::tcp::v4());
+    ws.next_layer().set_option(test::net::socket_base::receive_buffer_size(2048));
+    ws.next_layer().connect({test::net::ip::make_address("127.0.0.1"), port});
+    test::set_socket_timeout(ws.next_layer(), 10);
+    ws.read_message_max(64u << 20);
+    ws.control_callback([this](test::websocket::frame_type kind, test::beast::string_view) {
+      if (kind == test::websocket::frame_type::pong) ++pongs;
+    });
+    ws.handshake("127.0.0.1", target);
+  }
+  void send(const std::string& text) {
+    ws.text(true);
+    ws.write(test::net::buffer(text));
+  }
+  // Reads to the end message; false if the connection ended first.
+  bool read_to_end(StreamResult& r) {
+    for (;;) {
+      test::beast::flat_buffer buf;
+      test::beast::error_code ec;
+      ws.read(buf, ec);
+      if (ec) return false;
+      const std::string msg = test::beast::buffers_to_string(buf.data());
+      if (ws.got_binary()) {
+        r.bytes.insert(r.bytes.end(), msg.begin(), msg.end());
+        r.frame_sizes.push_back(msg.size());
+        continue;
+      }
+      const json j = json::parse(msg);
+      if (j["type"] == "hello") r.hello = j;
+      if (j["type"] == "end") {
+        r.end = j;
+        return true;
+      }
+    }
+  }
+  test::net::io_context ioc;
+  test::websocket::stream<test::tcp::socket> ws{ioc};
+  int pongs = 0;
+};
+
+std::unique_ptr<Server> start_small_buffers() {
+  ServerOptions o = test::test_options(ServerModels::get().dir());
+  o.max_frame_bytes = 4096;
+  o.frame_time = std::chrono::microseconds(0);
+  o.sendfile = SendfileMode::kOn;
+  o.send_buffer = 4096;
+  return test::start_server(o);
+}
+
+// The stream went out in whole chunks up to a frame boundary of the image.
+void expect_chunk_prefix(const test::TestModel& m, const StreamResult& r) {
+  ASSERT_LE(r.bytes.size(), m.bytes.size());
+  EXPECT_TRUE(std::equal(r.bytes.begin(), r.bytes.end(), m.bytes.begin()));
+  bool at_boundary = r.bytes.size() == m.batch_offset(0);
+  for (uint32_t k = 0; k <= m.header.batch_count; ++k) at_boundary |= r.bytes.size() == m.batch_offset(k);
+  EXPECT_TRUE(at_boundary) << r.bytes.size();
+}
+
+TEST(WsImageStallTest, StopDuringTheImageEndsAtAFrameBoundary) {
+  std::unique_ptr<Server> server = start_small_buffers();
+  ASSERT_TRUE(server);
+  const test::TestModel& m = ServerModels::get()["bunny"];
+  StalledClient c(server->port(), "/v1/stream/bunny");
+  ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
+  c.send(R"({"type":"stop"})");
+  StreamResult r;
+  ASSERT_TRUE(c.read_to_end(r));
+  EXPECT_EQ(r.end["reason"], "stopped");
+  EXPECT_LT(r.bytes.size(), m.bytes.size());
+  EXPECT_EQ(r.end["bytes_sent"], r.bytes.size());
+  expect_chunk_prefix(m, r);
+  EXPECT_EQ(image_streams(*server), 0u);  // not sent whole
+}
+
+TEST(WsImageStallTest, PauseAndResumeDuringTheImageGiveTheWholeStream) {
+  std::unique_ptr<Server> server = start_small_buffers();
+  ASSERT_TRUE(server);
+  const test::TestModel& m = ServerModels::get()["sphere"];
+  StalledClient c(server->port(), "/v1/stream/sphere");
+  ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
+  c.send(R"({"type":"pause"})");
+  c.ws.ping({});  // Beast answers it; the pong must not land inside a frame
+  c.send(R"({"type":"resume"})");
+  StreamResult r;
+  ASSERT_TRUE(c.read_to_end(r));  // a pong inside a frame would fail this read
+  EXPECT_EQ(r.end["reason"], "complete");
+  EXPECT_EQ(r.bytes, m.bytes);
+  EXPECT_EQ(c.pongs, 1);
+}
+
+TEST(WsImageStallTest, APingDuringTheImageIsAnsweredBetweenFrames) {
+  std::unique_ptr<Server> server = start_small_buffers();
+  ASSERT_TRUE(server);
+  const test::TestModel& m = ServerModels::get()["bunny"];
+  StalledClient c(server->port(), "/v1/stream/bunny");
+  ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
+  c.ws.ping({});
+  StreamResult r;
+  ASSERT_TRUE(c.read_to_end(r));
+  EXPECT_EQ(r.bytes, m.bytes);
+  EXPECT_EQ(r.end["reason"], "complete");
+  EXPECT_EQ(c.pongs, 1);
+}
+
+TEST(WsImageTest, SendfileOffBuildsNoImage) {
+  std::unique_ptr<Server> server = start_with(4096, SendfileMode::kOff);
+  ASSERT_TRUE(server);
+  test::expect_whole_model(test::stream(server->port(), "/v1/stream/bunny"), ServerModels::get()["bunny"], "bunny");
+  EXPECT_EQ(image_streams(*server), 0u);
+  EXPECT_EQ(server->metrics().sendfile_bytes_total.load(), 0u);
+}
+
+}  // namespace
+}  // namespace pm
