@@ -14,7 +14,8 @@ add_library(pm_client_net STATIC
   stream_session.cpp
   stream_session_tcp.cpp
   stream_session_tls.cpp
-  url.cpp)
+  url.cpp
+  ws_frame_reader.cpp)
 add_library(pm::client_net ALIAS pm_client_net)
 target_include_directories(pm_client_net PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(pm_client_net

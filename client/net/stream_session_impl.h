@@ -6,8 +6,10 @@
 #include "client/net/stream_session.h"
 
 #include <openssl/ssl.h>
+#include <sys/socket.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cinttypes>
 #include <cstdio>
 #include <random>
@@ -29,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/net/chunk_counter.h"
+#include "client/net/ws_frame_reader.h"
 #include "proto/pm_format.h"
 
 namespace pm::net {
@@ -134,6 +137,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     end_seen_ = false;
     text_.clear();
     buffer_.clear();  // a message cut short by the lost connection must not prefix the next
+    raw_reads_ = false;  // a new connection starts with Beast reads (the handshake's bytes)
+    raw_frames_.reset();
+    raw_pending_.clear();
     if constexpr (kTls) {
       ws_.emplace(strand_, *tls_);
     } else {
@@ -368,7 +374,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     if (!result_.reusable) return false;
     if (!options_.again()) {
       close_gracefully();
-      return true;  // read on until the server's close answers ours
+      // Read on until the server's close answers ours; without Beast reads, Beast's close
+      // reads that answer itself (two readers would split it).
+      return !raw_reads();
     }
     // A fresh stream: new decoder or counter, new result, times from now.
     t0_ = Clock::now();
@@ -391,6 +399,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     // The next read starts once the message is written: the server sends nothing before it
     // has the message, and a read in flight beside the write left the write waiting for the
     // next keep-alive ping now and then (Boost 1.74).
+    raw_reads_ = !options_.decode;  // Beast holds nothing unread now (see raw_read)
     write_text(msg.dump());
     return false;
   }
@@ -409,6 +418,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     write_in_flight_ = false;
     if (ec) return connection_lost("dropped", "connection lost: " + ec.message());
     if (close_wanted_) return close_gracefully();
+    if (raw_reads()) return raw_resume();
     do_read();
   }
 
@@ -472,18 +482,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     if (idle_timed_out_) ec = beast::error::timeout;
     if (ec == websocket::error::closed) {
       const websocket::close_reason& reason = ws_->reason();
-      const int code = int(reason.code);
-      const std::string text(reason.reason.data(), reason.reason.size());
-      if (code == websocket::close_code::normal && (end_seen_ || stream_complete())) return finish();
-      if (code == websocket::close_code::going_away || code == websocket::close_code::internal_error ||
-          code == websocket::close_code::normal) {
-        // 1001 (shutting down) and 1011 (could not read the model) may be retried (6.5).
-        return connection_lost("closed", "server closed the connection with code " +
-                                             std::to_string(code) + " " + text);
-      }
-      return fail("close_" + std::to_string(code),
-                  "server closed the stream with code " + std::to_string(code) +
-                      (text.empty() ? "" : ": " + text));
+      return on_server_close(int(reason.code), std::string(reason.reason.data(), reason.reason.size()));
     }
     // The end message was read: a missing close handshake loses nothing.
     if (end_seen_ || stream_complete()) return finish();
@@ -492,6 +491,135 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
                                             std::to_string(options_.idle_timeout.count()) + " ms");
     }
     connection_lost("dropped", "connection lost: " + ec.message());
+  }
+
+  // The server's close frame, with its code and reason.
+  void on_server_close(int code, const std::string& text) {
+    if (code == websocket::close_code::normal && (end_seen_ || stream_complete())) return finish();
+    if (code == websocket::close_code::going_away || code == websocket::close_code::internal_error ||
+        code == websocket::close_code::normal) {
+      // 1001 (shutting down) and 1011 (could not read the model) may be retried (6.5).
+      return connection_lost("closed", "server closed the connection with code " +
+                                           std::to_string(code) + " " + text);
+    }
+    fail("close_" + std::to_string(code), "server closed the stream with code " +
+                                              std::to_string(code) + (text.empty() ? "" : ": " + text));
+  }
+
+
+  // --- discard reads without Beast (plain TCP, kept-open connections) --------------------
+  //
+  // A Beast read costs a composed operation, a strand hop and a copy out of its own buffer per
+  // call, and each session's read buffer is one more place for the kernel to copy into: at a
+  // thousand sessions those buffers no longer fit in the caches. Once the server's end message
+  // has been read on a kept-open connection, Beast holds no unread byte (the server sends
+  // nothing before the next stream message, but a keep-alive ping could go unanswered, which
+  // costs nothing while stream messages reset the server's idle clock). From then on a discard
+  // session waits until its socket is readable and reads it into a buffer of its thread,
+  // following the frames with WsFrameReader. Writes (the stream message, pongs, pings, the
+  // close) still go through Beast.
+
+  struct RawHandler final : WsFrameReader::Handler {
+    explicit RawHandler(Session& s) : session(s) {}
+    bool on_data(WsFrameReader::Opcode op, const uint8_t* data, size_t size, bool done) override {
+      stopped = !session.on_raw_data(op, data, size, done);
+      return !stopped;
+    }
+    bool on_control(WsFrameReader::Opcode op, const uint8_t* payload, size_t size) override {
+      stopped = !session.on_raw_control(op, payload, size);
+      return !stopped;
+    }
+    Session& session;
+    bool stopped = false;  // a handler said stop (also on the slice's last byte)
+  };
+
+  bool raw_reads() const { return !kTls && raw_reads_; }
+
+  // Reads on: first what a stopped feed left over, then whatever the socket holds.
+  void raw_resume() {
+    if (!raw_pending_.empty()) {
+      const std::string pending = std::move(raw_pending_);
+      raw_pending_.clear();
+      if (!raw_feed(reinterpret_cast<const uint8_t*>(pending.data()), pending.size())) return;
+    }
+    raw_read();
+  }
+
+  // Asio's epoll reactor is edge-triggered and a wait is never speculative: wait only after a
+  // read found the socket empty, or bytes that came before the wait would wake nobody.
+  void raw_wait() {
+    beast::get_lowest_layer(*ws_).socket().async_wait(
+        asio::socket_base::wait_read,
+        [self = this->shared_from_this(), connection = connection_id_](beast::error_code ec) {
+          if (connection != self->connection_id_) return;  // a connection since replaced
+          if (ec) return self->on_read_error(ec);
+          self->raw_read();
+        });
+  }
+
+  void raw_read() {
+    constexpr size_t kScratch = 64 * 1024;
+    static thread_local std::unique_ptr<uint8_t[]> scratch(new uint8_t[kScratch]);
+    const int fd = beast::get_lowest_layer(*ws_).socket().native_handle();
+    idle_activity_ = true;
+    // At most four reads a turn, then the other sessions'.
+    for (int reads = 0; reads < 4; ++reads) {
+      const ssize_t n = ::recv(fd, scratch.get(), kScratch, MSG_DONTWAIT);
+      if (n == 0) return on_read_error(asio::error::eof);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        if (errno == EAGAIN || errno == EWOULDBLOCK) break;
+        return on_read_error(beast::error_code(errno, boost::system::system_category()));
+      }
+      if (!raw_feed(scratch.get(), size_t(n))) return;
+      if (reads == 3) {  // more may be queued: come back after the others, without a wait
+        return asio::post(strand_, [self = this->shared_from_this(), connection = connection_id_] {
+          if (connection == self->connection_id_) self->raw_read();
+        });
+      }
+    }
+    raw_wait();
+  }
+
+  // Feeds bytes to the frame reader; false when reading stops here (the stream ended, failed
+  // or dropped). Bytes after the point where a handler stopped are kept for raw_resume.
+  bool raw_feed(const uint8_t* data, size_t size) {
+    RawHandler handler(*this);
+    Result<size_t> used = raw_frames_.feed(data, size, handler);
+    if (!used) {
+      fail("protocol", "stream of '" + request_.url.model + "': " + used.status().message());
+      return false;
+    }
+    if (!handler.stopped) return true;
+    raw_pending_.assign(reinterpret_cast<const char*>(data) + *used, size - *used);
+    return false;
+  }
+
+  bool on_raw_data(WsFrameReader::Opcode op, const uint8_t* data, size_t size, bool done) {
+    if (op == WsFrameReader::Opcode::kBinary) return on_binary(data, size);
+    if (text_.size() + size > 4096) {
+      fail("protocol", "server text message over 4096 bytes");
+      return false;
+    }
+    text_.append(reinterpret_cast<const char*>(data), size);
+    if (!done) return true;
+    const bool go_on = on_text();
+    text_.clear();
+    return go_on;
+  }
+
+  bool on_raw_control(WsFrameReader::Opcode op, const uint8_t* payload, size_t size) {
+    if (op == WsFrameReader::Opcode::kPing) {
+      ws_->async_pong(websocket::ping_data(reinterpret_cast<const char*>(payload), size),
+                      [](beast::error_code) {});
+      return true;
+    }
+    if (op == WsFrameReader::Opcode::kPong) return true;
+    // A close: its code (none given: 1005) and reason; the connection ends with it.
+    const int code = size >= 2 ? payload[0] << 8 | payload[1] : 1005;
+    const std::string text = size > 2 ? std::string(reinterpret_cast<const char*>(payload) + 2, size - 2) : "";
+    on_server_close(code, text);
+    return false;
   }
 
   // --- resuming and ending ---------------------------------------------------------------
@@ -606,6 +734,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   bool hello_seen_ = false;
   bool end_seen_ = false;
   bool finished_ = false;
+  bool raw_reads_ = false;     // discard reads without Beast (raw_read)
+  WsFrameReader raw_frames_;
+  std::string raw_pending_;    // bytes after the point where a raw feed stopped
   std::string out_text_;  // the stream message being written
   bool write_in_flight_ = false;
   bool close_wanted_ = false;

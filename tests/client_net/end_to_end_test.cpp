@@ -452,6 +452,17 @@ TEST_F(EndToEndTest, LoadReusesConnectionsAndResumesOnNewOnes) {
   const uint64_t drops = j["forced_drops"];
   EXPECT_EQ(drops, 12u);
   EXPECT_EQ(j["connections"], 3 + drops);
+  // The same in discard mode, whose later streams on a connection read without Beast
+  // (stream_session_impl.h, raw_read): every stream still whole, counted and resumed.
+  r = client({"load", url("bunny"), "--clients", "3", "--streams", "30", "--reuse-connection",
+              "--discard", "--drop", "0.5", "--json", "--seed", "7"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 30);
+  EXPECT_EQ(j["sessions_complete"], 30);
+  EXPECT_GT(j["forced_drops"].get<uint64_t>(), 5u);
+  EXPECT_EQ(j["connections"], 3 + j["forced_drops"].get<uint64_t>());
+  EXPECT_GE(j["bytes"].get<uint64_t>(), 30 * bunny_->bytes.size());  // a resume resends a part batch
 }
 
 TEST_F(EndToEndTest, LinkSizedFramesDecodeExactlyAndRestartAfterADrop) {

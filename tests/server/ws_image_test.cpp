@@ -220,8 +220,26 @@ struct StalledClient {
   int pongs = 0;
 };
 
+// A model large enough (about 200 kB) that small socket buffers stall its image for sure.
+struct BigModel {
+  static const BigModel& get() {
+    static const BigModel model;
+    return model;
+  }
+  BigModel() {
+    m.bytes = test::make_pm_bytes(test::uv_sphere(160, 200));
+    DecodeInfo info;
+    EXPECT_TRUE(decode_pm(m.bytes.data(), m.bytes.size(), &info));
+    m.header = info.header;
+    m.chunks = info.chunks;
+    test::write_file(dir.path() / "big.pm", m.bytes);
+  }
+  test::TempDir dir{"image-big"};
+  test::TestModel m;
+};
+
 std::unique_ptr<Server> start_small_buffers() {
-  ServerOptions o = test::test_options(ServerModels::get().dir());
+  ServerOptions o = test::test_options(BigModel::get().dir.str());
   o.max_frame_bytes = 4096;
   o.frame_time = std::chrono::microseconds(0);
   o.sendfile = SendfileMode::kOn;
@@ -241,8 +259,8 @@ void expect_chunk_prefix(const test::TestModel& m, const StreamResult& r) {
 TEST(WsImageStallTest, StopDuringTheImageEndsAtAFrameBoundary) {
   std::unique_ptr<Server> server = start_small_buffers();
   ASSERT_TRUE(server);
-  const test::TestModel& m = ServerModels::get()["bunny"];
-  StalledClient c(server->port(), "/v1/stream/bunny");
+  const test::TestModel& m = BigModel::get().m;
+  StalledClient c(server->port(), "/v1/stream/big");
   ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
   c.send(R"({"type":"stop"})");
   StreamResult r;
@@ -257,8 +275,8 @@ TEST(WsImageStallTest, StopDuringTheImageEndsAtAFrameBoundary) {
 TEST(WsImageStallTest, PauseAndResumeDuringTheImageGiveTheWholeStream) {
   std::unique_ptr<Server> server = start_small_buffers();
   ASSERT_TRUE(server);
-  const test::TestModel& m = ServerModels::get()["sphere"];
-  StalledClient c(server->port(), "/v1/stream/sphere");
+  const test::TestModel& m = BigModel::get().m;
+  StalledClient c(server->port(), "/v1/stream/big");
   ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
   c.send(R"({"type":"pause"})");
   c.ws.ping({});  // Beast answers it; the pong must not land inside a frame
@@ -273,8 +291,8 @@ TEST(WsImageStallTest, PauseAndResumeDuringTheImageGiveTheWholeStream) {
 TEST(WsImageStallTest, APingDuringTheImageIsAnsweredBetweenFrames) {
   std::unique_ptr<Server> server = start_small_buffers();
   ASSERT_TRUE(server);
-  const test::TestModel& m = ServerModels::get()["bunny"];
-  StalledClient c(server->port(), "/v1/stream/bunny");
+  const test::TestModel& m = BigModel::get().m;
+  StalledClient c(server->port(), "/v1/stream/big");
   ASSERT_TRUE(test::eventually([&] { return server->metrics().bytes_in_flight.load() > 0; }, 2));
   c.ws.ping({});
   StreamResult r;
