@@ -47,7 +47,10 @@ std::shared_ptr<const StreamImage> build_stream_image(const std::shared_ptr<cons
   StreamCursor cursor(model, std::nullopt, StreamLimits{});
   const uint64_t opening = model->unit_begin[model->batch_unit(0)];
   StreamFrame frame;
-  while (cursor.next(&frame, frame_budget(max_frame_bytes, 0, cursor.bytes_sent(), opening)) ==
+  // A link that delivers a whole frame in frame_time: every frame after the opening one as
+  // large as max_frame_bytes allows.
+  while (cursor.next(&frame, frame_budget(max_frame_bytes, 0, cursor.bytes_sent(), opening,
+                                          max_frame_bytes)) ==
          StreamCursor::Next::kFrame) {
     append_ws_frame_header(bytes, false, frame.size);
     bytes.insert(bytes.end(), frame.data, frame.data + frame.size);

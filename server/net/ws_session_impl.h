@@ -125,9 +125,10 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   // A stream that nothing shapes (from the start, no limits, no rate cap, not paused or
-  // stopped) goes out as the model's stream image behind its hello, in one write: a sendfile
-  // or a few instead of a write, a handler and a frame header per frame. The frames and the
-  // end message are the ones the frame-by-frame path would send without a link estimate.
+  // stopped) on a link that delivers a whole frame in frame_time goes out as the model's stream
+  // image behind its hello, in one write: a sendfile or a few instead of a write, a handler and
+  // a frame header per frame. The frames and the end message are the ones the frame-by-frame
+  // path sends on such a link.
   bool arm_stream_image() {
     if constexpr (std::is_same_v<NextLayer, ZeroCopyTcpStream>) {
       const StreamImage* image = model_->image.get();
@@ -136,6 +137,10 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
           bucket_.rate() != 0 || paused_ || stop_requested_ || close_code_ || closing_) {
         return false;
       }
+      // The image holds the frames of a fast link; a link that is slow or not measured yet
+      // (the first stream of a connection) gets frames that double (start_next_write).
+      const uint64_t max_frame = ctx_->options.max_frame_bytes;
+      if (max_frame > 0 && link_bytes() < max_frame) return false;
       return ws_.next_layer().arm_tail(image);
     }
     return false;

@@ -143,9 +143,6 @@ class WsLinkFramesTest : public test::SuiteServerTest {
     ServerOptions o = test::test_options(ServerModels::get().dir());
     o.max_frame_bytes = ServerOptions().max_frame_bytes;
     o.frame_time = ServerOptions().frame_time;
-    // The link estimate shapes the frame-by-frame path; a stream image has a fixed plan
-    // (ws_image_test.cpp).
-    o.sendfile = SendfileMode::kOff;
     start(o);
   }
 };

@@ -92,37 +92,55 @@ TEST(StreamImageTest, FramesAreTheModelThenTheEndMessage) {
   EXPECT_EQ((*plain)->image, nullptr);
 }
 
+// frame_time of a second: any loopback link carries a whole frame in it, so every stream after
+// the first on a connection (the first has no delivery-rate estimate yet) gets the image.
 std::unique_ptr<Server> start_with(uint64_t max_frame, SendfileMode mode = SendfileMode::kOn) {
   ServerOptions o = test::test_options(ServerModels::get().dir());
   o.max_frame_bytes = max_frame;
-  o.frame_time = std::chrono::microseconds(0);
+  o.frame_time = std::chrono::seconds(1);
   o.sendfile = mode;
   return test::start_server(o);
 }
 
 uint64_t image_streams(const Server& s) { return s.metrics().streams_image_total.load(); }
 
-// The frame-by-frame path without a link estimate sends the frames the image holds.
-TEST(WsImageTest, AWholeStreamIsTheImageWithTheFramesOfTheFramePath) {
+// One stream of a keep_open connection, to its end; `message` starts it (empty: the first).
+StreamResult next_stream(WsClient& c, const std::string& message) {
+  if (!message.empty()) c.send_text(message);
+  StreamResult r;
+  c.read_all(r, [](WsClient&, bool binary, const std::string& msg) {
+    return binary || json::parse(msg).value("type", "") != "end";
+  });
+  return r;
+}
+
+TEST(WsImageTest, StreamsAfterTheFirstAreTheImageWithItsFrames) {
   for (uint64_t max_frame : {uint64_t(0), uint64_t(4096), uint64_t(256000)}) {
     std::unique_ptr<Server> server = start_with(max_frame);
     ASSERT_TRUE(server);
     const test::TestModel& m = ServerModels::get()["bunny"];
-    // A rate cap far above loopback speed takes the frame path and shapes nothing else
-    // (frames stay under a tenth of a second's worth: 100 MB here).
-    const StreamResult framed = test::stream(server->port(), "/v1/stream/bunny?rate=1000000000");
-    EXPECT_EQ(image_streams(*server), 0u);
-    const StreamResult whole = test::stream(server->port(), "/v1/stream/bunny");
-    EXPECT_EQ(image_streams(*server), 1u);
-    test::expect_whole_model(whole, m, "bunny");
-    EXPECT_EQ(whole.frame_sizes, framed.frame_sizes) << max_frame;
-    EXPECT_EQ(whole.end, framed.end);
-    EXPECT_EQ(whole.hello["rate"], 0);
-    EXPECT_EQ(server->metrics().bytes_sent_total.load(), 2 * m.bytes.size());
-    EXPECT_EQ(server->metrics().sendfile_bytes_total.load(), 2 * m.bytes.size());
-    EXPECT_EQ(server->metrics().streams_completed_total.load(), 2u);
-    EXPECT_EQ(server->metrics().batches_sent_total.load(), 2u * m.header.batch_count);
-    EXPECT_EQ(server->metrics().base_latency_seconds.count(), 2u);
+    Result<std::shared_ptr<const Model>> model = index_model("bunny", "x.pm", m.bytes, false, max_frame);
+    ASSERT_TRUE(model && (*model)->image);
+    std::vector<size_t> image_frames;
+    for (const StreamImage::Frame& f : (*model)->image->frames) image_frames.push_back(f.payload);
+    WsClient c(server->port());
+    ASSERT_EQ(c.handshake("/v1/stream/bunny?keep_open=1"), 101);
+    const StreamResult first = next_stream(c, "");
+    EXPECT_EQ(first.bytes, m.bytes);
+    for (int i = 0; i < 3; ++i) {
+      const StreamResult r = next_stream(c, R"({"type":"stream"})");
+      EXPECT_EQ(r.bytes, m.bytes) << max_frame;
+      EXPECT_EQ(r.frame_sizes, image_frames) << max_frame;
+      EXPECT_EQ(r.end, first.end) << max_frame;
+      EXPECT_EQ(r.hello["rate"], 0);
+    }
+    // Booked when the server's write completes, which may be after the client read the end.
+    EXPECT_TRUE(test::eventually([&] { return image_streams(*server) >= 3; })) << max_frame;
+    EXPECT_TRUE(test::eventually([&] { return server->metrics().streams_completed_total.load() == 4; }));
+    EXPECT_EQ(server->metrics().bytes_sent_total.load(), 4 * m.bytes.size());
+    EXPECT_EQ(server->metrics().sendfile_bytes_total.load(), 4 * m.bytes.size());
+    EXPECT_EQ(server->metrics().batches_sent_total.load(), 4u * m.header.batch_count);
+    EXPECT_EQ(server->metrics().base_latency_seconds.count(), 4u);
   }
 }
 
@@ -132,48 +150,23 @@ TEST(WsImageTest, ShapedStreamsGoFrameByFrame) {
   const test::TestModel& m = ServerModels::get()["sphere"];
   char sum[12];
   std::snprintf(sum, sizeof sum, "%08x", m.header.finest_checksum);
-  const std::vector<std::string> queries = {"?rate=50000000", "?max_faces=200", "?max_bytes=3000",
-                                            "?max_error=1e9", std::string("?from_batch=1&checksum=") + sum};
-  for (const std::string& query : queries) {
-    const StreamResult r = test::stream(server->port(), "/v1/stream/sphere" + query);
-    ASSERT_EQ(r.status, 101) << query;
-    EXPECT_FALSE(r.end.is_null()) << query;
-    EXPECT_EQ(image_streams(*server), 0u) << query;
-  }
-}
-
-TEST(WsImageTest, EveryStreamOfAKeptOpenConnectionIsAnImage) {
-  std::unique_ptr<Server> server = start_with(256000);
-  ASSERT_TRUE(server);
-  const test::TestModel& m = ServerModels::get()["bunny"];
+  const std::vector<std::string> shaped = {
+      R"({"type":"stream","rate":50000000})", R"({"type":"stream","max_faces":200})",
+      R"({"type":"stream","max_bytes":3000})", R"({"type":"stream","max_error":1e9})",
+      std::string(R"({"type":"stream","from_batch":1,"checksum":")") + sum + "\"}"};
   WsClient c(server->port());
-  ASSERT_EQ(c.handshake("/v1/stream/bunny?keep_open=1"), 101);
-  for (int i = 0; i < 4; ++i) {
-    if (i > 0) c.send_text(R"({"type":"stream"})");
-    StreamResult r;
-    c.read_all(r, [](WsClient&, bool binary, const std::string& msg) {
-      return binary || json::parse(msg).value("type", "") != "end";
-    });
-    EXPECT_EQ(r.bytes, m.bytes) << i;
-    EXPECT_EQ(r.end["reason"], "complete") << i;
+  ASSERT_EQ(c.handshake("/v1/stream/sphere?keep_open=1"), 101);
+  next_stream(c, "");
+  for (const std::string& message : shaped) {
+    const uint64_t images = image_streams(*server);
+    EXPECT_EQ(next_stream(c, R"({"type":"stream"})").bytes, m.bytes);
+    ASSERT_TRUE(test::eventually([&] { return image_streams(*server) == images + 1; })) << message;
+    const StreamResult r = next_stream(c, message);
+    EXPECT_FALSE(r.end.is_null()) << message;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    EXPECT_EQ(image_streams(*server), images + 1) << message;
   }
-  // Booked when the server's write completes, which may be after the client read the end.
-  EXPECT_TRUE(test::eventually([&] { return image_streams(*server) == 4; }));
-  // A shaped stream on the same connection goes frame by frame, and the next whole one is an
-  // image again.
-  c.send_text(R"({"type":"stream","max_faces":100})");
-  StreamResult limited;
-  c.read_all(limited, [](WsClient&, bool binary, const std::string& msg) {
-    return binary || json::parse(msg).value("type", "") != "end";
-  });
-  EXPECT_EQ(limited.end["reason"], "limit");
-  c.send_text(R"({"type":"stream"})");
-  StreamResult again;
-  c.read_all(again, [](WsClient&, bool binary, const std::string& msg) {
-    return binary || json::parse(msg).value("type", "") != "end";
-  });
-  EXPECT_EQ(again.bytes, m.bytes);
-  EXPECT_TRUE(test::eventually([&] { return image_streams(*server) == 5; }));
+  EXPECT_GE(image_streams(*server), shaped.size());  // the plain streams between them
 }
 
 // A reader with tiny buffers stalls the image inside its first frames: what it sends then
@@ -188,7 +181,11 @@ struct StalledClient {
     ws.control_callback([this](test::websocket::frame_type kind, test::beast::string_view) {
       if (kind == test::websocket::frame_type::pong) ++pongs;
     });
-    ws.handshake("127.0.0.1", target);
+    // The first stream of the connection is read whole; the second, the image, stalls.
+    ws.handshake("127.0.0.1", target + "?keep_open=1");
+    StreamResult first;
+    EXPECT_TRUE(read_to_end(first));
+    send(R"({"type":"stream"})");
   }
   void send(const std::string& text) {
     ws.text(true);
@@ -241,7 +238,7 @@ struct BigModel {
 std::unique_ptr<Server> start_small_buffers() {
   ServerOptions o = test::test_options(BigModel::get().dir.str());
   o.max_frame_bytes = 4096;
-  o.frame_time = std::chrono::microseconds(0);
+  o.frame_time = std::chrono::seconds(1);
   o.sendfile = SendfileMode::kOn;
   o.send_buffer = 4096;
   return test::start_server(o);
@@ -270,6 +267,7 @@ TEST(WsImageStallTest, StopDuringTheImageEndsAtAFrameBoundary) {
   EXPECT_EQ(r.end["bytes_sent"], r.bytes.size());
   expect_chunk_prefix(m, r);
   EXPECT_EQ(image_streams(*server), 0u);  // not sent whole
+  EXPECT_GT(server->metrics().sendfile_bytes_total.load(), m.bytes.size());  // the image began
 }
 
 TEST(WsImageStallTest, PauseAndResumeDuringTheImageGiveTheWholeStream) {
