@@ -141,7 +141,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       // (the first stream of a connection) gets frames that double (start_next_write).
       const uint64_t max_frame = ctx_->options.max_frame_bytes;
       if (max_frame > 0 && link_bytes() < max_frame) return false;
-      return ws_.next_layer().arm_tail(image);
+      return ws_.next_layer().arm_tail(image, text_.data());
     }
     return false;
   }

@@ -54,16 +54,18 @@ class ZeroCopyTcpStream {
 
   executor_type get_executor() noexcept { return next_.get_executor(); }
 
-  // The next write sends, after its own buffers, image bytes from `begin` on, and completes
-  // with only its own bytes counted. The tail stops early at the end of the frame in progress
-  // once the socket was full (a slow reader: the session goes on frame by frame, where Beast's
-  // pings may go between frames) or after stop_tail(). False if the socket cannot be made
-  // non-blocking (then nothing is armed).
-  bool arm_tail(const StreamImage* image, uint64_t begin = 0) {
+  // The write whose buffers include `carrier` (the session's hello, as Beast hands it down in
+  // its frame) sends, after its own buffers, image bytes from `begin` on, and completes with
+  // only its own bytes counted; other writes (a pong Beast had in progress) go as they are. The
+  // tail stops early at the end of the frame in progress once the socket was full (a slow
+  // reader: the session goes on frame by frame, where Beast's pings may go between frames) or
+  // after stop_tail(). False if the socket cannot be made non-blocking (then nothing is armed).
+  bool arm_tail(const StreamImage* image, const void* carrier, uint64_t begin = 0) {
     boost::beast::error_code ec;
     next_.socket().native_non_blocking(true, ec);
     if (ec) return false;
     tail_image_ = image;
+    tail_carrier_ = carrier;
     tail_begin_ = tail_pos_ = begin;
     tail_stop_ = false;
     tail_sendfile_ = use_sendfile();
@@ -90,7 +92,7 @@ class ZeroCopyTcpStream {
   template <class ConstBufferSequence, class WriteHandler>
   BOOST_BEAST_ASYNC_RESULT2(WriteHandler)
   async_write_some(const ConstBufferSequence& buffers, WriteHandler&& handler) {
-    if (tail_image_ != nullptr) {
+    if (tail_image_ != nullptr && carries_tail(buffers)) {
       return boost::asio::async_compose<WriteHandler, void(boost::beast::error_code, std::size_t)>(
           TailWriteOp<ConstBufferSequence>(*this, buffers), handler, next_.socket());
     }
@@ -102,6 +104,15 @@ class ZeroCopyTcpStream {
   }
 
  private:
+  template <class Buffers>
+  bool carries_tail(const Buffers& buffers) const {
+    for (auto it = boost::asio::buffer_sequence_begin(buffers);
+         it != boost::asio::buffer_sequence_end(buffers); ++it) {
+      if (boost::asio::const_buffer(*it).data() == tail_carrier_) return true;
+    }
+    return false;
+  }
+
   // --sendfile on, or auto with enough streams open (ServerOptions::sendfile_sessions).
   bool use_sendfile() const {
     return file_ != nullptr &&
@@ -267,6 +278,7 @@ class ZeroCopyTcpStream {
 
     template <class Self>
     void finish(Self& self, boost::beast::error_code ec) {
+      stream.tail_image_ = nullptr;  // one write carries it; take_tail() tells how far it got
       stream.metrics_->bytes_in_flight.fetch_sub(int64_t(std::exchange(stream.tail_in_flight_, 0)),
                                                  std::memory_order_relaxed);
       if (waited) return self.complete(ec, ec ? 0 : head_size);
@@ -280,7 +292,8 @@ class ZeroCopyTcpStream {
   const ModelBytes* file_;
   Metrics* metrics_;
   int64_t min_streams_;
-  const StreamImage* tail_image_ = nullptr;  // armed: the next write carries the tail
+  const StreamImage* tail_image_ = nullptr;  // armed: the carrier's write carries the tail
+  const void* tail_carrier_ = nullptr;
   uint64_t tail_begin_ = 0;
   uint64_t tail_pos_ = 0;  // image offset sent so far
   bool tail_stop_ = false;
