@@ -240,6 +240,10 @@ def main():
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--server-args", default="",
                     help="more pmstream-server options, e.g. \"--frame-time 0 --frame-bytes 64k\"")
+    # nginx runs with access_log off (NGINX_CONF): by default the server logs no line per
+    # stream either, so that both serve without a per-request log; "info" measures it.
+    ap.add_argument("--server-log-level", default="warn",
+                    help="pmstream-server --log-level (default warn: no session_end line per stream)")
     ap.add_argument("--skip-decode", action="store_true",
                     help="leave out the decode+verify rows (client-CPU bound on large models)")
     ap.add_argument("--skip-reuse", action="store_true",
@@ -273,7 +277,8 @@ def main():
         NGINX_CONF.format(tmp=tmp, port=nport, root=models))
     server = subprocess.Popen([server_exe, "--models", models, "--listen", f"127.0.0.1:{sport}",
                                "--threads", str(args.threads), "--max-sessions", "100000",
-                               "--max-sessions-per-ip", "100000"] + args.server_args.split(),
+                               "--max-sessions-per-ip", "100000",
+                               "--log-level", args.server_log_level] + args.server_args.split(),
                               stdout=subprocess.DEVNULL, stderr=open(os.path.join(tmp, "server.log"), "w"))
     nginx = subprocess.Popen([nginx_exe, "-c", os.path.join(tmp, "nginx.conf"), "-p", tmp],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
