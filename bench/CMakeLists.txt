@@ -28,6 +28,9 @@ target_link_libraries(pm_bench_simplify PRIVATE
   CGAL::CGAL
   CGAL::Eigen3_support
   nlohmann_json::nlohmann_json)
+# g++ 12 warns inside CGAL's Eigen property maps (a false maybe-uninitialized), which -Werror
+# would turn into a failed bench build.
+set_source_files_properties(simplify_cgal.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 
 # pm_vsplit_stats: entropy of the vertex-split fields of a built PM (codec design numbers).
 add_executable(pm_vsplit_stats vsplit_stats.cpp)

@@ -11,6 +11,7 @@
 #include "server/net/http_routes.h"
 #include "server/net/log.h"
 #include "server/net/model_id.h"
+#include "server/net/session_stream.h"
 #include "server/net/stream_query.h"
 #include "server/net/ws_session.h"
 
@@ -22,7 +23,7 @@ namespace net = boost::asio;
 namespace ssl = boost::asio::ssl;
 using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
-using SslStream = beast::ssl_stream<beast::tcp_stream>;
+using SslStream = beast::ssl_stream<SessionStream>;
 
 template <class Stream>
 constexpr bool kIsTls = std::is_same_v<Stream, SslStream>;
@@ -31,23 +32,21 @@ template <class Stream>
 class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSession<Stream>> {
  public:
   // Plain: takes the stream and whatever detection already read.
-  HttpSession(beast::tcp_stream&& stream, beast::flat_buffer&& buffer,
+  HttpSession(SessionStream&& stream, beast::flat_buffer&& buffer,
               std::shared_ptr<ServerContext> ctx, std::string peer, std::string address,
               Clock::time_point accepted)
     requires(!kIsTls<Stream>)
-      : stream_(std::move(stream)), buffer_(std::move(buffer)), ctx_(std::move(ctx)),
-        peer_(std::move(peer)), address_(std::move(address)), accepted_(accepted) {
-    executor_ = stream_.get_executor();
-  }
+      : stream_(std::move(stream)), executor_(stream_.get_executor()), buffer_(std::move(buffer)),
+        ctx_(std::move(ctx)), peer_(std::move(peer)), address_(std::move(address)),
+        accepted_(accepted) {}
   // TLS: wraps the stream; the handshake starts with the bytes detection read.
-  HttpSession(beast::tcp_stream&& stream, beast::flat_buffer&& buffer,
+  HttpSession(SessionStream&& stream, beast::flat_buffer&& buffer,
               std::shared_ptr<ServerContext> ctx, std::string peer, std::string address,
               Clock::time_point accepted)
     requires(kIsTls<Stream>)
-      : stream_(std::move(stream), *ctx->tls), buffer_(std::move(buffer)), ctx_(std::move(ctx)),
-        peer_(std::move(peer)), address_(std::move(address)), accepted_(accepted) {
-    executor_ = stream_.get_executor();
-  }
+      : stream_(std::move(stream), *ctx->tls), executor_(stream_.get_executor()),
+        buffer_(std::move(buffer)), ctx_(std::move(ctx)), peer_(std::move(peer)),
+        address_(std::move(address)), accepted_(accepted) {}
 
   ~HttpSession() override {
     if (registry_id_) ctx_->registry.remove(registry_id_);
@@ -324,7 +323,7 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
   void on_shutdown(beast::error_code) {}
 
   Stream stream_;
-  net::any_io_executor executor_;
+  SessionExecutor executor_;
   beast::flat_buffer buffer_;
   std::shared_ptr<ServerContext> ctx_;
   std::string peer_;     // address:port
@@ -342,7 +341,7 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
 // Reads the first bytes to tell TLS from plain HTTP (only when the server has TLS).
 class DetectSession : public std::enable_shared_from_this<DetectSession> {
  public:
-  DetectSession(tcp::socket&& socket, const tcp::endpoint& ep, std::shared_ptr<ServerContext> ctx,
+  DetectSession(SessionSocket&& socket, const tcp::endpoint& ep, std::shared_ptr<ServerContext> ctx,
                 Clock::time_point accepted)
       : stream_(std::move(socket)), ctx_(std::move(ctx)), accepted_(accepted) {
     address_ = ep.address().to_string();
@@ -376,12 +375,12 @@ class DetectSession : public std::enable_shared_from_this<DetectSession> {
   }
 
   void start_plain() {
-    std::make_shared<HttpSession<beast::tcp_stream>>(std::move(stream_), std::move(buffer_), ctx_,
+    std::make_shared<HttpSession<SessionStream>>(std::move(stream_), std::move(buffer_), ctx_,
                                                      peer_, address_, accepted_)
         ->run();
   }
 
-  beast::tcp_stream stream_;
+  SessionStream stream_;
   beast::flat_buffer buffer_;
   std::shared_ptr<ServerContext> ctx_;
   Clock::time_point accepted_;
@@ -391,7 +390,7 @@ class DetectSession : public std::enable_shared_from_this<DetectSession> {
 
 }  // namespace
 
-void start_connection(tcp::socket socket, const tcp::endpoint& peer,
+void start_connection(SessionSocket socket, const tcp::endpoint& peer,
                       std::shared_ptr<ServerContext> ctx, Clock::time_point accepted) {
   std::make_shared<DetectSession>(std::move(socket), peer, std::move(ctx), accepted)->run();
 }

@@ -9,11 +9,12 @@
 #include <memory>
 
 #include "server/net/server_context.h"
+#include "server/net/session_stream.h"
 
 namespace pm {
 
 // Starts serving an accepted socket (whose executor is the connection's strand) from `peer`.
-void start_connection(boost::asio::ip::tcp::socket socket, const boost::asio::ip::tcp::endpoint& peer,
+void start_connection(SessionSocket socket, const boost::asio::ip::tcp::endpoint& peer,
                       std::shared_ptr<ServerContext> ctx,
                       std::chrono::steady_clock::time_point accepted);
 

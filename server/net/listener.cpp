@@ -56,12 +56,12 @@ void Listener::do_accept() {
   net::io_context& ioc = *iocs_[next_ioc_];
   next_ioc_ = (next_ioc_ + 1) % iocs_.size();
   acceptor_.async_accept(net::make_strand(ioc), peer_,
-                         [self = shared_from_this()](boost::system::error_code ec, tcp::socket s) {
+                         [self = shared_from_this()](boost::system::error_code ec, SessionSocket s) {
                            self->on_accept(ec, std::move(s));
                          });
 }
 
-void Listener::on_accept(boost::system::error_code ec, tcp::socket socket) {
+void Listener::on_accept(boost::system::error_code ec, SessionSocket socket) {
   if (ec == net::error::operation_aborted || !acceptor_.is_open()) return;
   if (ec) {
     // Out of file descriptors, or the like: wait a little instead of spinning.

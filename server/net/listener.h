@@ -10,6 +10,7 @@
 
 #include "common/status.h"
 #include "server/net/server_context.h"
+#include "server/net/session_stream.h"
 
 namespace pm {
 
@@ -27,7 +28,7 @@ class Listener : public std::enable_shared_from_this<Listener> {
  private:
   Listener(std::vector<boost::asio::io_context*> iocs, std::shared_ptr<ServerContext> ctx);
   void do_accept();
-  void on_accept(boost::system::error_code ec, boost::asio::ip::tcp::socket socket);
+  void on_accept(boost::system::error_code ec, SessionSocket socket);
 
   boost::asio::ip::tcp::endpoint peer_;  // filled by accept() (only the acceptor's strand uses it)
 

@@ -7,6 +7,7 @@
 #include "common/checksum.h"
 #include "common/crc32c.h"
 #include "proto/pm_file.h"
+#include "server/net/hello_text.h"
 
 namespace pm {
 
@@ -83,6 +84,7 @@ Result<std::shared_ptr<const Model>> index_model(std::string id, std::string pat
   model->id = std::move(id);
   model->path = std::move(path);
   model->bytes = ModelBytes::adopt(std::move(bytes));
+  model->hello_prefix = hello_prefix(*model);
   if (image_frame_bytes) model->image = build_stream_image(model, *image_frame_bytes);
   return std::shared_ptr<const Model>(std::move(model));
 }

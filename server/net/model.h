@@ -43,6 +43,7 @@ struct Model {
   // one (index_model's image_frame_bytes) or the kernel has no memfd for it.
   std::shared_ptr<const StreamImage> image;
   std::string etag;                  // "\"<file crc hex>-<size hex>\""
+  std::string hello_prefix;          // the hello's fields that are the model's (hello_text.h)
 
   uint32_t units() const { return uint32_t(unit_begin.size() - 1); }
   uint32_t batch_unit(uint32_t batch) const { return 2 + batch; }

@@ -6,7 +6,6 @@
 // 6.7). All handlers run on the connection's strand.
 #pragma once
 
-#include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/ssl/ssl_stream.hpp>
 #include <chrono>
 #include <memory>
@@ -16,6 +15,7 @@
 #include "server/net/model.h"
 #include "server/net/server_context.h"
 #include "server/net/session_registry.h"
+#include "server/net/session_stream.h"
 #include "server/net/stream_query.h"
 
 namespace pm {
@@ -30,9 +30,9 @@ struct UpgradedStream {
 };
 
 // Takes over the connection and answers the upgrade request `req` (already validated).
-void start_ws_session(boost::beast::tcp_stream stream, HttpRequest req, UpgradedStream request,
+void start_ws_session(SessionStream stream, HttpRequest req, UpgradedStream request,
                       std::shared_ptr<ServerContext> ctx);
-void start_ws_session(boost::beast::ssl_stream<boost::beast::tcp_stream> stream, HttpRequest req,
+void start_ws_session(boost::beast::ssl_stream<SessionStream> stream, HttpRequest req,
                       UpgradedStream request, std::shared_ptr<ServerContext> ctx);
 
 }  // namespace pm

@@ -19,6 +19,7 @@
 #include <type_traits>
 #include <nlohmann/json.hpp>
 
+#include "server/net/hello_text.h"
 #include "server/net/log.h"
 #include "server/net/rate_limiter.h"
 #include "server/net/stream_cursor.h"
@@ -108,18 +109,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   void send_hello() {
-    const PmHeader& h = model_->header;
-    char checksum[12];
-    std::snprintf(checksum, sizeof checksum, "%08x", h.finest_checksum);
-    text_ = json{{"type", "hello"},
-                 {"model", model_->id},
-                 {"version", std::to_string(h.version_major) + "." + std::to_string(h.version_minor)},
-                 {"bytes", model_->bytes.size()},
-                 {"batches", h.batch_count},
-                 {"from_batch", from_batch_},
-                 {"finest_checksum", checksum},
-                 {"rate", bucket_.rate()}}
-                .dump();
+    hello_text(text_, model_->hello_prefix, from_batch_, bucket_.rate());
     image_armed_ = arm_stream_image();
     write_text();
   }
@@ -553,7 +543,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   }
 
   websocket::stream<NextLayer> ws_;
-  net::any_io_executor executor_;
+  SessionExecutor executor_;
   HttpRequest req_;
   std::shared_ptr<ServerContext> ctx_;
   std::shared_ptr<const Model> model_;
@@ -575,7 +565,7 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
   std::string text_;  // the hello or end message being written
   StreamFrame frame_;  // the binary frame being written
   TokenBucket bucket_;
-  net::steady_timer timer_;
+  SessionTimer timer_;
   std::optional<websocket::close_code> close_code_;
   const char* close_reason_ = "";
   std::string outcome_;

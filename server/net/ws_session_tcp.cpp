@@ -5,7 +5,7 @@ namespace pm {
 
 using namespace ws_detail;
 
-void start_ws_session(beast::tcp_stream stream, HttpRequest req, UpgradedStream request,
+void start_ws_session(SessionStream stream, HttpRequest req, UpgradedStream request,
                       std::shared_ptr<ServerContext> ctx) {
   // The session holds the model, so the model's bytes outlive the stream.
   const SendfileMode mode = ctx->options.sendfile;

@@ -5,9 +5,9 @@ namespace pm {
 
 using namespace ws_detail;
 
-void start_ws_session(beast::ssl_stream<beast::tcp_stream> stream, HttpRequest req,
+void start_ws_session(beast::ssl_stream<SessionStream> stream, HttpRequest req,
                       UpgradedStream request, std::shared_ptr<ServerContext> ctx) {
-  std::make_shared<WsSession<beast::ssl_stream<beast::tcp_stream>>>(
+  std::make_shared<WsSession<beast::ssl_stream<SessionStream>>>(
       std::move(stream), std::move(req), std::move(request), std::move(ctx))
       ->run();
 }

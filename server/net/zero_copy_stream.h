@@ -4,7 +4,7 @@
 // frames are not masked, so the payload on the wire is the model's bytes as they are); the
 // header goes out with send(MSG_MORE) and the slice as page references. Over loopback the
 // reader then copies from pages that every session shares, as with nginx's sendfile. Reads,
-// text and control frames, and any buffer outside the model go through the tcp_stream as
+// text and control frames, and any buffer outside the model go through the TCP stream as
 // before, and Beast still serializes all writes (one in flight, pongs and the close included).
 //
 // A write may also carry a tail (arm_tail): the bytes of the model's stream image
@@ -14,6 +14,7 @@
 
 #include <sys/sendfile.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 
 #include <boost/asio/compose.hpp>
 #include <boost/asio/post.hpp>
@@ -27,19 +28,20 @@
 
 #include "server/net/metrics.h"
 #include "server/net/model_bytes.h"
+#include "server/net/session_stream.h"
 #include "server/net/stream_image.h"
 
 namespace pm {
 
 class ZeroCopyTcpStream {
  public:
-  using executor_type = boost::beast::tcp_stream::executor_type;
+  using executor_type = SessionStream::executor_type;
 
   // `file` (may be null or without a memfd: then every write goes through `next`) must outlive the
   // stream; the session holds the model that owns it, and the server's metrics, which count
   // the bytes sent by sendfile. With min_streams > 0, slices go by sendfile only while at least
   // that many streams are open (ServerOptions::sendfile_sessions).
-  ZeroCopyTcpStream(boost::beast::tcp_stream&& next, const ModelBytes* file, Metrics& metrics,
+  ZeroCopyTcpStream(SessionStream&& next, const ModelBytes* file, Metrics& metrics,
                     int64_t min_streams)
       : next_(std::move(next)),
         file_(file != nullptr && file->has_file() ? file : nullptr),
@@ -61,9 +63,11 @@ class ZeroCopyTcpStream {
   // reader: the session goes on frame by frame, where Beast's pings may go between frames) or
   // after stop_tail(). False if the socket cannot be made non-blocking (then nothing is armed).
   bool arm_tail(const StreamImage* image, const void* carrier, uint64_t begin = 0) {
-    boost::beast::error_code ec;
-    next_.socket().native_non_blocking(true, ec);
-    if (ec) return false;
+    if (!next_.socket().native_non_blocking()) {  // the setter always costs an ioctl
+      boost::beast::error_code ec;
+      next_.socket().native_non_blocking(true, ec);
+      if (ec) return false;
+    }
     tail_image_ = image;
     tail_carrier_ = carrier;
     tail_begin_ = tail_pos_ = begin;
@@ -80,8 +84,8 @@ class ZeroCopyTcpStream {
     tail_image_ = nullptr;
     return tail_pos_;
   }
-  boost::beast::tcp_stream& next_layer() noexcept { return next_; }
-  const boost::beast::tcp_stream& next_layer() const noexcept { return next_; }
+  SessionStream& next_layer() noexcept { return next_; }
+  const SessionStream& next_layer() const noexcept { return next_; }
 
   template <class MutableBufferSequence, class ReadHandler>
   BOOST_BEAST_ASYNC_RESULT2(ReadHandler)
@@ -104,6 +108,8 @@ class ZeroCopyTcpStream {
   }
 
  private:
+  static constexpr int kMaxIov = 16;  // Beast hands down a frame header and a payload or two
+
   template <class Buffers>
   bool carries_tail(const Buffers& buffers) const {
     for (auto it = boost::asio::buffer_sequence_begin(buffers);
@@ -132,29 +138,59 @@ class ZeroCopyTcpStream {
   }
 
   // Writes what the socket takes now without blocking: slices of the model with sendfile(),
-  // other buffers with send() (MSG_MORE while more follows). Returns the bytes written, up to
-  // the first short write; ec is would_block only when nothing could be written.
+  // each run of other buffers with one sendmsg() (MSG_MORE while more follows), and then, if
+  // given, `tail` in the same sendmsg as the run before it. Returns the bytes written, up to the
+  // first short write; ec is would_block only when nothing could be written.
   template <class Buffers>
   std::size_t send_now(const Buffers& buffers, boost::beast::error_code& ec,
-                       bool more_after = false) {
+                       bool more_after = false, boost::asio::const_buffer tail = {}) {
     ec = {};
     const int s = next_.socket().native_handle();
     std::size_t total = 0;
     const auto end = boost::asio::buffer_sequence_end(buffers);
-    for (auto it = boost::asio::buffer_sequence_begin(buffers); it != end;) {
-      const boost::asio::const_buffer b = *it;
-      if (b.size() == 0) {
-        ++it;
-        continue;
-      }
+    auto it = boost::asio::buffer_sequence_begin(buffers);
+    auto in_file = [&](const boost::asio::const_buffer& b) {
+      return file_ != nullptr && file_->file_contains(b.data(), b.size());
+    };
+    for (;;) {
+      while (it != end && boost::asio::const_buffer(*it).size() == 0) ++it;
+      if (it == end && tail.size() == 0) return total;
       ssize_t n;
-      if (file_ != nullptr && file_->file_contains(b.data(), b.size())) {
+      std::size_t wanted;
+      if (it != end && in_file(*it)) {
+        const boost::asio::const_buffer b = *it;
         off_t offset = off_t(file_->offset_of(b.data()));
+        wanted = b.size();
         n = ::sendfile(s, file_->fd(), &offset, b.size());
         if (n > 0) metrics_->sendfile_bytes_total.fetch_add(uint64_t(n), std::memory_order_relaxed);
+        if (n > 0 && std::size_t(n) == wanted) ++it;
       } else {
-        const bool more = more_after || std::next(it) != end;
-        n = ::send(s, b.data(), b.size(), MSG_NOSIGNAL | MSG_DONTWAIT | (more ? MSG_MORE : 0));
+        // A run of memory buffers up to the next slice of the model (or the end), in one call.
+        iovec iov[kMaxIov];
+        int count = 0;
+        wanted = 0;
+        auto run_end = it;
+        for (; run_end != end && count < kMaxIov; ++run_end) {
+          const boost::asio::const_buffer b = *run_end;
+          if (b.size() == 0) continue;
+          if (in_file(b)) break;
+          iov[count++] = iovec{const_cast<void*>(b.data()), b.size()};
+          wanted += b.size();
+        }
+        const bool with_tail = run_end == end && tail.size() > 0 && count < kMaxIov;
+        if (with_tail) {
+          iov[count++] = iovec{const_cast<void*>(tail.data()), tail.size()};
+          wanted += tail.size();
+        }
+        const bool more = more_after || (run_end != end) || (tail.size() > 0 && !with_tail);
+        msghdr msg{};
+        msg.msg_iov = iov;
+        msg.msg_iovlen = std::size_t(count);
+        n = ::sendmsg(s, &msg, MSG_NOSIGNAL | MSG_DONTWAIT | (more ? MSG_MORE : 0));
+        if (n > 0 && std::size_t(n) == wanted) {
+          it = run_end;
+          if (with_tail) tail = {};
+        }
       }
       if (n < 0) {
         if (errno == EINTR) continue;
@@ -170,10 +206,8 @@ class ZeroCopyTcpStream {
         return total;
       }
       total += std::size_t(n);
-      if (std::size_t(n) < b.size()) return total;
-      ++it;
+      if (std::size_t(n) < wanted) return total;
     }
-    return total;
   }
 
   // One async_write_some: try at once; if the socket is full, wait until it is writable.
@@ -203,6 +237,11 @@ class ZeroCopyTcpStream {
       boost::asio::post(std::move(self));
     }
   };
+
+  // The unsent rest of an image tail that is sent from the image's mapping.
+  boost::asio::const_buffer memory_tail() const {
+    return {tail_image_->bytes.data() + tail_pos_, tail_image_->size() - tail_pos_};
+  }
 
   // Sends tail bytes up to the image's end (after tail_stop_, the end of the frame in progress).
   // True when nothing is left; else ec says why (would_block: the socket is full).
@@ -255,9 +294,14 @@ class ZeroCopyTcpStream {
       if (posted) return self.complete(result, result ? 0 : head_size);
       if (ec) return finish(self, ec);
       for (;;) {
-        if (boost::asio::buffer_size(head) > 0) {
-          const std::size_t n = stream.send_now(head, ec, /*more_after=*/true);
-          head.consume(n);
+        if (const std::size_t head_left = boost::asio::buffer_size(head); head_left > 0) {
+          // A tail from memory goes in the head's own sendmsg; one by sendfile follows it.
+          const boost::asio::const_buffer tail = stream.tail_sendfile_ || stream.tail_stop_
+                                                     ? boost::asio::const_buffer{}
+                                                     : stream.memory_tail();
+          const std::size_t n = stream.send_now(head, ec, /*more_after=*/tail.size() == 0, tail);
+          head.consume(std::min(n, head_left));
+          stream.tail_pos_ += n - std::min(n, head_left);
           if (!ec) continue;
         } else if (stream.send_tail(ec)) {
           return finish(self, {});
@@ -288,7 +332,7 @@ class ZeroCopyTcpStream {
     }
   };
 
-  boost::beast::tcp_stream next_;
+  SessionStream next_;
   const ModelBytes* file_;
   Metrics* metrics_;
   int64_t min_streams_;
@@ -301,7 +345,7 @@ class ZeroCopyTcpStream {
   uint64_t tail_in_flight_ = 0;  // counted in Metrics::bytes_in_flight while the tail waits
 };
 
-// Beast's WebSocket close ends with a TCP teardown of the next layer; the tcp_stream's does it.
+// Beast's WebSocket close ends with a TCP teardown of the next layer; the TCP stream's does it.
 inline void teardown(boost::beast::role_type role, ZeroCopyTcpStream& stream,
                      boost::beast::error_code& ec) {
   using boost::beast::websocket::teardown;
