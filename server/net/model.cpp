@@ -14,7 +14,8 @@ namespace pm {
 Result<std::shared_ptr<const Model>> index_model(std::string id, std::string path,
                                                  std::vector<uint8_t> bytes,
                                                  bool verify_checksum,
-                                                 std::optional<uint64_t> image_frame_bytes) {
+                                                 std::optional<uint64_t> image_frame_bytes,
+                                                 const std::string& spool_dir) {
   PmStreamDecoder decoder;
   Status st = decoder.feed(bytes.data(), bytes.size());
   if (st) st = decoder.finish();
@@ -83,17 +84,19 @@ Result<std::shared_ptr<const Model>> index_model(std::string id, std::string pat
   model->etag = etag;
   model->id = std::move(id);
   model->path = std::move(path);
-  model->bytes = ModelBytes::adopt(std::move(bytes));
+  model->bytes = ModelBytes::adopt(std::move(bytes), spool_dir);
   model->hello_prefix = hello_prefix(*model);
-  if (image_frame_bytes) model->image = build_stream_image(model, *image_frame_bytes);
+  if (image_frame_bytes) model->image = build_stream_image(model, *image_frame_bytes, spool_dir);
   return std::shared_ptr<const Model>(std::move(model));
 }
 
 Result<std::shared_ptr<const Model>> load_model(std::string id, const std::string& path,
                                                 bool verify_checksum,
-                                                std::optional<uint64_t> image_frame_bytes) {
+                                                std::optional<uint64_t> image_frame_bytes,
+                                                const std::string& spool_dir) {
   PM_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, read_file(path));
-  return index_model(std::move(id), path, std::move(bytes), verify_checksum, image_frame_bytes);
+  return index_model(std::move(id), path, std::move(bytes), verify_checksum, image_frame_bytes,
+                     spool_dir);
 }
 
 }  // namespace pm

@@ -33,14 +33,14 @@ struct BatchInfo {
 struct Model {
   std::string id;
   std::string path;  // the .pm file the bytes came from
-  ModelBytes bytes;  // the file's bytes, in a sealed memfd where the kernel allows
+  ModelBytes bytes;  // the file's bytes, in a spool file or memfd where the kernel allows
   PmHeader header;
   std::vector<uint64_t> unit_begin;  // units() + 1 entries, the last one is bytes.size()
   std::vector<BatchInfo> batches;    // header.batch_count entries
   uint64_t largest_unit = 0;         // bytes of the largest unit
   uint32_t file_crc = 0;             // CRC-32C of the whole file, for the ETag
   // The whole unshaped stream, framed (stream_image.h); null when the server did not ask for
-  // one (index_model's image_frame_bytes) or the kernel has no memfd for it.
+  // one (index_model's image_frame_bytes) or the kernel has no file for it.
   std::shared_ptr<const StreamImage> image;
   std::string etag;                  // "\"<file crc hex>-<size hex>\""
   std::string hello_prefix;          // the hello's fields that are the model's (hello_text.h)
@@ -55,15 +55,18 @@ struct Model {
 // Validates `bytes` as a complete .pm stream (every check of PmStreamDecoder, plus the
 // finest-LOD checksum when verify_checksum: all splits are applied once) and indexes it.
 // Errors name `path` and say what is wrong, e.g. "m.pm: bad CRC in chunk VSPL at byte 812".
-// With image_frame_bytes, the model also gets its stream image for that frame plan.
+// With image_frame_bytes, the model also gets its stream image for that frame plan. The bytes
+// (and the image) go to unlinked files in spool_dir where it can hold them (model_bytes.h).
 Result<std::shared_ptr<const Model>> index_model(std::string id, std::string path,
                                                  std::vector<uint8_t> bytes,
                                                  bool verify_checksum = true,
-                                                 std::optional<uint64_t> image_frame_bytes = {});
+                                                 std::optional<uint64_t> image_frame_bytes = {},
+                                                 const std::string& spool_dir = {});
 
 // Reads `path` and calls index_model.
 Result<std::shared_ptr<const Model>> load_model(std::string id, const std::string& path,
                                                 bool verify_checksum = true,
-                                                std::optional<uint64_t> image_frame_bytes = {});
+                                                std::optional<uint64_t> image_frame_bytes = {},
+                                                const std::string& spool_dir = {});
 
 }  // namespace pm

@@ -1,7 +1,9 @@
 #include "server/net/model_bytes.h"
 
 #include <fcntl.h>
+#include <linux/magic.h>
 #include <sys/mman.h>
+#include <sys/vfs.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -10,19 +12,38 @@
 namespace pm {
 namespace {
 
-// A sealed memfd holding [data, data + size), or -1.
-int sealed_memfd(const uint8_t* data, size_t size) {
-  const int fd = ::memfd_create("pmstream-model", MFD_CLOEXEC | MFD_ALLOW_SEALING);
-  if (fd < 0) return -1;
+bool write_all(int fd, const uint8_t* data, size_t size) {
   size_t done = 0;
   while (done < size) {
     const ssize_t n = ::write(fd, data + done, size - done);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      ::close(fd);
-      return -1;
-    }
+    if (n <= 0) return false;
     done += size_t(n);
+  }
+  return true;
+}
+
+// An unlinked regular file in `dir` holding [data, data + size), or -1. Not on tmpfs: there a
+// sealed memfd has the same pages, and seals.
+int spool_file(const std::string& dir, const uint8_t* data, size_t size) {
+  if (dir.empty()) return -1;
+  const int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0400);
+  if (fd < 0) return -1;
+  struct statfs fs;
+  if (::fstatfs(fd, &fs) != 0 || fs.f_type == TMPFS_MAGIC || !write_all(fd, data, size)) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// A sealed memfd holding [data, data + size), or -1.
+int sealed_memfd(const uint8_t* data, size_t size) {
+  const int fd = ::memfd_create("pmstream-model", MFD_CLOEXEC | MFD_ALLOW_SEALING);
+  if (fd < 0) return -1;
+  if (!write_all(fd, data, size)) {
+    ::close(fd);
+    return -1;
   }
   // F_SEAL_WRITE first, then the read-only shared mapping: the kernel refuses the seal while a
   // writable shared mapping exists, and refuses writable mappings after it.
@@ -35,9 +56,10 @@ int sealed_memfd(const uint8_t* data, size_t size) {
 
 }  // namespace
 
-ModelBytes ModelBytes::adopt(std::vector<uint8_t> bytes) {
+ModelBytes ModelBytes::adopt(std::vector<uint8_t> bytes, const std::string& spool_dir) {
   if (bytes.empty()) return in_memory(std::move(bytes));  // nothing to map
-  const int fd = sealed_memfd(bytes.data(), bytes.size());
+  int fd = spool_file(spool_dir, bytes.data(), bytes.size());
+  if (fd < 0) fd = sealed_memfd(bytes.data(), bytes.size());
   void* map = fd < 0 ? MAP_FAILED : ::mmap(nullptr, bytes.size(), PROT_READ, MAP_SHARED, fd, 0);
   if (map == MAP_FAILED) {
     if (fd >= 0) ::close(fd);
@@ -48,7 +70,7 @@ ModelBytes ModelBytes::adopt(std::vector<uint8_t> bytes) {
   out.fd_ = fd;
   out.map_ = map;
   out.data_ = static_cast<const uint8_t*>(map);
-  return out;  // `bytes` is freed here: the memfd is the only copy
+  return out;  // `bytes` is freed here: the file is the only copy
 }
 
 ModelBytes ModelBytes::in_memory(std::vector<uint8_t> bytes) {

@@ -1,13 +1,17 @@
 // The bytes of one model, held once and shared by every session. Where the kernel allows it they
-// live in a sealed memfd mapped read-only: ordinary writes copy from the mapping and sendfile(2)
-// hands the same pages to the sockets (zero_copy_stream.h), so a model is in memory once,
-// whatever --sendfile says. The seals make the pages immutable: no later write can change
-// bytes that were validated, even while they are in flight. Without a memfd (refused, out of
+// live in a file mapped read-only: ordinary writes copy from the mapping and sendfile(2) hands
+// the same pages to the sockets (zero_copy_stream.h), so a model is in memory once, whatever
+// --sendfile says. The file is, by preference, an unlinked one (O_TMPFILE) in a spool folder on
+// a disk file system: its page cache holds large folios where the file system has them, which
+// sendfile moves for about a third less CPU than a memfd's 4 KiB shmem pages (bench/RESULTS.md).
+// It has no name, so nothing else opens it, and this process never writes it again. Else the
+// file is a sealed memfd, whose seals make the pages immutable. Without either (refused, out of
 // memory) the bytes stay in an ordinary buffer and every write copies from it.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace pm {
@@ -15,9 +19,10 @@ namespace pm {
 class ModelBytes {
  public:
   ModelBytes() = default;
-  // Moves `bytes` into a sealed memfd and frees the vector, or keeps the vector if the kernel
-  // refuses; either way data() then holds the same bytes.
-  static ModelBytes adopt(std::vector<uint8_t> bytes);
+  // Moves `bytes` into an unlinked file in `spool_dir` (when given, and not on tmpfs), else into
+  // a sealed memfd, and frees the vector; keeps the vector if the kernel refuses both. Either
+  // way data() then holds the same bytes.
+  static ModelBytes adopt(std::vector<uint8_t> bytes, const std::string& spool_dir = {});
   // Keeps `bytes` in an ordinary buffer (adopt's fallback; tests).
   static ModelBytes in_memory(std::vector<uint8_t> bytes);
 
@@ -30,10 +35,10 @@ class ModelBytes {
   const uint8_t* data() const { return data_; }
   size_t size() const { return size_; }
 
-  // The sealed memfd behind data(), or -1 when the bytes are in an ordinary buffer.
+  // The file behind data(), or -1 when the bytes are in an ordinary buffer.
   int fd() const { return fd_; }
   bool has_file() const { return fd_ >= 0; }
-  // Whether [p, p + n) lies within the memfd's bytes (false without a memfd).
+  // Whether [p, p + n) lies within the file's bytes (false without a file).
   bool file_contains(const void* p, size_t n) const {
     const auto* b = static_cast<const uint8_t*>(p);
     return has_file() && b >= data_ && n <= size_ && size_t(b - data_) <= size_ - n;
@@ -43,7 +48,7 @@ class ModelBytes {
  private:
   void release();
 
-  std::vector<uint8_t> buffer_;  // the bytes when there is no memfd
+  std::vector<uint8_t> buffer_;  // the bytes when there is no file
   const uint8_t* data_ = nullptr;
   size_t size_ = 0;
   int fd_ = -1;

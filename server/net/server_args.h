@@ -33,7 +33,7 @@ struct ServerOptions {
   // this time (TCP's delivery-rate estimate); 0: doubling only. Behind a proxy the estimate is
   // the proxy's link, not the client's, so a proxied server should set 0.
   std::chrono::microseconds frame_time{4000};
-  // Plain-TCP streams may send the model's bytes with sendfile(2) from their sealed memfd
+  // Plain-TCP streams may send the model's bytes with sendfile(2) from their file
   // (zero_copy_stream.h) instead of copying them into each socket. kAuto: only while at least
   // sendfile_sessions streams are open, when the copies in flight no longer fit in the caches
   // and every reader copying from the same shared pages wins (bench/RESULTS.md); with fewer,

@@ -39,7 +39,8 @@ void append_ws_frame_header(std::vector<uint8_t>& out, bool text, uint64_t size)
 }
 
 std::shared_ptr<const StreamImage> build_stream_image(const std::shared_ptr<const Model>& model,
-                                                      uint64_t max_frame_bytes) {
+                                                      uint64_t max_frame_bytes,
+                                                      const std::string& spool_dir) {
   auto image = std::make_shared<StreamImage>();
   image->max_frame_bytes = max_frame_bytes;
   std::vector<uint8_t> bytes;
@@ -61,7 +62,7 @@ std::shared_ptr<const StreamImage> build_stream_image(const std::shared_ptr<cons
                                           cursor.next_batch());
   append_ws_frame_header(bytes, true, end.size());
   bytes.insert(bytes.end(), end.begin(), end.end());
-  image->bytes = ModelBytes::adopt(std::move(bytes));
+  image->bytes = ModelBytes::adopt(std::move(bytes), spool_dir);
   if (!image->bytes.has_file()) return nullptr;
   return image;
 }

@@ -1,7 +1,7 @@
 // The whole stream of a model as it goes on the wire to a fast link when nothing shapes it (no
 // resume, no limits, no rate cap): every binary frame of the session's frame plan with its
 // WebSocket header, then the end message's text frame. Server frames are not masked, so these bytes are
-// the same for every such stream; they live in a sealed memfd (model_bytes.h) and a session
+// the same for every such stream; they live in a file (model_bytes.h) and a session
 // sends them with one sendfile(2) after its hello (zero_copy_stream.h: arm_tail), where frame
 // by frame it would take a write, a handler and a header per frame.
 #pragma once
@@ -37,9 +37,11 @@ struct StreamImage {
 
 // The frame plan of StreamCursor for a whole stream at no rate on a link that carries a whole
 // frame in frame_time (frame_budget with a link estimate of max_frame_bytes: after the opening
-// frame, frames of up to max_frame_bytes), framed. Null when the kernel gives no memfd for it.
+// frame, frames of up to max_frame_bytes), framed, in a file as ModelBytes::adopt places it
+// (`spool_dir`). Null when the kernel gives no file for it.
 std::shared_ptr<const StreamImage> build_stream_image(const std::shared_ptr<const Model>& model,
-                                                      uint64_t max_frame_bytes);
+                                                      uint64_t max_frame_bytes,
+                                                      const std::string& spool_dir = {});
 
 // The end message (PROTOCOL.md 6.4) as the session writes it; the image holds the one of a
 // complete stream.

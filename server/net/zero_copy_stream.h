@@ -1,5 +1,5 @@
 // The plain-TCP next layer of the WebSocket sessions: it writes slices of the shared model with
-// sendfile(2) from the model's sealed memfd (model_bytes.h) instead of copying them into the
+// sendfile(2) from the model's file (model_bytes.h) instead of copying them into the
 // socket. Beast hands each binary frame down as its header and a slice of Model::bytes (server
 // frames are not masked, so the payload on the wire is the model's bytes as they are); the
 // header goes out with send(MSG_MORE) and the slice as page references. Over loopback the
@@ -37,7 +37,7 @@ class ZeroCopyTcpStream {
  public:
   using executor_type = SessionStream::executor_type;
 
-  // `file` (may be null or without a memfd: then every write goes through `next`) must outlive the
+  // `file` (may be null or without a file: then every write goes through `next`) must outlive the
   // stream; the session holds the model that owns it, and the server's metrics, which count
   // the bytes sent by sendfile. With min_streams > 0, slices go by sendfile only while at least
   // that many streams are open (ServerOptions::sendfile_sessions).

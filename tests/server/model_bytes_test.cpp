@@ -1,12 +1,17 @@
-// ModelBytes (server/net/model_bytes.h): a model's bytes held once, in a sealed read-only memfd
-// that sendfile(2) and ordinary writes share, or in a plain buffer when there is no memfd.
+// ModelBytes (server/net/model_bytes.h): a model's bytes held once, in an unlinked spool file or
+// a sealed read-only memfd that sendfile(2) and ordinary writes share, or in a plain buffer when
+// there is neither.
 #include "server/net/model_bytes.h"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <linux/magic.h>
+#include <sys/stat.h>
+#include <sys/vfs.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <filesystem>
 #include <numeric>
 
 namespace pm {
@@ -35,6 +40,49 @@ TEST(ModelBytesTest, AdoptKeepsTheBytesInASealedMemfd) {
   EXPECT_EQ(errno, EPERM);
   EXPECT_EQ(::ftruncate(b.fd(), 10), -1);
   EXPECT_NE(::fcntl(b.fd(), F_GET_SEALS) & F_SEAL_WRITE, 0);
+}
+
+bool sealed(const ModelBytes& b) {
+  const int seals = ::fcntl(b.fd(), F_GET_SEALS);  // -1 for a file that is not a memfd
+  return seals >= 0 && (seals & F_SEAL_WRITE) != 0;
+}
+
+TEST(ModelBytesTest, AdoptWithASpoolFolderUsesAnUnlinkedFileThere) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::current_path() / "model_bytes_spool_test";
+  fs::remove_all(dir);
+  ASSERT_TRUE(fs::create_directory(dir));
+  const std::vector<uint8_t> expected = sample(300000);
+  {
+    const ModelBytes b = ModelBytes::adopt(expected, dir.string());
+    ASSERT_TRUE(b.has_file());
+    EXPECT_TRUE(std::equal(expected.begin(), expected.end(), b.data()));
+    std::vector<uint8_t> read_back(expected.size());
+    ASSERT_EQ(::pread(b.fd(), read_back.data(), read_back.size(), 0), ssize_t(read_back.size()));
+    EXPECT_EQ(read_back, expected);
+    struct statfs where;
+    ASSERT_EQ(::statfs(dir.c_str(), &where), 0);
+    struct stat st;
+    ASSERT_EQ(::fstat(b.fd(), &st), 0);
+    if (where.f_type == TMPFS_MAGIC) {
+      EXPECT_TRUE(sealed(b));  // on tmpfs a sealed memfd is the same pages
+    } else {
+      EXPECT_FALSE(sealed(b));
+      EXPECT_TRUE(S_ISREG(st.st_mode));
+      EXPECT_EQ(st.st_nlink, 0u);  // no name: nothing else opens it, nothing stays on disk
+      EXPECT_EQ(st.st_size, off_t(expected.size()));
+      struct stat dir_st;
+      ASSERT_EQ(::stat(dir.c_str(), &dir_st), 0);
+      EXPECT_EQ(st.st_dev, dir_st.st_dev);  // on the spool folder's file system
+    }
+    EXPECT_TRUE(fs::is_empty(dir));
+  }
+  // A folder that cannot hold it: a sealed memfd, as without one.
+  const ModelBytes b = ModelBytes::adopt(expected, (dir / "missing").string());
+  ASSERT_TRUE(b.has_file());
+  EXPECT_TRUE(sealed(b));
+  EXPECT_TRUE(std::equal(expected.begin(), expected.end(), b.data()));
+  fs::remove_all(dir);
 }
 
 TEST(ModelBytesTest, FileContainsOnlySlicesOfTheFile) {
