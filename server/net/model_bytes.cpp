@@ -59,7 +59,8 @@ int sealed_memfd(const uint8_t* data, size_t size) {
 ModelBytes ModelBytes::adopt(std::vector<uint8_t> bytes, const std::string& spool_dir) {
   if (bytes.empty()) return in_memory(std::move(bytes));  // nothing to map
   int fd = spool_file(spool_dir, bytes.data(), bytes.size());
-  if (fd < 0) fd = sealed_memfd(bytes.data(), bytes.size());
+  const bool spooled = fd >= 0;
+  if (!spooled) fd = sealed_memfd(bytes.data(), bytes.size());
   void* map = fd < 0 ? MAP_FAILED : ::mmap(nullptr, bytes.size(), PROT_READ, MAP_SHARED, fd, 0);
   if (map == MAP_FAILED) {
     if (fd >= 0) ::close(fd);
@@ -68,6 +69,7 @@ ModelBytes ModelBytes::adopt(std::vector<uint8_t> bytes, const std::string& spoo
   ModelBytes out;
   out.size_ = bytes.size();
   out.fd_ = fd;
+  out.spooled_ = spooled;
   out.map_ = map;
   out.data_ = static_cast<const uint8_t*>(map);
   return out;  // `bytes` is freed here: the file is the only copy
@@ -86,6 +88,7 @@ ModelBytes::ModelBytes(ModelBytes&& other) noexcept
       data_(std::exchange(other.data_, nullptr)),
       size_(std::exchange(other.size_, 0)),
       fd_(std::exchange(other.fd_, -1)),
+      spooled_(std::exchange(other.spooled_, false)),
       map_(std::exchange(other.map_, nullptr)) {}
 
 ModelBytes& ModelBytes::operator=(ModelBytes&& other) noexcept {
@@ -95,6 +98,7 @@ ModelBytes& ModelBytes::operator=(ModelBytes&& other) noexcept {
     data_ = std::exchange(other.data_, nullptr);
     size_ = std::exchange(other.size_, 0);
     fd_ = std::exchange(other.fd_, -1);
+    spooled_ = std::exchange(other.spooled_, false);
     map_ = std::exchange(other.map_, nullptr);
   }
   return *this;
@@ -107,6 +111,7 @@ void ModelBytes::release() {
   if (fd_ >= 0) ::close(fd_);
   map_ = nullptr;
   fd_ = -1;
+  spooled_ = false;
 }
 
 }  // namespace pm

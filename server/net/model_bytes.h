@@ -38,6 +38,8 @@ class ModelBytes {
   // The file behind data(), or -1 when the bytes are in an ordinary buffer.
   int fd() const { return fd_; }
   bool has_file() const { return fd_ >= 0; }
+  // Whether the file is a spool file (page cache) rather than a memfd.
+  bool spooled() const { return spooled_; }
   // Whether [p, p + n) lies within the file's bytes (false without a file).
   bool file_contains(const void* p, size_t n) const {
     const auto* b = static_cast<const uint8_t*>(p);
@@ -52,6 +54,7 @@ class ModelBytes {
   const uint8_t* data_ = nullptr;
   size_t size_ = 0;
   int fd_ = -1;
+  bool spooled_ = false;
   void* map_ = nullptr;  // the read-only mapping of fd_
 };
 

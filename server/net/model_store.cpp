@@ -64,9 +64,12 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
   store->verify_checksum_ = options.verify_checksum;
   store->load_ = options.load;
   if (!store->load_) {
-    // The models' bytes go to unlinked files in the cache folder if it exists, else in the
-    // models folder (model_bytes.h); nothing is left on disk either way.
-    std::string spool = fs::is_directory(store->cache_dir_, ec) ? store->cache_dir_ : options.models_dir;
+    // The models' bytes go to unlinked files (model_bytes.h), by default in the cache folder if
+    // it exists, else in the models folder; nothing is left on disk either way.
+    std::string spool = options.spool_dir == "off"  ? std::string()
+                        : !options.spool_dir.empty() ? options.spool_dir
+                        : fs::is_directory(store->cache_dir_, ec) ? store->cache_dir_
+                                                                   : options.models_dir;
     store->load_ = [verify = options.verify_checksum, frames = options.image_frame_bytes,
                     spool = std::move(spool)](const std::string& id, const std::string& path) {
       return load_model(id, path, verify, frames, spool);

@@ -29,6 +29,7 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   struct Options {
     std::string models_dir;
     std::string cache_dir;  // empty: <models_dir>/.pmcache
+    std::string spool_dir;  // ServerOptions::spool_dir
     bool verify_checksum = true;
     // Set: each model gets its stream image for this frame plan (model.h, stream_image.h).
     std::optional<uint64_t> image_frame_bytes;

@@ -86,6 +86,8 @@ Result<ServerOptions> parse_server_args(const std::vector<std::string>& args) {
       o.models_dir = v;
     } else if (a == "--cache") {
       o.cache_dir = v;
+    } else if (a == "--spool") {
+      o.spool_dir = v;
     } else if (a == "--listen") {
       PM_RETURN_IF_ERROR(parse_listen(v, o));
     } else if (a == "--threads") {
@@ -172,11 +174,15 @@ background after the server starts listening; mesh files there (.ply .obj .stl .
                              delivers in T by TCP's estimate (default 4ms; 0: doubling only,
                              for a server behind a proxy)
   --sendfile on|off|auto     send the model's bytes of ws:// streams with sendfile(2), without
-                             a copy per connection; auto (default): while 256 or more
-                             streams are open
+                             a copy per connection; auto (default): always when the bytes
+                             are in a spool file, else (a memfd) while 256 or more streams
+                             are open
   --idle-timeout T           close WebSocket sessions idle this long (default 60s)
   --handshake-timeout T      drop connections that do not finish the request (default 10s)
   --cache DIR                where built .pm files go (default DIR/.pmcache)
+  --spool DIR|off            hold the models' bytes in unlinked files in DIR, for sendfile
+                             from the page cache (default: the cache folder if it exists,
+                             else the models folder); off: in sealed memfds
   --log-level L              debug, info, warn, error or off (default info)
   -h, --help                 this text
 

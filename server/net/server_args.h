@@ -16,6 +16,9 @@ enum class SendfileMode { kOff, kOn, kAuto };
 struct ServerOptions {
   std::string models_dir;  // the .pm files (and mesh files to build) that are served
   std::string cache_dir;   // where built .pm files go; empty: <models_dir>/.pmcache
+  // Where the models' bytes are held for sendfile (model_bytes.h): unlinked files in this
+  // folder; empty: the cache folder if it exists, else the models folder; "off": memfds only.
+  std::string spool_dir;
   std::string host = "0.0.0.0";
   uint16_t port = 8080;   // 0: any free port (Server::port() says which)
   unsigned threads = 0;   // io_context threads; 0: hardware threads
@@ -34,10 +37,11 @@ struct ServerOptions {
   // the proxy's link, not the client's, so a proxied server should set 0.
   std::chrono::microseconds frame_time{4000};
   // Plain-TCP streams may send the model's bytes with sendfile(2) from their file
-  // (zero_copy_stream.h) instead of copying them into each socket. kAuto: only while at least
-  // sendfile_sessions streams are open, when the copies in flight no longer fit in the caches
-  // and every reader copying from the same shared pages wins (bench/RESULTS.md); with fewer,
-  // the copy costs less than sendfile's page references.
+  // (zero_copy_stream.h) instead of copying them into each socket. kAuto: always from a spool
+  // file (model_bytes.h), whose large folios sendfile moves cheaply; from a memfd only while at
+  // least sendfile_sessions streams are open, when the copies in flight no longer fit in the
+  // caches and every reader copying from the same shared pages wins (bench/RESULTS.md); with
+  // fewer, the copy costs less than sendfile's references to its 4 KiB pages.
   SendfileMode sendfile = SendfileMode::kAuto;
   uint32_t sendfile_sessions = 256;
   std::chrono::milliseconds handshake_timeout{10000};  // HTTP request, TLS and WS handshakes

@@ -39,8 +39,9 @@ class ZeroCopyTcpStream {
 
   // `file` (may be null or without a file: then every write goes through `next`) must outlive the
   // stream; the session holds the model that owns it, and the server's metrics, which count
-  // the bytes sent by sendfile. With min_streams > 0, slices go by sendfile only while at least
-  // that many streams are open (ServerOptions::sendfile_sessions).
+  // the bytes sent by sendfile. With min_streams > 0, slices of a memfd go by sendfile only
+  // while at least that many streams are open (ServerOptions::sendfile_sessions); those of a
+  // spool file always do.
   ZeroCopyTcpStream(SessionStream&& next, const ModelBytes* file, Metrics& metrics,
                     int64_t min_streams)
       : next_(std::move(next)),
@@ -72,7 +73,7 @@ class ZeroCopyTcpStream {
     tail_carrier_ = carrier;
     tail_begin_ = tail_pos_ = begin;
     tail_stop_ = false;
-    tail_sendfile_ = use_sendfile();
+    tail_sendfile_ = use_sendfile(&image->bytes);
     return true;
   }
   // Whether the armed tail goes by sendfile (else by send from the image's mapping).
@@ -119,16 +120,17 @@ class ZeroCopyTcpStream {
     return false;
   }
 
-  // --sendfile on, or auto with enough streams open (ServerOptions::sendfile_sessions).
-  bool use_sendfile() const {
-    return file_ != nullptr &&
-           (min_streams_ == 0 ||
+  // --sendfile on; or auto, and a spool file or enough streams open for a memfd's pages
+  // (ServerOptions::sendfile_sessions).
+  bool use_sendfile(const ModelBytes* file) const {
+    return file != nullptr && file->has_file() &&
+           (min_streams_ == 0 || file->spooled() ||
             metrics_->sessions_active.load(std::memory_order_relaxed) >= min_streams_);
   }
 
   template <class Buffers>
   bool touches_file(const Buffers& buffers) const {
-    if (!use_sendfile()) return false;
+    if (!use_sendfile(file_)) return false;
     for (auto it = boost::asio::buffer_sequence_begin(buffers);
          it != boost::asio::buffer_sequence_end(buffers); ++it) {
       const boost::asio::const_buffer b = *it;

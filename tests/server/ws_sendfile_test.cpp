@@ -1,7 +1,11 @@
 // Streams whose model bytes go out with sendfile(2) (--sendfile, server/net/zero_copy_stream.h):
-// the same bytes as ordinary writes, a stalled reader still bounded, and `auto` switching by the
-// number of open streams. pmstream_sendfile_bytes_total tells which path a stream took.
+// the same bytes as ordinary writes, a stalled reader still bounded, and `auto` sending spool
+// files always and memfds by the number of open streams. pmstream_sendfile_bytes_total tells
+// which path a stream took.
 #include <gtest/gtest.h>
+
+#include <sys/vfs.h>
+#include <linux/magic.h>
 
 #include <thread>
 
@@ -14,8 +18,10 @@ using test::ServerModels;
 using test::StreamResult;
 using test::WsClient;
 
-std::unique_ptr<Server> start_with(SendfileMode mode, uint32_t min_sessions = 256) {
+std::unique_ptr<Server> start_with(SendfileMode mode, uint32_t min_sessions = 256,
+                                   const std::string& spool = {}) {
   ServerOptions o = test::test_options(ServerModels::get().dir());
+  o.spool_dir = spool;
   o.sendfile = mode;
   o.sendfile_sessions = min_sessions;
   o.frame_time = std::chrono::microseconds(0);  // many frames: header + slice writes each
@@ -98,26 +104,40 @@ TEST_P(WsSendfileStallTest, AStalledReaderCostsAtMostOneFrameAndFreesOnClose) {
   EXPECT_EQ(server->metrics().bytes_in_flight.load(), 0);
 }
 
-TEST(WsSendfileTest, AutoSendsFilesOnlyFromTheGivenNumberOfOpenStreams) {
+TEST(WsSendfileTest, AutoSendsMemfdsOnlyFromTheGivenNumberOfOpenStreams) {
   const test::TestModel& m = ServerModels::get()["cube"];
   {
     // One stream open, two needed: ordinary writes.
-    std::unique_ptr<Server> server = start_with(SendfileMode::kAuto, 2);
+    std::unique_ptr<Server> server = start_with(SendfileMode::kAuto, 2, "off");
     ASSERT_TRUE(server);
     test::expect_whole_model(test::stream(server->port(), "/v1/stream/cube"), m, "cube");
     EXPECT_EQ(sendfile_bytes(*server), 0u);
   }
   {
-    std::unique_ptr<Server> server = start_with(SendfileMode::kAuto, 1);
+    std::unique_ptr<Server> server = start_with(SendfileMode::kAuto, 1, "off");
     ASSERT_TRUE(server);
     test::expect_whole_model(test::stream(server->port(), "/v1/stream/cube"), m, "cube");
     EXPECT_EQ(sendfile_bytes(*server), m.bytes.size());
   }
   {
-    std::unique_ptr<Server> server = start_with(SendfileMode::kOff, 1);
+    std::unique_ptr<Server> server = start_with(SendfileMode::kOff, 1, "off");
     ASSERT_TRUE(server);
     test::expect_whole_model(test::stream(server->port(), "/v1/stream/cube"), m, "cube");
     EXPECT_EQ(sendfile_bytes(*server), 0u);
+  }
+}
+
+TEST(WsSendfileTest, AutoSendsSpoolFilesWhateverTheNumberOfStreams) {
+  const test::TestModel& m = ServerModels::get()["cube"];
+  struct statfs where;
+  ASSERT_EQ(::statfs(ServerModels::get().dir().c_str(), &where), 0);
+  // The models folder is the spool folder; on tmpfs the bytes stay in memfds (model_bytes.h).
+  const bool spooled = where.f_type != TMPFS_MAGIC;
+  for (SendfileMode mode : {SendfileMode::kAuto, SendfileMode::kOff}) {
+    std::unique_ptr<Server> server = start_with(mode, 1000);
+    ASSERT_TRUE(server);
+    test::expect_whole_model(test::stream(server->port(), "/v1/stream/cube"), m, "cube");
+    EXPECT_EQ(sendfile_bytes(*server), mode == SendfileMode::kAuto && spooled ? m.bytes.size() : 0u);
   }
 }
 
