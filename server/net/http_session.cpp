@@ -14,6 +14,7 @@
 #include "server/net/session_stream.h"
 #include "server/net/stream_query.h"
 #include "server/net/ws_session.h"
+#include "server/net/zero_copy_stream.h"
 
 namespace pm {
 namespace {
@@ -24,6 +25,8 @@ namespace ssl = boost::asio::ssl;
 using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
 using SslStream = beast::ssl_stream<SessionStream>;
+// Plain HTTP writes a model's bytes (the .pm route) by sendfile from its file, as nginx does.
+using PlainStream = ZeroCopyTcpStream;
 
 template <class Stream>
 constexpr bool kIsTls = std::is_same_v<Stream, SslStream>;
@@ -36,7 +39,9 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
               std::shared_ptr<ServerContext> ctx, std::string peer, std::string address,
               Clock::time_point accepted)
     requires(!kIsTls<Stream>)
-      : stream_(std::move(stream)), executor_(stream_.get_executor()), buffer_(std::move(buffer)),
+      : stream_(std::move(stream), nullptr, ctx->metrics,
+                ctx->options.sendfile == SendfileMode::kAuto ? ctx->options.sendfile_sessions : 0),
+        executor_(stream_.get_executor()), write_timer_(executor_), buffer_(std::move(buffer)),
         ctx_(std::move(ctx)), peer_(std::move(peer)), address_(std::move(address)),
         accepted_(accepted) {}
   // TLS: wraps the stream; the handshake starts with the bytes detection read.
@@ -45,7 +50,7 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
               Clock::time_point accepted)
     requires(kIsTls<Stream>)
       : stream_(std::move(stream), *ctx->tls), executor_(stream_.get_executor()),
-        buffer_(std::move(buffer)), ctx_(std::move(ctx)), peer_(std::move(peer)),
+        write_timer_(executor_), buffer_(std::move(buffer)), ctx_(std::move(ctx)), peer_(std::move(peer)),
         address_(std::move(address)), accepted_(accepted) {}
 
   ~HttpSession() override {
@@ -252,7 +257,11 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     }
     upgraded_ = true;
     UpgradedStream request{model, std::move(query), std::move(slot), peer_, accepted_};
-    start_ws_session(std::move(stream_), std::move(req_), std::move(request), ctx_);
+    if constexpr (kIsTls<Stream>) {
+      start_ws_session(std::move(stream_), std::move(req_), std::move(request), ctx_);
+    } else {
+      start_ws_session(std::move(stream_.next_layer()), std::move(req_), std::move(request), ctx_);
+    }
   }
 
   template <class Body>
@@ -271,9 +280,12 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     const unsigned version = req_.version() ? req_.version() : 11;
     // Big bodies to slow readers: allow the time of a 16 KiB/s link on top of the timeout.
     const uint64_t length = r.model ? r.slice_size : r.body.size();
-    beast::get_lowest_layer(stream_).expires_after(ctx_->options.idle_timeout +
-                                                   std::chrono::seconds(length >> 14));
+    const auto timeout = ctx_->options.idle_timeout + std::chrono::seconds(length >> 14);
+    beast::get_lowest_layer(stream_).expires_after(timeout);
     if (r.model) {
+      if constexpr (!kIsTls<Stream>) {
+        if (ctx_->options.sendfile != SendfileMode::kOff && !head) send_by_file(*r.model, timeout);
+      }
       using Response = http::response<http::span_body<const char>>;
       auto res = std::make_shared<Response>(r.status, version);
       res->body() = boost::beast::span<const char>(
@@ -301,7 +313,24 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
                                                 close));
   }
 
+  // The body goes by sendfile, whose waits for a writable socket the stream's own timeout does
+  // not cover: a timer of the write's own closes the socket of a reader that stalls.
+  void send_by_file(const Model& model, std::chrono::steady_clock::duration timeout) {
+    stream_.set_file(&model.bytes);
+    write_timer_.expires_after(timeout);
+    // The generation tells a timer that fired as its write completed from the next write's.
+    write_timer_.async_wait([weak = this->weak_from_this(), gen = ++write_gen_](beast::error_code ec) {
+      auto self = weak.lock();
+      if (ec || !self || self->write_gen_ != gen) return;
+      self->ctx_->metrics.count_error(ErrorKind::kIdleTimeout);
+      beast::get_lowest_layer(self->stream_).close();
+    });
+  }
+
   void on_write(bool close, beast::error_code ec, size_t) {
+    if constexpr (!kIsTls<Stream>) stream_.set_file(nullptr);
+    ++write_gen_;
+    write_timer_.cancel();
     reply_.reset();
     reply_model_.reset();
     if (ec) return;
@@ -316,7 +345,7 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
           beast::bind_front_handler(&HttpSession::on_shutdown, this->shared_from_this()));
     } else {
       beast::error_code ec;
-      stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+      beast::get_lowest_layer(stream_).socket().shutdown(tcp::socket::shutdown_send, ec);
     }
   }
 
@@ -324,6 +353,8 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
 
   Stream stream_;
   SessionExecutor executor_;
+  SessionTimer write_timer_;  // send_by_file's
+  uint64_t write_gen_ = 0;
   beast::flat_buffer buffer_;
   std::shared_ptr<ServerContext> ctx_;
   std::string peer_;     // address:port
@@ -375,7 +406,7 @@ class DetectSession : public std::enable_shared_from_this<DetectSession> {
   }
 
   void start_plain() {
-    std::make_shared<HttpSession<SessionStream>>(std::move(stream_), std::move(buffer_), ctx_,
+    std::make_shared<HttpSession<PlainStream>>(std::move(stream_), std::move(buffer_), ctx_,
                                                      peer_, address_, accepted_)
         ->run();
   }

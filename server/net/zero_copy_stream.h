@@ -44,11 +44,15 @@ class ZeroCopyTcpStream {
   // spool file always do.
   ZeroCopyTcpStream(SessionStream&& next, const ModelBytes* file, Metrics& metrics,
                     int64_t min_streams)
-      : next_(std::move(next)),
-        file_(file != nullptr && file->has_file() ? file : nullptr),
-        metrics_(&metrics),
-        min_streams_(min_streams) {
-    if (file_ != nullptr) {
+      : next_(std::move(next)), metrics_(&metrics), min_streams_(min_streams) {
+    set_file(file);
+  }
+
+  // The model whose slices the next writes send by sendfile (null: none). An HTTP session
+  // sets the model of each response it writes.
+  void set_file(const ModelBytes* file) {
+    file_ = file != nullptr && file->has_file() ? file : nullptr;
+    if (file_ != nullptr && !next_.socket().native_non_blocking()) {
       boost::beast::error_code ec;
       next_.socket().native_non_blocking(true, ec);  // sendfile must not block the thread
       if (ec) file_ = nullptr;
@@ -335,7 +339,7 @@ class ZeroCopyTcpStream {
   };
 
   SessionStream next_;
-  const ModelBytes* file_;
+  const ModelBytes* file_ = nullptr;
   Metrics* metrics_;
   int64_t min_streams_;
   const StreamImage* tail_image_ = nullptr;  // armed: the carrier's write carries the tail
