@@ -12,7 +12,9 @@ x-server: &server
   image: pmstream-server
   # Behind nginx the kernel's delivery rate is the hop to nginx, not the client's link: frames
   # grow by doubling only, so a slow client still gets the first refinements in small frames.
-  command: ["--frame-time", "0"]
+  # The models' bytes are held in unlinked files on the container's disk (sendfile from the
+  # page cache); /models is read-only and /cache is tmpfs, where they would be memfds.
+  command: ["--frame-time", "0", "--spool", "/var/tmp"]
   restart: unless-stopped
   stop_grace_period: 10s
   volumes:

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstring>
 #include <utility>
 
 namespace pm {
@@ -23,14 +24,25 @@ bool write_all(int fd, const uint8_t* data, size_t size) {
   return true;
 }
 
+// An unlinked file in `dir` that adopt() may fill, or -1 with errno set (EXDEV: on tmpfs).
+int open_spool_file(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0400);
+  if (fd < 0) return -1;
+  struct statfs fs;
+  if (::fstatfs(fd, &fs) != 0 || fs.f_type == TMPFS_MAGIC) {
+    ::close(fd);
+    errno = EXDEV;
+    return -1;
+  }
+  return fd;
+}
+
 // An unlinked regular file in `dir` holding [data, data + size), or -1. Not on tmpfs: there a
 // sealed memfd has the same pages, and seals.
 int spool_file(const std::string& dir, const uint8_t* data, size_t size) {
   if (dir.empty()) return -1;
-  const int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0400);
-  if (fd < 0) return -1;
-  struct statfs fs;
-  if (::fstatfs(fd, &fs) != 0 || fs.f_type == TMPFS_MAGIC || !write_all(fd, data, size)) {
+  const int fd = open_spool_file(dir);
+  if (fd >= 0 && !write_all(fd, data, size)) {
     ::close(fd);
     return -1;
   }
@@ -55,6 +67,16 @@ int sealed_memfd(const uint8_t* data, size_t size) {
 }
 
 }  // namespace
+
+std::string spool_problem(const std::string& dir) {
+  const int fd = open_spool_file(dir);
+  if (fd >= 0) {
+    ::close(fd);
+    return {};
+  }
+  if (errno == EXDEV) return "tmpfs: memfds instead";
+  return std::string("cannot create a file there: ") + std::strerror(errno);
+}
 
 ModelBytes ModelBytes::adopt(std::vector<uint8_t> bytes, const std::string& spool_dir) {
   if (bytes.empty()) return in_memory(std::move(bytes));  // nothing to map

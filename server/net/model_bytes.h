@@ -16,6 +16,10 @@
 
 namespace pm {
 
+// Why adopt() cannot put files in `dir` ("cannot create a file there: <errno text>", "tmpfs:
+// memfds instead"), or empty when it can.
+std::string spool_problem(const std::string& dir);
+
 class ModelBytes {
  public:
   ModelBytes() = default;

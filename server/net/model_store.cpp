@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "server/net/log.h"
+#include "server/net/model_bytes.h"
 #include "server/net/model_id.h"
 #include "server/precompute/precompute.h"
 
@@ -70,6 +71,14 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
                         : !options.spool_dir.empty() ? options.spool_dir
                         : fs::is_directory(store->cache_dir_, ec) ? store->cache_dir_
                                                                    : options.models_dir;
+    if (!spool.empty()) {
+      if (const std::string problem = spool_problem(spool); !problem.empty()) {
+        log_event(options.spool_dir.empty() ? LogLevel::kInfo : LogLevel::kWarn, "spool_unusable",
+                  "dir=" + log_value(spool) + " problem=" + log_value(problem) +
+                      " (models are held in memfds)");
+        spool.clear();
+      }
+    }
     store->load_ = [verify = options.verify_checksum, frames = options.image_frame_bytes,
                     spool = std::move(spool)](const std::string& id, const std::string& path) {
       return load_model(id, path, verify, frames, spool);

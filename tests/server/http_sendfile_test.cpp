@@ -52,7 +52,11 @@ TEST(HttpSendfileTest, PmBodiesAndRangesGoBySendfileOnAKeptOpenConnection) {
       EXPECT_EQ(parser.get().body(), c.body) << c.range;
       body_bytes += c.body.size();
     }
-    EXPECT_EQ(sendfile_bytes(*server), mode == SendfileMode::kOn ? body_bytes : 0u);
+    // The server counts a sendfile once it returned, which may be after the client has read
+    // its bytes.
+    const uint64_t expected = mode == SendfileMode::kOn ? body_bytes : 0u;
+    EXPECT_TRUE(test::eventually([&] { return sendfile_bytes(*server) == expected; }, 2))
+        << sendfile_bytes(*server) << " bytes by sendfile, " << expected << " expected";
   }
 }
 

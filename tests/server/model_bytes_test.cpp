@@ -65,8 +65,10 @@ TEST(ModelBytesTest, AdoptWithASpoolFolderUsesAnUnlinkedFileThere) {
     struct stat st;
     ASSERT_EQ(::fstat(b.fd(), &st), 0);
     if (where.f_type == TMPFS_MAGIC) {
+      EXPECT_EQ(spool_problem(dir.string()), "tmpfs: memfds instead");
       EXPECT_TRUE(sealed(b));  // on tmpfs a sealed memfd is the same pages
     } else {
+      EXPECT_EQ(spool_problem(dir.string()), "");
       EXPECT_FALSE(sealed(b));
       EXPECT_TRUE(S_ISREG(st.st_mode));
       EXPECT_EQ(st.st_nlink, 0u);  // no name: nothing else opens it, nothing stays on disk
@@ -78,6 +80,8 @@ TEST(ModelBytesTest, AdoptWithASpoolFolderUsesAnUnlinkedFileThere) {
     EXPECT_TRUE(fs::is_empty(dir));
   }
   // A folder that cannot hold it: a sealed memfd, as without one.
+  EXPECT_EQ(spool_problem((dir / "missing").string()),
+            "cannot create a file there: No such file or directory");
   const ModelBytes b = ModelBytes::adopt(expected, (dir / "missing").string());
   ASSERT_TRUE(b.has_file());
   EXPECT_TRUE(sealed(b));

@@ -62,12 +62,13 @@ TEST(NginxTest, StreamsThroughTheLoadBalancer) {
   test::TempDir dir("nginx");
   const std::string t = dir.str();
 
-  // Two replicas over the same models folder, with compose.yaml's --frame-time 0.
+  // Two replicas over the same models folder, with compose.yaml's --frame-time 0 and a spool
+  // folder of their own (compose.yaml: each container's /var/tmp).
   const std::string log1 = t + "/server1.log", log2 = t + "/server2.log";
   const pid_t s1 = test::spawn({"--models", ServerModels::get().dir(), "--listen", "127.0.0.1:0",
-                                "--threads", "1", "--frame-time", "0"}, log1);
+                                "--threads", "1", "--frame-time", "0", "--spool", t}, log1);
   const pid_t s2 = test::spawn({"--models", ServerModels::get().dir(), "--listen", "127.0.0.1:0",
-                                "--threads", "1", "--frame-time", "0"}, log2);
+                                "--threads", "1", "--frame-time", "0", "--spool", t}, log2);
   Children children{{s1, s2}};
   const uint16_t p1 = test::wait_port(log1), p2 = test::wait_port(log2);
   ASSERT_NE(p1, 0) << test::read_all(log1);
