@@ -1,8 +1,9 @@
-// The plain-TCP next layer of the WebSocket sessions: it writes slices of the shared model with
-// sendfile(2) from the model's file (model_bytes.h) instead of copying them into the
-// socket. Beast hands each binary frame down as its header and a slice of Model::bytes (server
-// frames are not masked, so the payload on the wire is the model's bytes as they are); the
-// header goes out with send(MSG_MORE) and the slice as page references. Over loopback the
+// The plain-TCP next layer of the WebSocket and HTTP sessions: it writes slices of the shared
+// model with sendfile(2) from the model's file (model_bytes.h) instead of copying them into the
+// socket. Beast hands each binary frame (or the .pm route's response) down as its header and a
+// slice of Model::bytes (server frames are not masked, so the payload on the wire is the
+// model's bytes as they are); the header goes out with sendmsg(MSG_MORE) and the slice as page
+// references. Over loopback the
 // reader then copies from pages that every session shares, as with nginx's sendfile. Reads,
 // text and control frames, and any buffer outside the model go through the TCP stream as
 // before, and Beast still serializes all writes (one in flight, pongs and the close included).
