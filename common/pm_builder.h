@@ -93,8 +93,10 @@ struct BuildOptions {
   bool preserve_volume = true;
   // Weight of a memoryless term (Lindstrom & Turk 1999): the plane quadric of the faces around
   // the edge as they are now, each weighted by its area squared over the star's area. It
-  // lowers the RMS error of coarse LODs; 0 turns it off. See bench/RESULTS.md.
-  double memoryless_weight = 10.0;
+  // lowers the RMS error of the LODs; 0 turns it off. 50 rather than 10 since 2026-12-16: 2-6 %
+  // lower RMS on bunny and knot-1m, knot-1m's Hausdorff at 1 % of the faces from 1.20x to 1.04x
+  // the best peer, streams 0.4-2.7 % larger (bench/RESULTS.md, "Options").
+  double memoryless_weight = 50.0;
   // Full mode: snap the optimum to the best of its 8 surrounding grid points by quadric error
   // rather than to the nearest one.
   bool snap_search = true;

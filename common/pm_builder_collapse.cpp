@@ -34,7 +34,9 @@ void Builder::collapse(uint32_t c, bool keep_a, const Int3& target, double cost)
   rec.cost = finite_float(cost);
   // The model-unit estimate comes from the accumulated quadric alone (the area-weighted mean
   // squared distance to the original planes), not from the planning terms added to the cost.
-  const double accumulated = merged.evaluate(point(target));
+  const Vec3 x = point(target);
+  double accumulated = merged.evaluate(x);
+  if (accumulated <= rounding_floor(merged, x)) accumulated = 0;
   const double mean_sq = merged.weight > 0 ? accumulated / merged.weight : 0;
   rec.error_model = finite_float(std::sqrt(mean_sq) * quantizer_.step);
   collapses_.push_back(rec);

@@ -56,6 +56,13 @@ struct Candidate {
   bool keep_a = true;  // the surviving vertex: a = vertex(next(c)) or b = vertex(prev(c))
   double cost = 0;
   double weight = 0;
+  // The rounding of cost's evaluation: the quadric sums terms far larger than the error it
+  // measures (the star terms' constants are about area^2 |p|^2), so on a plane the cost is
+  // rounding, which the clamp at 0 in evaluate() hides only when it comes out negative. The
+  // heap orders by cost as it is (any order of such ties is as good), but the error recorded
+  // for the split is 0 when cost <= rounding, so that flat regions report no error whatever
+  // the weights.
+  double rounding = 0;
 };
 
 class Builder {
@@ -116,6 +123,9 @@ class Builder {
   // The cheapest collapse of the edge opposite corner c, between a = vertex(next(c)) and
   // b = vertex(prev(c)).
   Candidate best_candidate(uint32_t c) const;
+  Candidate place(uint32_t c, uint32_t a, uint32_t b, const Quadric& q, const Vec3& g,
+                  double h) const;
+  double rounding_floor(const Quadric& q, const Vec3& x) const;
   Candidate grid_search(const Quadric& q, const Vec3& x, Candidate best) const;
   void lattice_search(const Quadric& q, const Int3& pa, const Int3& pb, const Vec3& x,
                       int64_t step, Candidate* best) const;
@@ -219,6 +229,7 @@ class Builder {
   // Independent rounds: the round that last locked each vertex (a collapsed vertex and its
   // neighbours), the edges popped while locked (re-costed when the round ends), and counts.
   std::vector<uint32_t> locked_;
+  std::vector<uint32_t> vs_round_;  // the round in which each vertex was last a vs
   uint32_t round_ = 1;
   uint32_t round_collapses_ = 0;
   std::vector<uint32_t> deferred_;

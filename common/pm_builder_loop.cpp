@@ -81,6 +81,8 @@ void Builder::run(BuildStats* stats) {
   if (rounds) {
     reserve_huge(locked_, nv_);
     locked_.assign(nv_, 0);
+    reserve_huge(vs_round_, nv_);
+    vs_round_.assign(nv_, 0);
   }
   for (;;) {
     uint32_t sweep_collapses = 0;
@@ -101,7 +103,14 @@ void Builder::run(BuildStats* stats) {
       const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
       // In a round, an edge next to a collapse of the same round waits for the next round.
       if (rounds && (locked_[a] == round_ || locked_[b] == round_)) {
-        deferred_cost_ = std::min(deferred_cost_, heap_.top_cost());
+        // Only a cost that predates the round's own collapses may end it: the edges at a vs of
+        // this round were re-costed after its collapse, and with a heavy memoryless term they
+        // often come out cheap, which ended the rounds of a regular
+        // mesh after a few hundred collapses (knot-1m: 409 rounds instead of 95, vs 9.2 bits a
+        // split instead of 4.1). They are the next round's first candidates either way.
+        if (vs_round_[a] != round_ && vs_round_[b] != round_) {
+          deferred_cost_ = std::min(deferred_cost_, heap_.top_cost());
+        }
         heap_.remove(c);
         deferred_.push_back(c);
         continue;
@@ -167,11 +176,12 @@ void Builder::run(BuildStats* stats) {
       std::swap(fan_b_, ring_fans_[plan.keep_a ? 1 : 0]);
       if (is_legal(c, plan.keep_a, plan.target, stats, true)) {
         const uint32_t vs = plan.keep_a ? a : b;
-        collapse(c, plan.keep_a, plan.target, plan.cost);
+        collapse(c, plan.keep_a, plan.target, plan.cost <= plan.rounding ? 0 : plan.cost);
         ++sweep_collapses;
         if (rounds) {
           // collapse() left the fan of vs in fan_a_: lock vs and its ring for this round.
           locked_[vs] = round_;
+          vs_round_[vs] = round_;
           for (uint32_t k : fan_a_) {
             locked_[corners_[next_corner(k)]] = round_;
             locked_[corners_[prev_corner(k)]] = round_;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "common/pm_builder_internal.h"
 
@@ -31,12 +32,9 @@ double Builder::cost_of(const Quadric& q, const Int3& target) const {
 
 Candidate Builder::best_candidate(uint32_t c) const {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
-  const Int3 pa{vert_[a].p[0], vert_[a].p[1], vert_[a].p[2]};
-  const Int3 pb{vert_[b].p[0], vert_[b].p[1], vert_[b].p[2]};
   Quadric q = vert_[a].q + vert_[b].q;
   Vec3 g{0, 0, 0};
   double h = 0;
-  const bool full = opt_.mode == CollapseMode::kFull;
   if (uses_stars()) {
     Quadric memoryless;
     star_terms(c, a, b, &memoryless, &g, &h);
@@ -44,6 +42,28 @@ Candidate Builder::best_candidate(uint32_t c) const {
     q += memoryless;
     q.weight = weight;
   }
+  Candidate best = place(c, a, b, q, g, h);
+  best.rounding = cost_from_error(q, rounding_floor(q, point(best.target)));
+  return best;
+}
+
+// 64 ulps of the largest term of q.evaluate(x): below it, the value is rounding.
+double Builder::rounding_floor(const Quadric& q, const Vec3& x) const {
+  const double xax = std::abs(q.a00 * x[0] * x[0]) + std::abs(q.a11 * x[1] * x[1]) +
+                     std::abs(q.a22 * x[2] * x[2]) +
+                     2 * (std::abs(q.a01 * x[0] * x[1]) + std::abs(q.a02 * x[0] * x[2]) +
+                          std::abs(q.a12 * x[1] * x[2]));
+  const double bx = 2 * (std::abs(q.b0 * x[0]) + std::abs(q.b1 * x[1]) + std::abs(q.b2 * x[2]));
+  return 64 * std::numeric_limits<double>::epsilon() * (xax + bx + std::abs(q.c));
+}
+
+// The cheapest target for edge c = (a, b) under q (the ends' quadrics plus the star terms) and
+// the volume constraint g.x = h.
+Candidate Builder::place(uint32_t c, uint32_t a, uint32_t b, const Quadric& q, const Vec3& g,
+                         double h) const {
+  const Int3 pa{vert_[a].p[0], vert_[a].p[1], vert_[a].p[2]};
+  const Int3 pb{vert_[b].p[0], vert_[b].p[1], vert_[b].p[2]};
+  const bool full = opt_.mode == CollapseMode::kFull;
   Candidate best;
   best.weight = q.weight;
   auto consider = [&](const Int3& t, bool keep_a) {

@@ -147,6 +147,25 @@ TEST(PmBuilderTest, FlatGridReachesTwoTrianglesWithZeroErrorAndCornersInPlace) {
   EXPECT_EQ(corners, expected);
 }
 
+// A plane has no error to report at any LOD, whatever the weights: the quadrics' rounding
+// (large terms that cancel on the plane) must not show up as error (at a memoryless weight of
+// 50 it once recorded 64).
+TEST(PmBuilderTest, FlatGridRecordsNoErrorWhateverTheMemorylessWeight) {
+  for (double weight : {0.0, 10.0, 50.0, 200.0, 1000.0}) {
+    BuildOptions o;
+    o.memoryless_weight = weight;
+    const Built b = build(test::grid_plane(8), o);
+    check_exact_reconstruction(b, 1);
+    ASSERT_FALSE(b.pm.vsplits.empty());
+    // The base is one triangle (a corner collapsed off the square: a large error); every LOD
+    // from the two-triangle square up is exact.
+    for (size_t i = 0; i < b.pm.vsplits.size(); ++i) {
+      EXPECT_EQ(b.pm.vsplits[i].error, 0.0f) << "weight " << weight << ", split " << i;
+      EXPECT_EQ(b.pm.vsplits[i].error_model, 0.0f) << "weight " << weight << ", split " << i;
+    }
+  }
+}
+
 TEST(PmBuilderTest, CubeKeepsItsEightCornersDownToTwelveFaces) {
   const Built b = build(test::subdivided_cube(4));
   check_exact_reconstruction(b, 1);
