@@ -122,7 +122,8 @@ struct BuildOptions {
   // bits instead of log2 V). Each round takes the cheapest such collapses, up to
   // round_fraction of the vertices, and ends early once the cheapest edge left costs more than
   // round_cost_ratio times the cheapest edge it had to put aside (so a round never trades a
-  // cheap collapse for an expensive one). False: the strict greedy order.
+  // cheap collapse for an expensive one), edges at one of the round's own vs excepted: their
+  // costs are those its collapses made. False: the strict greedy order.
   bool independent_rounds = true;
   double round_fraction = 0.125;
   double round_cost_ratio = 2.0;

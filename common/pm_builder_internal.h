@@ -122,7 +122,8 @@ class Builder {
   // --- Placement and costing (pm_builder_placement.cpp) ---
   // The cheapest collapse of the edge opposite corner c, between a = vertex(next(c)) and
   // b = vertex(prev(c)).
-  Candidate best_candidate(uint32_t c) const;
+  // with_rounding: also Candidate::rounding (for the plan of a collapse; the heap needs none).
+  Candidate best_candidate(uint32_t c, bool with_rounding = false) const;
   Candidate place(uint32_t c, uint32_t a, uint32_t b, const Quadric& q, const Vec3& g,
                   double h) const;
   double rounding_floor(const Quadric& q, const Vec3& x) const;

@@ -171,7 +171,7 @@ void Builder::run(BuildStats* stats) {
         const uint32_t k = vertex_corner_[w];
         __builtin_prefetch(&opposite_[k - k % 3]);
       }
-      const Candidate plan = best_candidate(c);
+      const Candidate plan = best_candidate(c, true);
       std::swap(fan_a_, ring_fans_[plan.keep_a ? 0 : 1]);
       std::swap(fan_b_, ring_fans_[plan.keep_a ? 1 : 0]);
       if (is_legal(c, plan.keep_a, plan.target, stats, true)) {

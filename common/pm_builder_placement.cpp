@@ -30,7 +30,7 @@ double Builder::cost_of(const Quadric& q, const Int3& target) const {
   return cost_from_error(q, q.evaluate(point(target)));
 }
 
-Candidate Builder::best_candidate(uint32_t c) const {
+Candidate Builder::best_candidate(uint32_t c, bool with_rounding) const {
   const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
   Quadric q = vert_[a].q + vert_[b].q;
   Vec3 g{0, 0, 0};
@@ -43,7 +43,7 @@ Candidate Builder::best_candidate(uint32_t c) const {
     q.weight = weight;
   }
   Candidate best = place(c, a, b, q, g, h);
-  best.rounding = cost_from_error(q, rounding_floor(q, point(best.target)));
+  if (with_rounding) best.rounding = cost_from_error(q, rounding_floor(q, point(best.target)));
   return best;
 }
 
