@@ -103,11 +103,11 @@ void Builder::run(BuildStats* stats) {
       const uint32_t a = corners_[next_corner(c)], b = corners_[prev_corner(c)];
       // In a round, an edge next to a collapse of the same round waits for the next round.
       if (rounds && (locked_[a] == round_ || locked_[b] == round_)) {
-        // Only a cost that predates the round's own collapses may end it: the edges at a vs of
+        // Only a cost that predates the round's own collapses may end it. The edges at a vs of
         // this round were re-costed after its collapse, and with a heavy memoryless term they
-        // often come out cheap, which ended the rounds of a regular
-        // mesh after a few hundred collapses (knot-1m: 409 rounds instead of 95, vs 9.2 bits a
-        // split instead of 4.1). They are the next round's first candidates either way.
+        // often come out cheap: counted here, they ended the rounds of a regular mesh after a
+        // few hundred collapses (knot-1m: 409 rounds instead of 95, vs 9.2 bits a split
+        // instead of 4.6). They are the next round's first candidates either way.
         if (vs_round_[a] != round_ && vs_round_[b] != round_) {
           deferred_cost_ = std::min(deferred_cost_, heap_.top_cost());
         }
