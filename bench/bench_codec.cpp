@@ -252,7 +252,7 @@ void compare_executables(const std::vector<uint8_t>& pm_bytes, const std::vector
 // the prepared PM's batches again with a VsplitEncoder of its own (same batches, same bits).
 VsplitEncoder::FieldBits position_breakdown(const ProgressiveMesh& pm) {
   VsplitEncoder coder;
-  if (!coder.reset(pm.base).is_ok()) return {};
+  if (!coder.reset(pm.base, pm.quantizer.bits).is_ok()) return {};
   coder.measure_field_bits(true);
   std::vector<uint8_t> scratch;
   uint32_t first = 0;

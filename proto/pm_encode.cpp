@@ -158,7 +158,7 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
 
   // Coded batches track the mesh; a PM whose splits do not apply is written raw from there on.
   VsplitEncoder coder;
-  bool coding = options.vsplit_encoding == VsplitEncoding::kCoded && coder.reset(pm.base).is_ok();
+  bool coding = options.vsplit_encoding == VsplitEncoding::kCoded && coder.reset(pm.base, pm.quantizer.bits).is_ok();
   if (coding) {
     uint64_t full_faces = pm.base_faces();
     for (const VertexSplit& s : pm.vsplits) full_faces += s.face_count();
@@ -176,7 +176,7 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
     if (coding) coding = coder.encode_batch(pm.vsplits, first, count, error, error_model, &coded).is_ok();
     // Raw when coding is off or failed, or when it would not be smaller.
     const bool use_coded = coding && !coded.empty();
-    write_batch(w, pm, first, count, faces, use_coded ? &coded : nullptr, coder.encoding());
+    write_batch(w, pm, first, count, faces, use_coded ? &coded : nullptr, coder.batch_encoding());
     if (report != nullptr) report->coded_batches += use_coded;
     error = pm.vsplits[first + count - 1].error;
     error_model = pm.vsplits[first + count - 1].error_model;

@@ -340,7 +340,8 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
     }
     // Kept in step for later coded batches; a failure only matters if one comes.
     if (vsplit_decoder_.usable()) (void)vsplit_decoder_.apply_raw(b.vsplits);
-  } else if (encoding == kVsplitEncodingCoded || encoding == kVsplitEncodingFrame) {
+  } else if (encoding == kVsplitEncodingCoded || encoding == kVsplitEncodingFrame ||
+             encoding == kVsplitEncodingPredicted) {
     PM_RETURN_IF_ERROR(vsplit_decoder_.decode_batch(encoding, r.current(), r.remaining(), r.offset(),
                                                     vsplits_, count, h, last_error_,
                                                     last_error_model_, &b.vsplits));
@@ -348,7 +349,7 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
   } else {
     return Status::unsupported("vsplit encoding " + std::to_string(encoding) +
                                " is not supported by this decoder (it supports 0 = raw, "
-                               "1 and 2 = coded)");
+                               "1, 2 and 3 = coded)");
   }
   if (faces != b.faces_after || faces > h.full_faces) {
     return Status::corrupt("face count after the batch is " + std::to_string(b.faces_after) +

@@ -34,7 +34,8 @@ inline constexpr std::array<uint8_t, 8> kPmSignature = {0x89, 'P',  'M',  'S',
 // A decoder reads any file with its own major version and any minor version (newer minors
 // only add what older decoders can skip); it refuses another major version.
 inline constexpr uint16_t kPmVersionMajor = 1;
-inline constexpr uint16_t kPmVersionMinor = 2;  // 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2
+// 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2, 1.3 encoding 3
+inline constexpr uint16_t kPmVersionMinor = 3;
 
 // A fourcc as the u32 whose little-endian bytes spell it, so "HEAD" is stored as 'H' 'E' 'A' 'D'.
 constexpr uint32_t fourcc(char a, char b, char c, char d) {
@@ -72,6 +73,9 @@ inline constexpr uint8_t kVsplitEncodingCoded = 1;  // range-coded, mesh-relativ
 // 1.2: encoding 1 with vs flags in face-count contexts, the edge vector in the fan's normal
 // frame and the placement offset in steps of an edge-length lattice (section 3.6)
 inline constexpr uint8_t kVsplitEncodingFrame = 2;
+// 1.3: encoding 2 with vs(after) predicted from the split's own faces where vs's fan is closed
+// (proto/placement_predict.h) instead of a segment point and an offset
+inline constexpr uint8_t kVsplitEncodingPredicted = 3;
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits
 // 16-31 are informational (ignored when unknown). None is defined in 1.0.

@@ -1,4 +1,4 @@
-// The coded vertex-split encodings (VSPL encodings 1 and 2, proto/PROTOCOL.md section 3.6): the
+// The coded vertex-split encodings (VSPL encodings 1-3, proto/PROTOCOL.md section 3.6): the
 // parts the encoder (vsplit_encoder.cpp) and the decoder (vsplit_decoder.cpp) share, i.e. the
 // context model, the canonical fan of a vertex, the position prediction and encoding 2's local
 // frame. Both sides run the same code over the same current mesh (a LodMesh), which is what
@@ -52,6 +52,7 @@ struct VsplitContexts {
   IndexTreeModel placement;               // j of the nearest segment point to vs(before)
   SIntModel offset[kScaleContexts][3];    // vs(before) - that segment point (encoding 2: / step)
   SIntModel offset_rest[kScaleContexts][3];  // encoding 2: the offset's remainder modulo step
+  SIntModel place_residual[kScaleContexts][3];  // encoding 3: vs(after) - its prediction
   SIntModel error_delta;
   SIntModel error_model_delta;
 };

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "proto/byte_reader.h"
+#include "proto/placement_predict.h"
 
 namespace pm {
 
@@ -75,10 +76,13 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
                                    uint32_t first_index, uint32_t count, const PmHeader& header,
                                    float prev_error, float prev_error_model,
                                    std::vector<VertexSplit>* out) {
-  if (encoding != kVsplitEncodingCoded && encoding != kVsplitEncodingFrame) {
+  if (encoding != kVsplitEncodingCoded && encoding != kVsplitEncodingFrame &&
+      encoding != kVsplitEncodingPredicted) {
     return Status::unsupported("vsplit encoding " + std::to_string(encoding) + " is not coded");
   }
-  const bool frame = encoding == kVsplitEncodingFrame;
+  // Encoding 3 is encoding 2 with predicted placements.
+  const bool predicted = encoding == kVsplitEncodingPredicted;
+  const bool frame = encoding == kVsplitEncodingFrame || predicted;
   if (!broken_.is_ok()) {
     return Status::corrupt("a coded batch needs the current mesh, which is not available: " +
                            broken_.message());
@@ -239,33 +243,56 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
                      std::to_string(d[size_t(a)]) + ") is larger than the grid");
         }
       }
-      const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);
-      if (placement >= kPlacementSymbols) {
-        return bad(rc.position(), "placement " + std::to_string(placement) + " > " + std::to_string(kSegmentSteps));
-      }
-      const int offset_scale = frame ? edge_scale(d) : p.scale;
-      const int64_t step = offset_step(d, offset_shift);
-      const int rest_scale = std::min(bit_length(uint64_t(step)), kScaleContexts - 1);
-      for (int a = 0; a < 3; ++a) {
-        // vs(before) = segment_point(vs(after), vt, j) + offset: invert the segment point.
-        int64_t offset = decode_sint(rc, ctx.offset[offset_scale][a]);
-        if (step > 1) {
-          // Encoding 2: offset = k steps + remainder; |k| beyond the grid cannot be valid.
-          if (offset < -max_value || offset > max_value) {
-            return bad(rc.position(), "decoded placement offset " + std::to_string(offset) + " steps is larger than the grid");
+      std::array<int64_t, 3> guess;
+      if (predicted && closed &&
+          predict_placement(before, d, mesh_.positions().data(), nb_, il, ir, max_value, &guess)) {
+        // Encoding 3: vs(after) as its residual from the prediction.
+        const int scale = edge_scale(d);
+        for (int a = 0; a < 3; ++a) {
+          const int64_t res = decode_sint(rc, ctx.place_residual[scale][a]);
+          if (res < -int64_t(max_value) || res > max_value) {
+            return bad(rc.position(), "decoded placement residual " + std::to_string(res) +
+                       " is larger than the grid");
           }
-          offset = offset * step + decode_sint(rc, ctx.offset_rest[rest_scale][a]);
+          const int64_t vs_after = guess[size_t(a)] + res;
+          const int64_t vt = vs_after + d[size_t(a)];
+          if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
+            return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
+                       std::to_string(vs_after) + ", vt " + std::to_string(vt) +
+                       ") is outside the grid [0, " + std::to_string(max_value) + "]");
+          }
+          s.vs_position[a] = int32_t(vs_after);
+          s.vt_position[a] = int32_t(vt);
         }
-        const int64_t on_edge = int64_t(before[a]) - offset;
-        const int64_t vs_after = segment_start(on_edge, d[a], int(placement));
-        const int64_t vt = vs_after + d[a];
-        if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
-          return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
-                     std::to_string(vs_after) + ", vt " + std::to_string(vt) +
-                     ") is outside the grid [0, " + std::to_string(max_value) + "]");
+      } else {
+        const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);
+        if (placement >= kPlacementSymbols) {
+          return bad(rc.position(), "placement " + std::to_string(placement) + " > " + std::to_string(kSegmentSteps));
         }
-        s.vs_position[a] = int32_t(vs_after);
-        s.vt_position[a] = int32_t(vt);
+        const int offset_scale = frame ? edge_scale(d) : p.scale;
+        const int64_t step = offset_step(d, offset_shift);
+        const int rest_scale = std::min(bit_length(uint64_t(step)), kScaleContexts - 1);
+        for (int a = 0; a < 3; ++a) {
+          // vs(before) = segment_point(vs(after), vt, j) + offset: invert the segment point.
+          int64_t offset = decode_sint(rc, ctx.offset[offset_scale][a]);
+          if (step > 1) {
+            // Encoding 2: offset = k steps + remainder; |k| beyond the grid cannot be valid.
+            if (offset < -max_value || offset > max_value) {
+              return bad(rc.position(), "decoded placement offset " + std::to_string(offset) + " steps is larger than the grid");
+            }
+            offset = offset * step + decode_sint(rc, ctx.offset_rest[rest_scale][a]);
+          }
+          const int64_t on_edge = int64_t(before[a]) - offset;
+          const int64_t vs_after = segment_start(on_edge, d[a], int(placement));
+          const int64_t vt = vs_after + d[a];
+          if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
+            return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
+                       std::to_string(vs_after) + ", vt " + std::to_string(vt) +
+                       ") is outside the grid [0, " + std::to_string(max_value) + "]");
+          }
+          s.vs_position[a] = int32_t(vs_after);
+          s.vt_position[a] = int32_t(vt);
+        }
       }
       // Errors: float bit patterns shifted right, coded as the drop from the previous record.
       const int64_t e = int64_t(prev_e) - decode_sint(rc, ctx.error_delta);

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "proto/byte_writer.h"
+#include "proto/placement_predict.h"
 #include "proto/pm_format.h"
 
 namespace pm {
@@ -23,14 +24,20 @@ struct VsplitEncoder::Record {
   LocalFrame frame;
   std::array<int64_t, 3> edge{}, offset{};
   uint32_t placement = 0;
+  bool predicted = false;             // encoding 3: vs(after) as a residual of its prediction
+  std::array<int64_t, 3> residual{};
   int64_t error_drop = 0, model_drop = 0;
 };
 
 VsplitEncoder::VsplitEncoder() : ctx_(std::make_unique<VsplitContexts>()) {}
 VsplitEncoder::~VsplitEncoder() = default;
 
-Status VsplitEncoder::reset(const QuantizedMesh& base) {
+Status VsplitEncoder::reset(const QuantizedMesh& base, int bits) {
   broken_ = mesh_.reset(base);
+  if (bits < 1 || bits > 30) {
+    broken_ = Status::invalid_argument("grid of " + std::to_string(bits) + " bits");
+  }
+  max_value_ = int32_t((int64_t(1) << std::clamp(bits, 1, 30)) - 1);
   *ctx_ = VsplitContexts{};
   count_faces(base.indices, base.vertex_count(), faces_);
   stamp_.assign(base.vertex_count(), 0);
@@ -99,6 +106,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   records_.assign(count, Record{});
   flag_context_.clear();
   double edge_xy = 0, edge_yy = 0;
+  bool any_predicted = false;
   uint32_t round_start = 0, n0 = 0, prev_vs = 0;
   for (uint32_t k = 0; k < count; ++k) {
     const VertexSplit& s = splits[first + k];
@@ -161,7 +169,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     rec.r_symbol = rec.has_l && rec.has_r ? (ir + rec.fan - il) % rec.fan - 1 : 0;
 
     rec.prediction = predict_split(mesh_, s.vs, nb_, il, ir);
-    if (encoding_ == kVsplitEncodingFrame) rec.frame = fan_frame(mesh_, s.vs, nb_, rec.closed);
+    if (encoding_ != kVsplitEncodingCoded) rec.frame = fan_frame(mesh_, s.vs, nb_, rec.closed);
     const int32_t* before = &mesh_.positions()[3 * size_t(s.vs)];
     rec.placement = nearest_segment_index(before, s.vs_position.data(), s.vt_position.data());
     for (int a = 0; a < 3; ++a) {
@@ -172,6 +180,14 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       const double pe = double(rec.prediction.edge[a]);
       edge_xy += double(d) * pe;
       edge_yy += pe * pe;
+    }
+    std::array<int64_t, 3> guess;
+    if (encoding_ == kVsplitEncodingPredicted && rec.closed &&
+        predict_placement(before, rec.edge, mesh_.positions().data(), nb_, il, ir, max_value_,
+                          &guess)) {
+      rec.predicted = true;
+      for (int a = 0; a < 3; ++a) rec.residual[a] = int64_t(s.vs_position[a]) - guess[a];
+      any_predicted = true;
     }
     const uint64_t e = std::bit_cast<uint32_t>(s.error) >> error_shift;
     const uint64_t m = std::bit_cast<uint32_t>(s.error_model) >> model_shift;
@@ -194,7 +210,8 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   // BuildOptions::lattice_placement, or snapped): the first of the shifts the builder may use
   // (kOffsetStepShift, then finer ones) whose lattice holds 9 in 10 of the batch's offsets.
   int offset_shift = 0;
-  const int last_shift = encoding_ == kVsplitEncodingFrame ? kMaxLatticeShift : 0;
+  const bool frame = encoding_ != kVsplitEncodingCoded;  // encodings 2 and 3
+  const int last_shift = frame ? kMaxLatticeShift : 0;
   for (int shift = kOffsetStepShift; offset_shift == 0 && shift <= last_shift; ++shift) {
     uint32_t on_lattice = 0;
     for (const Record& rec : records_) {
@@ -205,79 +222,118 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     }
     if (uint64_t(on_lattice) * 10 >= uint64_t(count) * 9) offset_shift = shift;
   }
-  const size_t batch_start = out->size();  // the payload's header, then the range coder's bytes
-  ByteWriter w(out);
-  w.write_u8(uint8_t(error_shift));
-  w.write_u8(uint8_t(model_shift));
-  w.write_u16(uint16_t(int16_t(weight_edge)));
-  if (encoding_ == kVsplitEncodingFrame) w.write_u8(uint8_t(offset_shift));
-  // The contexts carry over from batch to batch; kept to undo this batch if it goes out raw.
+  // The header and the range-coded symbols of the batch in encoding `enc`, in the order the
+  // decoder reads them, appended to *dst; the contexts move on as the decoder's will.
   VsplitContexts& ctx = *ctx_;
+  auto code = [&](uint8_t enc, std::vector<uint8_t>* dst, bool measure) {
+    const bool frame_enc = enc != kVsplitEncodingCoded;
+    ByteWriter w(dst);
+    w.write_u8(uint8_t(error_shift));
+    w.write_u8(uint8_t(model_shift));
+    w.write_u16(uint16_t(int16_t(weight_edge)));
+    if (frame_enc) w.write_u8(uint8_t(offset_shift));
+    RangeEncoder rc(dst);
+    for (uint32_t k = 0; k < count; ++k) {
+      const Record& rec = records_[k];
+      const bool starts_round = rec.round_size > 0;
+      rc.set_cost_sink(measure ? &field_bits_.vs : nullptr);
+      if (starts_round) encode_uint(rc, ctx.round_size, rec.round_size - 1);
+      if (starts_round) {
+        encode_uint(rc, ctx.vs_first, rec.vs_symbol);
+      } else if (frame_enc) {
+        for (uint32_t i = rec.flags_begin; i < rec.flags_end; ++i) {
+          rc.encode(ctx.vs_flag[flag_context_[i]], i + 1 == rec.flags_end);
+        }
+      } else {
+        encode_uint(rc, ctx.vs_gap, rec.vs_symbol);
+      }
+      rc.set_cost_sink(measure ? &field_bits_.wings : nullptr);
+      if (!rec.closed) {
+        rc.encode(ctx.wings_both, rec.has_l && rec.has_r);
+        if (!(rec.has_l && rec.has_r)) rc.encode(ctx.wing_l_present, rec.has_l);
+      }
+      if (rec.has_l) {
+        encode_index(rc, ctx.vl_index, rec.fan, rec.l_symbol);
+        if (rec.has_r) encode_index(rc, ctx.vr_offset, rec.fan - 1, rec.r_symbol);
+      } else {
+        encode_index(rc, ctx.vr_offset, rec.fan, rec.l_symbol);
+      }
+      rc.set_cost_sink(measure ? &field_bits_.edge : nullptr);
+      const SplitPrediction& p = rec.prediction;
+      std::array<int64_t, 3> r;
+      for (int a = 0; a < 3; ++a) r[a] = rec.edge[a] - apply_weight(weight_edge, p.edge[a]);
+      if (frame_enc) {
+        // Tangent axes first; the normal axis as its deviation from the tangent plane.
+        const LocalFrame& f = rec.frame;
+        encode_sint(rc, ctx.edge[p.scale][0], r[f.t1]);
+        encode_sint(rc, ctx.edge[p.scale][1], r[f.t2]);
+        encode_sint(rc, ctx.edge[p.scale][2], r[f.axis] - tangent_complete(f, r[f.t1], r[f.t2]));
+      } else {
+        for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.edge[p.scale][a], r[a]);
+      }
+      rc.set_cost_sink(measure ? &field_bits_.placement : nullptr);
+      if (enc == kVsplitEncodingPredicted && rec.predicted) {
+        const int es = edge_scale(rec.edge);
+        for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.place_residual[es][a], rec.residual[a]);
+      } else {
+        encode_index(rc, ctx.placement, kPlacementSymbols, rec.placement);
+        // Encodings 2 and 3 scale the offset contexts by the edge (the optimum's distance from
+        // the edge follows the edge length), encoding 1 by the ring.
+        const int os = frame_enc ? edge_scale(rec.edge) : p.scale;
+        if (frame_enc) {
+          // k steps plus the remainder (none after snap_placements).
+          const int64_t step = offset_step(rec.edge, offset_shift);
+          const int rs = std::min(bit_length(uint64_t(step)), kScaleContexts - 1);
+          for (int a = 0; a < 3; ++a) {
+            const int64_t steps = div_round(rec.offset[a], step);
+            encode_sint(rc, ctx.offset[os][a], steps);
+            if (step > 1) encode_sint(rc, ctx.offset_rest[rs][a], rec.offset[a] - steps * step);
+          }
+        } else {
+          for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.offset[os][a], rec.offset[a]);
+        }
+      }
+      rc.set_cost_sink(measure ? &field_bits_.errors : nullptr);
+      encode_sint(rc, ctx.error_delta, rec.error_drop);
+      encode_sint(rc, ctx.error_model_delta, rec.model_drop);
+    }
+    rc.set_cost_sink(nullptr);
+    rc.flush();
+  };
+  const size_t batch_start = out->size();  // the payload's header, then the range coder's bytes
+  // The contexts carry over from batch to batch; kept to undo this batch if it goes out raw.
   if (!saved_) saved_ = std::make_unique<VsplitContexts>();
   *saved_ = ctx;
-  RangeEncoder rc(out);
-  for (uint32_t k = 0; k < count; ++k) {
-    const Record& rec = records_[k];
-    const bool starts_round = rec.round_size > 0;
-    rc.set_cost_sink(measure_ ? &field_bits_.vs : nullptr);
-    if (starts_round) encode_uint(rc, ctx.round_size, rec.round_size - 1);
-    if (starts_round) {
-      encode_uint(rc, ctx.vs_first, rec.vs_symbol);
-    } else if (encoding_ == kVsplitEncodingFrame) {
-      for (uint32_t i = rec.flags_begin; i < rec.flags_end; ++i) {
-        rc.encode(ctx.vs_flag[flag_context_[i]], i + 1 == rec.flags_end);
+  batch_encoding_ = encoding_;
+  bool coded = false;
+  if (encoding_ == kVsplitEncodingPredicted) {
+    // Encoding 3 where it codes smaller, else 2: the prediction follows the builder's
+    // memoryless placement, and a PM built without it (--fast) codes smaller in encoding 2.
+    batch_encoding_ = kVsplitEncodingFrame;
+    if (any_predicted) {
+      code(kVsplitEncodingPredicted, out, false);
+      if (!alternative_) alternative_ = std::make_unique<VsplitContexts>();
+      *alternative_ = ctx;  // after encoding 3
+      ctx = *saved_;
+      scratch_.clear();
+      code(kVsplitEncodingFrame, &scratch_, false);
+      if (scratch_.size() < out->size() - batch_start) {
+        out->resize(batch_start);
+        out->insert(out->end(), scratch_.begin(), scratch_.end());
+      } else {
+        batch_encoding_ = kVsplitEncodingPredicted;
+        ctx = *alternative_;
       }
-    } else {
-      encode_uint(rc, ctx.vs_gap, rec.vs_symbol);
+      coded = true;
     }
-    rc.set_cost_sink(measure_ ? &field_bits_.wings : nullptr);
-    if (!rec.closed) {
-      rc.encode(ctx.wings_both, rec.has_l && rec.has_r);
-      if (!(rec.has_l && rec.has_r)) rc.encode(ctx.wing_l_present, rec.has_l);
-    }
-    if (rec.has_l) {
-      encode_index(rc, ctx.vl_index, rec.fan, rec.l_symbol);
-      if (rec.has_r) encode_index(rc, ctx.vr_offset, rec.fan - 1, rec.r_symbol);
-    } else {
-      encode_index(rc, ctx.vr_offset, rec.fan, rec.l_symbol);
-    }
-    rc.set_cost_sink(measure_ ? &field_bits_.edge : nullptr);
-    const SplitPrediction& p = rec.prediction;
-    std::array<int64_t, 3> r;
-    for (int a = 0; a < 3; ++a) r[a] = rec.edge[a] - apply_weight(weight_edge, p.edge[a]);
-    if (encoding_ == kVsplitEncodingFrame) {
-      // Tangent axes first; the normal axis as its deviation from the tangent plane.
-      const LocalFrame& f = rec.frame;
-      encode_sint(rc, ctx.edge[p.scale][0], r[f.t1]);
-      encode_sint(rc, ctx.edge[p.scale][1], r[f.t2]);
-      encode_sint(rc, ctx.edge[p.scale][2], r[f.axis] - tangent_complete(f, r[f.t1], r[f.t2]));
-    } else {
-      for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.edge[p.scale][a], r[a]);
-    }
-    rc.set_cost_sink(measure_ ? &field_bits_.placement : nullptr);
-    encode_index(rc, ctx.placement, kPlacementSymbols, rec.placement);
-    // Encoding 2 scales the offset contexts by the edge (the optimum's distance from the edge
-    // follows the edge length), encoding 1 by the ring.
-    const int os = encoding_ == kVsplitEncodingFrame ? edge_scale(rec.edge) : p.scale;
-    if (encoding_ == kVsplitEncodingFrame) {
-      // k steps plus the remainder (none after snap_placements).
-      const int64_t step = offset_step(rec.edge, offset_shift);
-      const int rs = std::min(bit_length(uint64_t(step)), kScaleContexts - 1);
-      for (int a = 0; a < 3; ++a) {
-        const int64_t k = div_round(rec.offset[a], step);
-        encode_sint(rc, ctx.offset[os][a], k);
-        if (step > 1) encode_sint(rc, ctx.offset_rest[rs][a], rec.offset[a] - k * step);
-      }
-    } else {
-      for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.offset[os][a], rec.offset[a]);
-    }
-    rc.set_cost_sink(measure_ ? &field_bits_.errors : nullptr);
-    encode_sint(rc, ctx.error_delta, rec.error_drop);
-    encode_sint(rc, ctx.error_model_delta, rec.model_drop);
   }
-  rc.set_cost_sink(nullptr);
+  if (!coded || measure_) {
+    // Coded once, or again for the field sizes (the same bytes and contexts).
+    out->resize(batch_start);
+    ctx = *saved_;
+    code(batch_encoding_, out, measure_);
+  }
   field_bits_.positions = field_bits_.edge + field_bits_.placement;
-  rc.flush();
   if (out->size() - batch_start >= size_t(count) * kRawVsplitSize) {
     // Not smaller than raw: the caller writes raw records, which the decoder does not model.
     // Nothing of this batch may stay in *out, the header included (the caller tells a batch

@@ -1,4 +1,4 @@
-// The encoder side of the coded vertex-split encoding (VSPL encoding 1, PROTOCOL.md section 3.6).
+// The encoder side of the coded vertex-split encodings (VSPL encodings 1-3, PROTOCOL.md 3.6).
 // Like the decoder it tracks the current mesh, because records are coded relative to it.
 #pragma once
 
@@ -20,8 +20,9 @@ class VsplitEncoder {
   VsplitEncoder();
   ~VsplitEncoder();
 
-  // Starts from pm's base mesh (fails if it is not an oriented manifold).
-  Status reset(const QuantizedMesh& base);
+  // Starts from pm's base mesh (fails if it is not an oriented manifold) on a grid of `bits`
+  // bits (the PM's quantizer: encoding 3 predicts only placements on the grid).
+  Status reset(const QuantizedMesh& base, int bits);
 
   // Appends the coded form of splits [first, first + count) of `splits` (the payload after the
   // 28-byte VSPL prefix) to *out and applies them to the tracked mesh. `prev_error` and
@@ -45,10 +46,13 @@ class VsplitEncoder {
   // mesh). A hint; call after reset().
   void reserve(uint32_t vertices, uint32_t faces) { mesh_.reserve(vertices, faces); }
 
-  // The coded encoding to write: kVsplitEncodingFrame (2, the default) or kVsplitEncodingCoded
-  // (1, kept for tests of older streams). Set before the first batch.
+  // The coded encoding to write, set before the first batch: kVsplitEncodingPredicted (3, the
+  // default; each batch in encoding 3 or 2, whichever is smaller), kVsplitEncodingFrame (2) or
+  // kVsplitEncodingCoded (1, kept for tests of older streams).
   void set_encoding(uint8_t encoding) { encoding_ = encoding; }
   uint8_t encoding() const { return encoding_; }
+  // The encoding of the last batch encode_batch() coded.
+  uint8_t batch_encoding() const { return batch_encoding_; }
 
   // Ideal coded size so far of each part of the records, in bits (for benchmarks).
   struct FieldBits {
@@ -63,15 +67,18 @@ class VsplitEncoder {
 
   LodMesh mesh_;
   Status broken_ = Status::invalid_argument("no base mesh");
-  std::unique_ptr<VsplitContexts> ctx_, saved_;
+  std::unique_ptr<VsplitContexts> ctx_, saved_, alternative_;
+  std::vector<uint8_t> scratch_;  // the other encoding's bytes of a batch
   std::vector<Record> records_;
   std::vector<uint32_t> stamp_;
   std::vector<uint32_t> faces_;        // face count per vertex of the tracked mesh
   std::vector<uint8_t> flag_context_;  // encoding 2: the context of every vs flag of a batch
   uint32_t round_id_ = 0;
+  int32_t max_value_ = 0;  // of the grid
   FieldBits field_bits_;
   bool measure_ = false;
-  uint8_t encoding_ = kVsplitEncodingFrame;
+  uint8_t encoding_ = kVsplitEncodingPredicted;
+  uint8_t batch_encoding_ = kVsplitEncodingPredicted;
   std::vector<uint32_t> corners_, nb_;
   // Pass 1 prefetches the fans of coming splits once the mesh has this many faces.
   static constexpr uint32_t kPrefetchFaces = 32768;

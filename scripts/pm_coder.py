@@ -3,6 +3,7 @@
 Part of scripts/pm_reference.py (the entry point), written from proto/PROTOCOL.md alone.
 """
 
+import math
 import struct
 
 from pm_format import ABSENT, FormatError, LocatedError, bitlen, div_trunc, rnd
@@ -128,6 +129,7 @@ class Models:
         self.edge = [[SInt() for _ in range(3)] for _ in range(18)]
         self.offset = [[SInt() for _ in range(3)] for _ in range(18)]
         self.offset_rest = [[SInt() for _ in range(3)] for _ in range(18)]
+        self.place_residual = [[SInt() for _ in range(3)] for _ in range(18)]
         self.error_delta, self.model_delta = SInt(), SInt()
 
 
@@ -178,19 +180,107 @@ def frame(mesh, nb, closed, p):
     return N, z, t1, t2
 
 
+def _plane_sums(S, a, b, c):
+    """Adds face (a, b, c)'s n n^T, d n, n and d to S (3.6.6, binary64 in this order)."""
+    e0, e1, e2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    f0, f1, f2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    n0 = e1 * f2 - e2 * f1
+    n1 = e2 * f0 - e0 * f2
+    n2 = e0 * f1 - e1 * f0
+    d = n0 * a[0] + n1 * a[1] + n2 * a[2]
+    S[0] += n0 * n0
+    S[1] += n0 * n1
+    S[2] += n0 * n2
+    S[3] += n1 * n1
+    S[4] += n1 * n2
+    S[5] += n2 * n2
+    S[6] += d * n0
+    S[7] += d * n1
+    S[8] += d * n2
+    S[9] += n0
+    S[10] += n1
+    S[11] += n2
+    S[12] += d
+
+
+def _cofactors(m00, m01, m02, m11, m12, m22):
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    return (c00, c01, c02, c11, c12, c22), det
+
+
+def _solve(c, det, v):
+    c00, c01, c02, c11, c12, c22 = c
+    return [(c00 * v[0] + c01 * v[1] + c02 * v[2]) / det,
+            (c01 * v[0] + c11 * v[1] + c12 * v[2]) / det,
+            (c02 * v[0] + c12 * v[1] + c22 * v[2]) / det]
+
+
+def predict_placement(mesh, nb, il, ir, p, D, limit):
+    """Encoding 3's prediction of vs(after) (3.6.6), or None where it is not used."""
+    K = len(nb)
+    if K < 3 or K > 256:
+        return None
+    ring = [[float(mesh.pos[v][a] - p[a]) for a in range(3)] for v in nb]
+    dd = [float(D[a]) for a in range(3)]
+    y = [-dd[a] * 0.5 for a in range(3)]
+    run = (ir - il) % K
+    flatness = 0.0
+    for _ in range(3):
+        t = [y[a] + dd[a] for a in range(3)]
+        S = [0.0] * 13
+        for i in range(K):
+            _plane_sums(S, t if (i - il) % K < run else y, ring[(i + 1) % K], ring[i])
+        _plane_sums(S, y, t, ring[il])
+        _plane_sums(S, t, y, ring[ir])
+        trace = S[0] + S[3] + S[5]
+        if not (trace > 0) or not math.isfinite(trace):
+            return None
+        r = trace * 1e-7
+        _, det_plain = _cofactors(S[0], S[1], S[2], S[3], S[4], S[5])
+        third = trace / 3
+        flatness = det_plain / (third * third * third)
+        c, det = _cofactors(S[0] + r, S[1], S[2], S[3] + r, S[4], S[5] + r)
+        if not (det > 0) or not math.isfinite(det):
+            return None
+        rhs = [S[6] + r * (y[0] + dd[0] * 0.5), S[7] + r * (y[1] + dd[1] * 0.5),
+               S[8] + r * (y[2] + dd[2] * 0.5)]
+        x = _solve(c, det, rhs)
+        g = [S[9], S[10], S[11]]
+        ag = _solve(c, det, g)
+        den = g[0] * ag[0] + g[1] * ag[1] + g[2] * ag[2]
+        if den > 0:
+            u = (g[0] * x[0] + g[1] * x[1] + g[2] * x[2] - S[12]) / den
+            x = [x[a] - u * ag[a] for a in range(3)]
+        y = [y[a] - x[a] for a in range(3)]
+    if not (flatness > 1e-8):
+        return None
+    if not all(abs(v) < 2.0 ** 30 for v in y):
+        return None
+    Q = [p[a] + math.floor(y[a] + 0.5) for a in range(3)]
+    return Q if all(0 <= q <= limit for q in Q) else None
+
+
+
 class BatchState:
     """What the records of a coded batch carry from one record to the next."""
 
     def __init__(self, payload, encoding, prev_e_bits, prev_m_bits):
-        if len(payload) < (5 if encoding == 2 else 4) + 5:
+        header = 4 if encoding == 1 else 5  # encodings 2 and 3 add offset_shift
+        if len(payload) < header + 5:
             raise FormatError("coded VSPL payload too short")
         self.encoding = encoding
         self.error_shift, self.model_shift = payload[0], payload[1]
         (self.edge_weight,) = struct.unpack_from("<h", payload, 2)
-        self.offset_shift = payload[4] if encoding == 2 else 0
+        self.offset_shift = payload[4] if encoding != 1 else 0
         if max(self.error_shift, self.model_shift, self.offset_shift) > 31:
             raise FormatError("coded VSPL shift over 31")
-        self.rd = RangeDecoder(payload[5 if encoding == 2 else 4:])
+        self.rd = RangeDecoder(payload[header:])
         self.prev_e = prev_e_bits >> self.error_shift
         self.prev_m = prev_m_bits >> self.model_shift
         self.decoded = 0  # records decoded so far
@@ -258,8 +348,21 @@ def decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit):
     return D
 
 
-def decode_positions(st, models, D, sigma, p, limit):
+def decode_positions(st, models, D, sigma, p, limit, guess=None):
     rd = st.rd
+    if guess is not None:  # encoding 3 with a prediction: vs(after) as its residual
+        L = abs(D[0]) + abs(D[1]) + abs(D[2])
+        sigma_o = min(17, bitlen(L // 3))
+        vs_pos, vt_pos = [0, 0, 0], [0, 0, 0]
+        for a in range(3):
+            res = models.place_residual[sigma_o][a].read(rd)
+            if not -limit <= res <= limit:
+                raise FormatError("placement residual out of range")
+            vs_pos[a] = guess[a] + res
+            vt_pos[a] = vs_pos[a] + D[a]
+            if not (0 <= vs_pos[a] <= limit and 0 <= vt_pos[a] <= limit):
+                raise FormatError("decoded position off the grid")
+        return vs_pos, vt_pos
     j = models.placement.read(rd, 17)
     if st.encoding == 1:
         sigma_o, step = sigma, 1
@@ -326,7 +429,10 @@ def _decode_rounds(st, count, mesh, models, limit, on_record):
             p = mesh.pos[vs]
             P, sigma = prediction(mesh, nb, il, ir, p)
             D = decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit)
-            vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit)
+            guess = None
+            if st.encoding == 3 and closed:
+                guess = predict_placement(mesh, nb, il, ir, p, D, limit)
+            vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit, guess)
             e_bits, m_bits = decode_errors(st, models)
             vl = nb[il] if il is not None else ABSENT
             vr = nb[ir] if ir is not None else ABSENT

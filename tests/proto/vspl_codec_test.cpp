@@ -16,6 +16,7 @@
 #include "common/pm_builder.h"
 #include "pm_test_helpers.h"
 #include "proto/pm_file.h"
+#include "proto/placement_predict.h"
 #include "pm_test_util.h"
 #include "proto/range_coder.h"
 #include "proto/split_rounds.h"
@@ -339,13 +340,14 @@ TEST_F(VsplCodecTest, CodedPayloadMustBeConsumedExactly) {
   }
 }
 
-// Encoding 2's placement lattice shift is bounded: 32 is refused, naming the field.
+// The placement lattice shift of encodings 2 and 3 is bounded: 32 is refused, naming the field.
 TEST_F(VsplCodecTest, OffsetShiftAbove31IsRefused) {
   const Case& c = find("sphere");
   auto bytes = encode_pm_file(c.pm);
   ASSERT_TRUE(bytes.is_ok());
   const test::RawChunk b = coded_batches(*bytes).front();
-  ASSERT_EQ((*bytes)[b.payload() + 24], kVsplitEncodingFrame);
+  const uint8_t encoding = (*bytes)[b.payload() + 24];
+  ASSERT_TRUE(encoding == kVsplitEncodingFrame || encoding == kVsplitEncodingPredicted);
   std::vector<uint8_t> damaged = *bytes;
   damaged[b.payload() + kVsplPrefixSize + 4] = 32;
   test::fix_crc(damaged, b.offset);
@@ -385,7 +387,7 @@ size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding) {
   VsplitEncoder enc;
   enc.set_encoding(encoding);
   VsplitDecoder dec;
-  if (!enc.reset(pm.base).is_ok() || !dec.reset(pm.base).is_ok()) return 0;
+  if (!enc.reset(pm.base, pm.quantizer.bits).is_ok() || !dec.reset(pm.base).is_ok()) return 0;
   const std::vector<uint32_t> plan = plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), {});
   const PmHeader header = make_header(pm, 0, uint32_t(plan.size()));
   size_t total = 0;
@@ -400,7 +402,8 @@ size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding) {
       EXPECT_TRUE(dec.apply_raw({pm.vsplits.begin() + first, pm.vsplits.begin() + first + count}).is_ok());
     } else {
       out.clear();
-      const Status s = dec.decode_batch(encoding, bytes.data(), bytes.size(), 0, first, count,
+      // (Encoding 3 codes each batch in encoding 3 or 2: the chunk would say which.)
+      const Status s = dec.decode_batch(enc.batch_encoding(), bytes.data(), bytes.size(), 0, first, count,
                                         header, error, error_model, &out);
       EXPECT_TRUE(s.is_ok()) << s.message();
       if (!s.is_ok()) return 0;
@@ -429,6 +432,68 @@ TEST_F(VsplCodecTest, BothCodedEncodingsRoundTripAndTheFrameIsSmaller) {
     ASSERT_GT(v2, 0u);
     if (std::string(name) == "sphere" || std::string(name) == "bunny-lowres") {
       EXPECT_LT(v2, v1);
+    }
+  }
+}
+
+// Encoding 3 round-trips, and on curved meshes built with the default options its predicted
+// placements code smaller than encoding 2's segment points and offsets.
+TEST_F(VsplCodecTest, PredictedPlacementsRoundTripAndCodeSmaller) {
+  for (const char* name : {"sphere", "cylinder", "plane", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    ProgressiveMesh prepared;
+    ASSERT_TRUE(encode_pm_file(find(name).pm, {}, &prepared).is_ok());
+    const size_t v2 = coded_round_trip(prepared, kVsplitEncodingFrame);
+    const size_t v3 = coded_round_trip(prepared, kVsplitEncodingPredicted);
+    ASSERT_GT(v2, 0u);
+    ASSERT_GT(v3, 0u);
+    if (std::string(name) == "sphere" || std::string(name) == "bunny-lowres") {
+      EXPECT_LT(v3, v2);
+    }
+  }
+}
+
+// The prediction follows the builder: over the closed-fan splits of a default build of a
+// curved mesh it is defined for most of them, and it lands far closer to vs(after) than the
+// segment point that encoding 2 codes the offset from. On a plane it is never defined (any
+// point of the plane is as good, so the builder's choice there is not the faces' to make).
+TEST_F(VsplCodecTest, PlacementPredictionLandsNearTheBuildersPlacement) {
+  for (const char* name : {"sphere", "bunny-lowres", "plane"}) {
+    SCOPED_TRACE(name);
+    const ProgressiveMesh& pm = find(name).pm;
+    LodMesh mesh;
+    ASSERT_TRUE(mesh.reset(pm.base).is_ok());
+    std::vector<uint32_t> corners, nb;
+    uint32_t closed_splits = 0, predicted = 0;
+    double residual = 0, offset = 0;
+    for (const VertexSplit& s : pm.vsplits) {
+      const bool closed = canonical_fan(mesh, s.vs, corners, nb);
+      const auto at = [&](uint32_t v) { return uint32_t(std::find(nb.begin(), nb.end(), v) - nb.begin()); };
+      const int32_t* before = &mesh.positions()[3 * size_t(s.vs)];
+      const std::array<int64_t, 3> d{int64_t(s.vt_position[0]) - s.vs_position[0],
+                                     int64_t(s.vt_position[1]) - s.vs_position[1],
+                                     int64_t(s.vt_position[2]) - s.vs_position[2]};
+      std::array<int64_t, 3> q;
+      if (closed) {
+        ++closed_splits;
+        if (predict_placement(before, d, mesh.positions().data(), nb, at(s.vl), at(s.vr),
+                              pm.quantizer.max_value(), &q)) {
+          ++predicted;
+          const int j = int(nearest_segment_index(before, s.vs_position.data(), s.vt_position.data()));
+          for (int a = 0; a < 3; ++a) {
+            residual += std::abs(double(s.vs_position[a] - q[a]));
+            offset += std::abs(double(before[a] - segment_point(s.vs_position[a], s.vt_position[a], j)));
+          }
+        }
+      }
+      ASSERT_TRUE(mesh.refine(s).is_ok());
+    }
+    ASSERT_GT(closed_splits, 40u);
+    if (std::string(name) == "plane") {
+      EXPECT_EQ(predicted, 0u);
+    } else {
+      EXPECT_GT(predicted, closed_splits * 3 / 4);
+      EXPECT_LT(residual, 0.6 * offset) << residual / predicted << " against " << offset / predicted;
     }
   }
 }

@@ -130,7 +130,7 @@ def compare_meshes(ref, cxx, tolerance, what):
 # ---------------------------------------------------------------------------------------------
 
 # The bundled sample with its VSPL batches re-encoded as raw, 1, 2, raw, 2, 1, 2 (made once
-# with pmstream's VsplitEncoder::set_encoding; pmstream-build writes only encodings 0 and 2):
+# with pmstream's VsplitEncoder::set_encoding; pmstream-build writes only encodings 0, 2 and 3):
 # encoding 1 and every switch between encodings, whose models carry over (PROTOCOL.md 3.6.3).
 # (Stored as .pm.bin: the repository ignores *.pm files.)
 MIXED_FIXTURE = os.path.join(HERE, "reference_mixed_encodings.pm.bin")
