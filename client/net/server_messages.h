@@ -11,7 +11,7 @@ namespace pm::net {
 
 struct ServerHello {
   std::string model;
-  std::string version;        // the model's format version, e.g. "1.2"
+  std::string version;        // the model's format version, e.g. "1.3"
   uint64_t bytes = 0;         // size of the whole .pm file
   uint32_t batches = 0;       // its batch_count
   uint32_t from_batch = 0;    // first batch this session sends
