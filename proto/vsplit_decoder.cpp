@@ -243,7 +243,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
                      std::to_string(d[size_t(a)]) + ") is larger than the grid");
         }
       }
-      std::array<int64_t, 3> guess;
+      std::array<int64_t, 3> guess, vs_after;
       if (predicted && closed &&
           predict_placement(before, d, mesh_.positions().data(), nb_, il, ir, max_value, &guess)) {
         // Encoding 3: vs(after) as its residual from the prediction.
@@ -254,15 +254,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
             return bad(rc.position(), "decoded placement residual " + std::to_string(res) +
                        " is larger than the grid");
           }
-          const int64_t vs_after = guess[size_t(a)] + res;
-          const int64_t vt = vs_after + d[size_t(a)];
-          if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
-            return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
-                       std::to_string(vs_after) + ", vt " + std::to_string(vt) +
-                       ") is outside the grid [0, " + std::to_string(max_value) + "]");
-          }
-          s.vs_position[a] = int32_t(vs_after);
-          s.vt_position[a] = int32_t(vt);
+          vs_after[size_t(a)] = guess[size_t(a)] + res;
         }
       } else {
         const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);
@@ -283,16 +275,18 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
             offset = offset * step + decode_sint(rc, ctx.offset_rest[rest_scale][a]);
           }
           const int64_t on_edge = int64_t(before[a]) - offset;
-          const int64_t vs_after = segment_start(on_edge, d[a], int(placement));
-          const int64_t vt = vs_after + d[a];
-          if (vs_after < 0 || vs_after > max_value || vt < 0 || vt > max_value) {
-            return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
-                       std::to_string(vs_after) + ", vt " + std::to_string(vt) +
-                       ") is outside the grid [0, " + std::to_string(max_value) + "]");
-          }
-          s.vs_position[a] = int32_t(vs_after);
-          s.vt_position[a] = int32_t(vt);
+          vs_after[size_t(a)] = segment_start(on_edge, d[a], int(placement));
         }
+      }
+      for (int a = 0; a < 3; ++a) {
+        const int64_t vs = vs_after[size_t(a)], vt = vs + d[size_t(a)];
+        if (vs < 0 || vs > max_value || vt < 0 || vt > max_value) {
+          return bad(rc.position(), "decoded position coordinate " + std::to_string(a) + " (vs " +
+                     std::to_string(vs) + ", vt " + std::to_string(vt) +
+                     ") is outside the grid [0, " + std::to_string(max_value) + "]");
+        }
+        s.vs_position[a] = int32_t(vs);
+        s.vt_position[a] = int32_t(vt);
       }
       // Errors: float bit patterns shifted right, coded as the drop from the previous record.
       const int64_t e = int64_t(prev_e) - decode_sint(rc, ctx.error_delta);
