@@ -246,15 +246,24 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
       std::array<int64_t, 3> guess, vs_after;
       if (predicted && closed &&
           predict_placement(before, d, mesh_.positions().data(), nb_, il, ir, max_value, &guess)) {
-        // Encoding 3: vs(after) as its residual from the prediction.
+        // Encoding 3: vs(after) as its residual from the prediction, in the frame as D.
         const int scale = edge_scale(d);
+        std::array<int64_t, 3> res;
+        const int64_t u = decode_sint(rc, ctx.place_residual[scale][0]);
+        const int64_t v = decode_sint(rc, ctx.place_residual[scale][1]);
+        const int64_t w = decode_sint(rc, ctx.place_residual[scale][2]);
+        if (std::max({u, v, -u, -v}) > max_value) {  // (w is checked as r[z] below)
+          return bad(rc.position(), "decoded placement residual is larger than the grid");
+        }
+        res[size_t(f.t1)] = u;
+        res[size_t(f.t2)] = v;
+        res[size_t(f.axis)] = w + tangent_complete(f, u, v);
         for (int a = 0; a < 3; ++a) {
-          const int64_t res = decode_sint(rc, ctx.place_residual[scale][a]);
-          if (res < -int64_t(max_value) || res > max_value) {
-            return bad(rc.position(), "decoded placement residual " + std::to_string(res) +
+          if (res[size_t(a)] < -int64_t(max_value) || res[size_t(a)] > max_value) {
+            return bad(rc.position(), "decoded placement residual " + std::to_string(res[size_t(a)]) +
                        " is larger than the grid");
           }
-          vs_after[size_t(a)] = guess[size_t(a)] + res;
+          vs_after[size_t(a)] = guess[size_t(a)] + res[size_t(a)];
         }
       } else {
         const uint32_t placement = decode_index(rc, ctx.placement, kPlacementSymbols);

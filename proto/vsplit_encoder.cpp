@@ -273,8 +273,13 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       }
       rc.set_cost_sink(measure ? &field_bits_.placement : nullptr);
       if (enc == kVsplitEncodingPredicted && rec.predicted) {
+        // In the frame, as D: the residual lies nearly in the tangent plane.
         const int es = edge_scale(rec.edge);
-        for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.place_residual[es][a], rec.residual[a]);
+        const LocalFrame& f = rec.frame;
+        const std::array<int64_t, 3>& q = rec.residual;
+        encode_sint(rc, ctx.place_residual[es][0], q[f.t1]);
+        encode_sint(rc, ctx.place_residual[es][1], q[f.t2]);
+        encode_sint(rc, ctx.place_residual[es][2], q[f.axis] - tangent_complete(f, q[f.t1], q[f.t2]));
       } else {
         encode_index(rc, ctx.placement, kPlacementSymbols, rec.placement);
         // Encodings 2 and 3 scale the offset contexts by the edge (the optimum's distance from

@@ -348,17 +348,23 @@ def decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit):
     return D
 
 
-def decode_positions(st, models, D, sigma, p, limit, guess=None):
+def decode_positions(st, models, D, sigma, p, limit, guess=None, frm=None):
     rd = st.rd
-    if guess is not None:  # encoding 3 with a prediction: vs(after) as its residual
+    if guess is not None:  # encoding 3 with a prediction: vs(after) as its residual, in the frame
         L = abs(D[0]) + abs(D[1]) + abs(D[2])
         sigma_o = min(17, bitlen(L // 3))
+        N, z, t1, t2 = frm
+        u, v, w = (models.place_residual[sigma_o][a].read(rd) for a in range(3))
+        if max(abs(u), abs(v)) > limit:
+            raise FormatError("placement residual out of range")
+        res = [0, 0, 0]
+        res[t1], res[t2] = u, v
+        res[z] = w + (0 if N is None else rnd(-(N[t1] * u + N[t2] * v), N[z]))
         vs_pos, vt_pos = [0, 0, 0], [0, 0, 0]
         for a in range(3):
-            res = models.place_residual[sigma_o][a].read(rd)
-            if not -limit <= res <= limit:
+            if not -limit <= res[a] <= limit:
                 raise FormatError("placement residual out of range")
-            vs_pos[a] = guess[a] + res
+            vs_pos[a] = guess[a] + res[a]
             vt_pos[a] = vs_pos[a] + D[a]
             if not (0 <= vs_pos[a] <= limit and 0 <= vt_pos[a] <= limit):
                 raise FormatError("decoded position off the grid")
@@ -429,10 +435,11 @@ def _decode_rounds(st, count, mesh, models, limit, on_record):
             p = mesh.pos[vs]
             P, sigma = prediction(mesh, nb, il, ir, p)
             D = decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit)
-            guess = None
+            guess = frm = None
             if st.encoding == 3 and closed:
                 guess = predict_placement(mesh, nb, il, ir, p, D, limit)
-            vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit, guess)
+                frm = frame(mesh, nb, closed, p)
+            vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit, guess, frm)
             e_bits, m_bits = decode_errors(st, models)
             vl = nb[il] if il is not None else ABSENT
             vr = nb[ir] if ir is not None else ABSENT

@@ -556,7 +556,10 @@ TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
       const std::vector<test::RawChunk> batches = coded_batches(*bytes);
       ASSERT_FALSE(batches.empty());
       for (const test::RawChunk& b : batches) {
-        ASSERT_EQ((*bytes)[b.payload() + 24], kVsplitEncodingFrame);
+        // (Encoding 3 where its predictions code smaller: it keeps encoding 2's lattice for the
+        // records it does not predict.)
+        const uint8_t encoding = (*bytes)[b.payload() + 24];
+        ASSERT_TRUE(encoding == kVsplitEncodingFrame || encoding == kVsplitEncodingPredicted);
         const int offset_shift = (*bytes)[b.payload() + kVsplPrefixSize + 4];
         if (shift == kOffsetStepShift) {
           EXPECT_EQ(offset_shift, shift) << "batch at byte " << b.offset;
