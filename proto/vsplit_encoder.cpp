@@ -1,6 +1,7 @@
 // Coding vertex-split batches (PROTOCOL.md section 3.6). Two passes per batch: the first walks
 // the splits over the tracked mesh and records every symbol and prediction, the second picks
-// the batch's prediction weights (least squares) and range-codes the symbols.
+// the batch's prediction weights (least squares) and range-codes the symbols (in encoding 3
+// and in 2, keeping the smaller, when the encoding asked for is 3).
 #include "proto/vsplit_encoder.h"
 
 #include <algorithm>
