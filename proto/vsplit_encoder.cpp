@@ -1,7 +1,8 @@
 // Coding vertex-split batches (PROTOCOL.md section 3.6). Two passes per batch: the first walks
 // the splits over the tracked mesh and records every symbol and prediction, the second picks
 // the batch's prediction weights (least squares) and range-codes the symbols (in encoding 3
-// and in 2, keeping the smaller, when the encoding asked for is 3).
+// and in 2, keeping the smaller, when the encoding asked for is 3; after clear wins of one of
+// them, only in that one for the next few batches).
 #include "proto/vsplit_encoder.h"
 
 #include <algorithm>
@@ -40,6 +41,7 @@ Status VsplitEncoder::reset(const QuantizedMesh& base, int bits) {
   }
   max_value_ = int32_t((int64_t(1) << std::clamp(bits, 1, 30)) - 1);
   *ctx_ = VsplitContexts{};
+  trials_to_skip_ = skipped_last_ = trials_skipped_ = 0;
   count_faces(base.indices, base.vertex_count(), faces_);
   stamp_.assign(base.vertex_count(), 0);
   round_id_ = 0;
@@ -316,14 +318,26 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     // Encoding 3 where it codes smaller, else 2: the prediction follows the builder's
     // memoryless placement, and a PM built without it (--fast) codes smaller in encoding 2.
     batch_encoding_ = kVsplitEncodingFrame;
-    if (any_predicted) {
+    // The share of records encoding 3 predicts, in 1/1024 (the trial's outcome follows it).
+    uint32_t predicted = 0;
+    for (const Record& rec : records_) predicted += rec.predicted;
+    const uint32_t share = uint32_t(uint64_t(predicted) * 1024 / count);
+    const uint32_t drift = share > trial_share_ ? share - trial_share_ : trial_share_ - share;
+    if (any_predicted && trial_skipping_ && trials_to_skip_ > 0 && drift <= kMaxShareDrift) {
+      // The last trials were won by a wide margin, on batches with about as many predicted
+      // records: code in the winner's encoding only.
+      --trials_to_skip_;
+      ++trials_skipped_;
+      batch_encoding_ = trial_winner_;
+    } else if (any_predicted) {
       code(kVsplitEncodingPredicted, out, false);
       if (!alternative_) alternative_ = std::make_unique<VsplitContexts>();
       *alternative_ = ctx;  // after encoding 3
       ctx = *saved_;
       scratch_.clear();
       code(kVsplitEncodingFrame, &scratch_, false);
-      if (scratch_.size() < out->size() - batch_start) {
+      const size_t size_3 = out->size() - batch_start, size_2 = scratch_.size();
+      if (size_2 < size_3) {
         out->resize(batch_start);
         out->insert(out->end(), scratch_.begin(), scratch_.end());
       } else {
@@ -331,6 +345,18 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
         ctx = *alternative_;
       }
       coded = true;
+      // Trying both costs a quarter of the encoding time, and the winner rarely changes from
+      // one batch to the next (the builder's options decide it): after a clear win, skip
+      // trials for a while, for longer after each clear win in a row.
+      const size_t winner = std::min(size_2, size_3), loser = std::max(size_2, size_3);
+      if (loser * kTrialMarginDen > winner * kTrialMarginNum) {
+        trial_winner_ = batch_encoding_;
+        trial_share_ = share;
+        trials_to_skip_ = std::min(2 * skipped_last_ + 1, kMaxSkippedTrials);
+        skipped_last_ = trials_to_skip_;
+      } else {
+        skipped_last_ = 0;
+      }
     }
   }
   if (!coded || measure_) {

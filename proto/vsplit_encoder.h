@@ -47,10 +47,16 @@ class VsplitEncoder {
   void reserve(uint32_t vertices, uint32_t faces) { mesh_.reserve(vertices, faces); }
 
   // The coded encoding to write, set before the first batch: kVsplitEncodingPredicted (3, the
-  // default; each batch in encoding 3 or 2, whichever is smaller), kVsplitEncodingFrame (2) or
+  // default; each batch in encoding 3 or 2, whichever is smaller, except that after a clear
+  // win the next few batches are coded in the winner's encoding without a trial),
+  // kVsplitEncodingFrame (2) or
   // kVsplitEncodingCoded (1, kept for tests of older streams).
   void set_encoding(uint8_t encoding) { encoding_ = encoding; }
   uint8_t encoding() const { return encoding_; }
+  // Whether encoding 3 may skip the trial of encoding 2 after clear wins (on by default: the
+  // stream is then at most a few bytes larger, and coding a quarter faster). Counts skipped.
+  void set_trial_skipping(bool on) { trial_skipping_ = on; }
+  uint32_t trials_skipped() const { return trials_skipped_; }
   // The encoding of the last batch encode_batch() coded.
   uint8_t batch_encoding() const { return batch_encoding_; }
 
@@ -79,6 +85,15 @@ class VsplitEncoder {
   bool measure_ = false;
   uint8_t encoding_ = kVsplitEncodingPredicted;
   uint8_t batch_encoding_ = kVsplitEncodingPredicted;
+  // Encoding 3's trials (see encode_batch): a loser over kTrialMarginNum / kTrialMarginDen
+  // times the winner's size is a clear win; then 1, 3, 7, 15, 16, 16 .. batches skip the trial.
+  static constexpr size_t kTrialMarginNum = 21, kTrialMarginDen = 20;
+  // Skipping also needs the share of predicted records (in 1/1024) within kMaxShareDrift of
+  // the share at the last clear win.
+  static constexpr uint32_t kMaxSkippedTrials = 16, kMaxShareDrift = 51;
+  uint8_t trial_winner_ = kVsplitEncodingPredicted;
+  uint32_t trials_to_skip_ = 0, skipped_last_ = 0, trial_share_ = 0, trials_skipped_ = 0;
+  bool trial_skipping_ = true;
   std::vector<uint32_t> corners_, nb_;
   // Pass 1 prefetches the fans of coming splits once the mesh has this many faces.
   static constexpr uint32_t kPrefetchFaces = 32768;

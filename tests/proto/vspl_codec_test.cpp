@@ -383,9 +383,13 @@ TEST_F(VsplCodecTest, CodedBatchAgainstTheWrongMeshIsAnError) {
 
 // Codes a prepared PM's splits with VsplitEncoder in `encoding` (batches of plan_batches) and
 // decodes them back with VsplitDecoder; returns the coded bytes (0 on a failure, reported).
-size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding) {
+// With `skip_trials` false encoding 3 tries both encodings on every batch; *skipped (if not
+// null) receives how many trials were skipped.
+size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding, bool skip_trials = true,
+                        uint32_t* skipped = nullptr) {
   VsplitEncoder enc;
   enc.set_encoding(encoding);
+  enc.set_trial_skipping(skip_trials);
   VsplitDecoder dec;
   if (!enc.reset(pm.base, pm.quantizer.bits).is_ok() || !dec.reset(pm.base).is_ok()) return 0;
   const std::vector<uint32_t> plan = plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), {});
@@ -416,6 +420,7 @@ size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding) {
     error_model = pm.vsplits[first + count - 1].error_model;
     first += count;
   }
+  if (skipped != nullptr) *skipped = enc.trials_skipped();
   return total;
 }
 
@@ -451,6 +456,32 @@ TEST_F(VsplCodecTest, PredictedPlacementsRoundTripAndCodeSmaller) {
       EXPECT_LT(v3, v2);
     }
   }
+}
+
+// Encoding 3 skips its trial of encoding 2 after clear wins: on the meshes where encoding 3
+// wins every batch it skips most trials, and the stream stays within 0.5 % of trying both
+// encodings on every batch (round-tripping either way).
+TEST_F(VsplCodecTest, SkippedEncodingTrialsCostAlmostNothing) {
+  uint32_t skipped_in_all = 0;
+  for (const char* name : {"sphere", "cylinder", "plane", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    ProgressiveMesh prepared;
+    ASSERT_TRUE(encode_pm_file(find(name).pm, {}, &prepared).is_ok());
+    uint32_t skipped = 0, never = 0;
+    const size_t tried = coded_round_trip(prepared, kVsplitEncodingPredicted, false, &never);
+    const size_t quick = coded_round_trip(prepared, kVsplitEncodingPredicted, true, &skipped);
+    ASSERT_GT(tried, 0u);
+    ASSERT_GT(quick, 0u);
+    EXPECT_EQ(never, 0u);
+    EXPECT_LE(quick * 1000, tried * 1005);
+    skipped_in_all += skipped;
+    if (std::string(name) == "bunny-lowres") {
+      const uint32_t batches = uint32_t(
+          plan_batches(prepared.base_vertices(), uint32_t(prepared.vsplits.size()), {}).size());
+      EXPECT_GE(2 * skipped, batches) << skipped << " of " << batches << " trials skipped";
+    }
+  }
+  EXPECT_GT(skipped_in_all, 0u);
 }
 
 // The prediction follows the builder: over the closed-fan splits of a default build of a
