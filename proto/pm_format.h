@@ -34,8 +34,8 @@ inline constexpr std::array<uint8_t, 8> kPmSignature = {0x89, 'P',  'M',  'S',
 // A decoder reads any file with its own major version and any minor version (newer minors
 // only add what older decoders can skip); it refuses another major version.
 inline constexpr uint16_t kPmVersionMajor = 1;
-// 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2, 1.3 encoding 3
-inline constexpr uint16_t kPmVersionMinor = 3;
+// 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2, 1.3 encoding 3, 1.4 encoding 4
+inline constexpr uint16_t kPmVersionMinor = 4;
 
 // A fourcc as the u32 whose little-endian bytes spell it, so "HEAD" is stored as 'H' 'E' 'A' 'D'.
 constexpr uint32_t fourcc(char a, char b, char c, char d) {
@@ -76,6 +76,12 @@ inline constexpr uint8_t kVsplitEncodingFrame = 2;
 // 1.3: encoding 2 with vs(after) predicted from the split's own faces where vs's fan is closed
 // (proto/placement_predict.h) instead of a segment point and an offset
 inline constexpr uint8_t kVsplitEncodingPredicted = 3;
+// 1.4: encoding 3 with the wings of a closed fan in canonical order (vl before vr in vs's
+// canonical fan, which the encoder's preparation guarantees by turning splits round), coded as
+// their distance and then the first one's position
+inline constexpr uint8_t kVsplitEncodingWings = 4;
+// Encodings 3 and 4 predict placements; encoding 4 codes canonical wings.
+inline bool predicts_placements(uint8_t encoding) { return encoding == 3 || encoding == 4; }
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits
 // 16-31 are informational (ignored when unknown). None is defined in 1.0.

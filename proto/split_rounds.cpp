@@ -3,10 +3,26 @@
 
 #include <algorithm>
 #include <numeric>
+#include <utility>
 
 #include "common/lod_mesh.h"
+#include "proto/vsplit_coding.h"
 
 namespace pm {
+
+namespace {
+
+// Whether a split of a closed fan has its wings the wrong way round for the canonical
+// orientation of VSPL encoding 4 (PROTOCOL.md 3.6.4): vl after vr in vs's canonical fan.
+bool wings_backwards(const LodMesh& mesh, const VertexSplit& s, std::vector<uint32_t>& corners,
+                     std::vector<uint32_t>& nbrs) {
+  if (s.vs >= mesh.vertex_count() || !canonical_fan(mesh, s.vs, corners, nbrs)) return false;
+  const auto l = std::find(nbrs.begin(), nbrs.end(), s.vl);
+  const auto r = std::find(nbrs.begin(), nbrs.end(), s.vr);
+  return l != nbrs.end() && r != nbrs.end() && l > r;
+}
+
+}  // namespace
 
 Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
   LodMesh mesh;
@@ -14,10 +30,13 @@ Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
   const uint32_t nb = pm.base_vertices();
   const size_t n = pm.vsplits.size();
   std::vector<VertexSplit> out(pm.vsplits);
-  // Old vt index - nb -> new vt index; kInvalidIndex (so never "existing") until its round ends.
-  std::vector<uint32_t> new_id(n, kInvalidIndex);
-  std::vector<uint32_t> stamp(size_t(nb) + n, 0), corners, members, rounds;
-  auto remap = [&](uint32_t v) { return v == kInvalidIndex || v < nb ? v : new_id[v - nb]; };
+  // Old vertex index -> new one: the base vertices keep theirs, a split's vt (old index nb + j)
+  // is kInvalidIndex (never "existing") until its round ends. A split turned round (vs and vt
+  // exchanged) also exchanges what its two vertices are called from then on.
+  std::vector<uint32_t> new_id(size_t(nb) + n, kInvalidIndex);
+  std::iota(new_id.begin(), new_id.begin() + nb, 0u);
+  std::vector<uint32_t> stamp(size_t(nb) + n, 0), corners, members, rounds, nbrs;
+  auto remap = [&](uint32_t v) { return v == kInvalidIndex ? v : new_id[v]; };
   uint32_t round = 0;
   for (size_t i = 0; i < n;) {
     // The round: splits i, i+1, ... while each vs (in the final numbering, which every vertex
@@ -50,13 +69,24 @@ Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
     std::stable_sort(order.begin(), order.end(),
                      [&](uint32_t x, uint32_t y) { return sorted[x].vs < sorted[y].vs; });
     for (size_t r = 0; r < order.size(); ++r) {
-      out[i + r] = sorted[order[r]];
+      VertexSplit& s = out[i + r];
+      s = sorted[order[r]];
       // Errors stay where they were: the r-th split of the round carries the error after r + 1
       // splits, so they keep decreasing along the sequence.
-      out[i + r].error = pm.vsplits[i + r].error;
-      out[i + r].error_model = pm.vsplits[i + r].error_model;
-      new_id[members[order[r]]] = n0 + uint32_t(r);
-      const Status applied = mesh.refine(out[i + r]);
+      s.error = pm.vsplits[i + r].error;
+      s.error_model = pm.vsplits[i + r].error_model;
+      const uint32_t j = members[order[r]];
+      new_id[size_t(nb) + j] = n0 + uint32_t(r);
+      if (wings_backwards(mesh, s, corners, nbrs)) {
+        // Turned round: vs(after) and vt exchange places, and so do vl and vr (the faces
+        // (vs, vt, vl) and (vt, vs, vr) stay the same faces). The vertex the old records
+        // call vs is then the new one, and the one they call vt keeps vs's index.
+        std::swap(s.vs_position, s.vt_position);
+        std::swap(s.vl, s.vr);
+        new_id[pm.vsplits[j].vs] = n0 + uint32_t(r);
+        new_id[size_t(nb) + j] = s.vs;
+      }
+      const Status applied = mesh.refine(s);
       if (!applied.is_ok()) return applied;
     }
     rounds.push_back(uint32_t(members.size()));

@@ -48,6 +48,8 @@ struct VsplitContexts {
   BitModel wing_l_present;  // open fan, one wing: is it vl?
   IndexTreeModel vl_index;
   IndexTreeModel vr_offset;
+  IndexTreeModel wing_gap;    // encoding 4, closed fan: ir - il - 1
+  IndexTreeModel wing_start;  // encoding 4, closed fan: il
   SIntModel edge[kScaleContexts][3];      // D = vt - vs(after), per scale and axis
   IndexTreeModel placement;               // j of the nearest segment point to vs(before)
   SIntModel offset[kScaleContexts][3];    // vs(before) - that segment point (encoding 2: / step)

@@ -77,11 +77,12 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
                                    float prev_error, float prev_error_model,
                                    std::vector<VertexSplit>* out) {
   if (encoding != kVsplitEncodingCoded && encoding != kVsplitEncodingFrame &&
-      encoding != kVsplitEncodingPredicted) {
+      encoding != kVsplitEncodingPredicted && encoding != kVsplitEncodingWings) {
     return Status::unsupported("vsplit encoding " + std::to_string(encoding) + " is not coded");
   }
-  // Encoding 3 is encoding 2 with predicted placements.
-  const bool predicted = encoding == kVsplitEncodingPredicted;
+  // Encoding 3 is encoding 2 with predicted placements, encoding 4 adds canonical wings.
+  const bool predicted = predicts_placements(encoding);
+  const bool canonical = encoding == kVsplitEncodingWings;
   const bool frame = encoding == kVsplitEncodingFrame || predicted;
   if (!broken_.is_ok()) {
     return Status::corrupt("a coded batch needs the current mesh, which is not available: " +
@@ -204,7 +205,14 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
         has_r = !has_l;
       }
       uint32_t il = kInvalidIndex, ir = kInvalidIndex;
-      if (has_l) {
+      if (closed && canonical) {
+        // vl before vr in the canonical fan: their distance, then vl's position.
+        const uint32_t gap = decode_index(rc, ctx.wing_gap, fan - 1) + 1;
+        if (gap >= fan) return bad(rc.position(), "wing distance " + std::to_string(gap) + " >= fan size " + std::to_string(fan));
+        il = decode_index(rc, ctx.wing_start, fan - gap);
+        if (il >= fan - gap) return bad(rc.position(), "vl fan position " + std::to_string(il) + " leaves no room for vr " + std::to_string(gap) + " further in a fan of " + std::to_string(fan));
+        ir = il + gap;
+      } else if (has_l) {
         il = decode_index(rc, ctx.vl_index, fan);
         if (il >= fan) return bad(rc.position(), "vl fan position " + std::to_string(il) + " >= fan size " + std::to_string(fan));
         if (has_r) {

@@ -110,6 +110,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   flag_context_.clear();
   double edge_xy = 0, edge_yy = 0;
   bool any_predicted = false;
+  bool canonical_wings = true;  // every closed fan has vl before vr: encoding 4 can code it
   uint32_t round_start = 0, n0 = 0, prev_vs = 0;
   for (uint32_t k = 0; k < count; ++k) {
     const VertexSplit& s = splits[first + k];
@@ -170,6 +171,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     }
     rec.l_symbol = rec.has_l ? il : ir;
     rec.r_symbol = rec.has_l && rec.has_r ? (ir + rec.fan - il) % rec.fan - 1 : 0;
+    if (rec.closed && il > ir) canonical_wings = false;
 
     rec.prediction = predict_split(mesh_, s.vs, nb_, il, ir);
     if (encoding_ != kVsplitEncodingCoded) rec.frame = fan_frame(mesh_, s.vs, nb_, rec.closed);
@@ -185,7 +187,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       edge_yy += pe * pe;
     }
     std::array<int64_t, 3> guess;
-    if (encoding_ == kVsplitEncodingPredicted && rec.closed &&
+    if (predicts_placements(encoding_) && rec.closed &&
         predict_placement(before, rec.edge, mesh_.positions().data(), nb_, il, ir, max_value_,
                           &guess)) {
       rec.predicted = true;
@@ -255,7 +257,11 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
         rc.encode(ctx.wings_both, rec.has_l && rec.has_r);
         if (!(rec.has_l && rec.has_r)) rc.encode(ctx.wing_l_present, rec.has_l);
       }
-      if (rec.has_l) {
+      if (rec.closed && enc == kVsplitEncodingWings) {
+        // vl before vr (canonical_wings): their distance, then vl's position.
+        encode_index(rc, ctx.wing_gap, rec.fan - 1, rec.r_symbol);
+        encode_index(rc, ctx.wing_start, rec.fan - 1 - rec.r_symbol, rec.l_symbol);
+      } else if (rec.has_l) {
         encode_index(rc, ctx.vl_index, rec.fan, rec.l_symbol);
         if (rec.has_r) encode_index(rc, ctx.vr_offset, rec.fan - 1, rec.r_symbol);
       } else {
@@ -275,7 +281,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
         for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.edge[p.scale][a], r[a]);
       }
       rc.set_cost_sink(measure ? &field_bits_.placement : nullptr);
-      if (enc == kVsplitEncodingPredicted && rec.predicted) {
+      if (predicts_placements(enc) && rec.predicted) {
         // In the frame, as D: the residual lies nearly in the tangent plane.
         const int es = edge_scale(rec.edge);
         const LocalFrame& f = rec.frame;
@@ -314,11 +320,16 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   *saved_ = ctx;
   batch_encoding_ = encoding_;
   bool coded = false;
-  if (encoding_ == kVsplitEncodingPredicted) {
-    // Encoding 3 where it codes smaller, else 2: the prediction follows the builder's
-    // memoryless placement, and a PM built without it (--fast) codes smaller in encoding 2.
+  if (predicts_placements(encoding_)) {
+    // Encoding 4 when every closed fan of the batch has its wings in canonical order (a PM
+    // prepared by prepare_for_encoding), else 3.
+    const uint8_t predicting =
+        encoding_ == kVsplitEncodingWings && canonical_wings ? kVsplitEncodingWings
+                                                              : kVsplitEncodingPredicted;
+    // That where it codes smaller, else 2: the prediction follows the builder's memoryless
+    // placement, and some batches (flat ones, or of a PM built --fast) code smaller in 2.
     batch_encoding_ = kVsplitEncodingFrame;
-    // The share of records encoding 3 predicts, in 1/1024 (the trial's outcome follows it).
+    // The share of records encodings 3 and 4 predict, in 1/1024 (the trial's outcome follows it).
     uint32_t predicted = 0;
     for (const Record& rec : records_) predicted += rec.predicted;
     const uint32_t share = uint32_t(uint64_t(predicted) * 1024 / count);
@@ -328,11 +339,11 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       // records: code in the winner's encoding only.
       --trials_to_skip_;
       ++trials_skipped_;
-      batch_encoding_ = trial_winner_;
+      batch_encoding_ = trial_winner_ == kVsplitEncodingFrame ? trial_winner_ : predicting;
     } else if (any_predicted) {
-      code(kVsplitEncodingPredicted, out, false);
+      code(predicting, out, false);
       if (!alternative_) alternative_ = std::make_unique<VsplitContexts>();
-      *alternative_ = ctx;  // after encoding 3
+      *alternative_ = ctx;  // after encoding 3 or 4
       ctx = *saved_;
       scratch_.clear();
       code(kVsplitEncodingFrame, &scratch_, false);
@@ -341,7 +352,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
         out->resize(batch_start);
         out->insert(out->end(), scratch_.begin(), scratch_.end());
       } else {
-        batch_encoding_ = kVsplitEncodingPredicted;
+        batch_encoding_ = predicting;
         ctx = *alternative_;
       }
       coded = true;

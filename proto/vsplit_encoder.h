@@ -46,14 +46,15 @@ class VsplitEncoder {
   // mesh). A hint; call after reset().
   void reserve(uint32_t vertices, uint32_t faces) { mesh_.reserve(vertices, faces); }
 
-  // The coded encoding to write, set before the first batch: kVsplitEncodingPredicted (3, the
-  // default; each batch in encoding 3 or 2, whichever is smaller, except that after a clear
-  // win the next few batches are coded in the winner's encoding without a trial),
-  // kVsplitEncodingFrame (2) or
-  // kVsplitEncodingCoded (1, kept for tests of older streams).
+  // The coded encoding to write, set before the first batch: kVsplitEncodingWings (4, the
+  // default; each batch in encoding 4, or 3 if some closed fan has its wings the other way
+  // round, or 2, whichever is smaller, except that after a clear win the next few batches are
+  // coded in the winner's encoding without a trial), kVsplitEncodingPredicted (3; the same
+  // without 4), kVsplitEncodingFrame (2) or kVsplitEncodingCoded (1, for tests of older
+  // streams).
   void set_encoding(uint8_t encoding) { encoding_ = encoding; }
   uint8_t encoding() const { return encoding_; }
-  // Whether encoding 3 may skip the trial of encoding 2 after clear wins (on by default: the
+  // Whether encodings 3 and 4 may skip the trial of encoding 2 after clear wins (on by default: the
   // stream is then at most a few bytes larger, and coding a quarter faster). Counts skipped.
   void set_trial_skipping(bool on) { trial_skipping_ = on; }
   uint32_t trials_skipped() const { return trials_skipped_; }
@@ -83,9 +84,9 @@ class VsplitEncoder {
   int32_t max_value_ = 0;  // of the grid
   FieldBits field_bits_;
   bool measure_ = false;
-  uint8_t encoding_ = kVsplitEncodingPredicted;
-  uint8_t batch_encoding_ = kVsplitEncodingPredicted;
-  // Encoding 3's trials (see encode_batch): a loser over kTrialMarginNum / kTrialMarginDen
+  uint8_t encoding_ = kVsplitEncodingWings;
+  uint8_t batch_encoding_ = kVsplitEncodingWings;
+  // Encodings 3 and 4's trials (see encode_batch): a loser over kTrialMarginNum / kTrialMarginDen
   // times the winner's size is a clear win; then 1, 3, 7, 15, 16, 16 .. batches skip the trial.
   static constexpr size_t kTrialMarginNum = 21, kTrialMarginDen = 20;
   // Skipping also needs the share of predicted records (in 1/1024) within kMaxShareDrift of

@@ -126,6 +126,7 @@ class Models:
         self.wings = [1024, 1024]  # wings_both, wing_l
         self.vs_flag = [1024] * 16
         self.vl_index, self.vr_offset, self.placement = Index(), Index(), Index()
+        self.wing_gap, self.wing_start = Index(), Index()  # encoding 4
         self.edge = [[SInt() for _ in range(3)] for _ in range(18)]
         self.offset = [[SInt() for _ in range(3)] for _ in range(18)]
         self.offset_rest = [[SInt() for _ in range(3)] for _ in range(18)]
@@ -222,7 +223,7 @@ def _solve(c, det, v):
 
 
 def predict_placement(mesh, nb, il, ir, p, D, limit):
-    """Encoding 3's prediction of vs(after) (3.6.6), or None where it is not used."""
+    """The prediction of vs(after) of encodings 3 and 4 (3.6.6), or None where it is not used."""
     K = len(nb)
     if K < 3 or K > 256:
         return None
@@ -321,6 +322,10 @@ def decode_wings(st, models, nb, closed):
     else:
         has_l, has_r = False, True
     il = ir = None
+    if closed and st.encoding == 4:  # canonical wings: vl before vr
+        gap = models.wing_gap.read(rd, K - 1) + 1
+        il = models.wing_start.read(rd, K - gap)
+        return il, il + gap
     if has_l:
         il = models.vl_index.read(rd, K)
         if has_r:
@@ -436,7 +441,7 @@ def _decode_rounds(st, count, mesh, models, limit, on_record):
             P, sigma = prediction(mesh, nb, il, ir, p)
             D = decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit)
             guess = frm = None
-            if st.encoding == 3 and closed:
+            if st.encoding in (3, 4) and closed:
                 guess = predict_placement(mesh, nb, il, ir, p, D, limit)
                 frm = frame(mesh, nb, closed, p)
             vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit, guess, frm)

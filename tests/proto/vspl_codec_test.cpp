@@ -182,8 +182,25 @@ TEST_F(VsplCodecTest, ErrorsAreRoundedMonotonically) {
   }
 }
 
-// The builder's rounds come out as long runs sorted by vs, and the reordered PM rebuilds the
-// same mesh; the strict order (rounds off) still codes exactly, only larger.
+// How many splits of a closed fan have vl after vr in vs's canonical fan (replaying pm).
+size_t backwards_wings(const ProgressiveMesh& pm) {
+  LodMesh mesh;
+  EXPECT_TRUE(mesh.reset(pm.base).is_ok());
+  std::vector<uint32_t> corners, nb;
+  size_t backwards = 0;
+  for (const VertexSplit& s : pm.vsplits) {
+    if (canonical_fan(mesh, s.vs, corners, nb)) {
+      const auto l = std::find(nb.begin(), nb.end(), s.vl), r = std::find(nb.begin(), nb.end(), s.vr);
+      EXPECT_TRUE(l != nb.end() && r != nb.end());
+      backwards += l > r;
+    }
+    EXPECT_TRUE(mesh.refine(s).is_ok());
+  }
+  return backwards;
+}
+
+// The builder's rounds come out as long runs sorted by vs, with every closed fan's wings in
+// canonical order, and the reordered PM rebuilds the same mesh; the strict order (rounds off) still codes exactly, only larger.
 TEST_F(VsplCodecTest, RoundsAreSortedAndRebuildTheSameMesh) {
   const Case& c = find("bunny-lowres");
   ProgressiveMesh sorted = c.pm;
@@ -200,6 +217,10 @@ TEST_F(VsplCodecTest, RoundsAreSortedAndRebuildTheSameMesh) {
   auto b = extract_lod(sorted, sorted.vsplits.size());
   ASSERT_TRUE(a.is_ok() && b.is_ok());
   EXPECT_EQ(test::triangle_keys(*a), test::triangle_keys(*b));
+  // Every split of a closed fan now has vl before vr in vs's canonical fan (encoding 4), which
+  // about half of the builder's splits did not.
+  EXPECT_EQ(backwards_wings(sorted), 0u);
+  EXPECT_GT(backwards_wings(c.pm) * 4, c.pm.vsplits.size());
 
   auto mesh = read_mesh(test::sample_path());
   ASSERT_TRUE(mesh.is_ok());
@@ -347,7 +368,7 @@ TEST_F(VsplCodecTest, OffsetShiftAbove31IsRefused) {
   ASSERT_TRUE(bytes.is_ok());
   const test::RawChunk b = coded_batches(*bytes).front();
   const uint8_t encoding = (*bytes)[b.payload() + 24];
-  ASSERT_TRUE(encoding == kVsplitEncodingFrame || encoding == kVsplitEncodingPredicted);
+  ASSERT_TRUE(encoding == kVsplitEncodingFrame || predicts_placements(encoding));
   std::vector<uint8_t> damaged = *bytes;
   damaged[b.payload() + kVsplPrefixSize + 4] = 32;
   test::fix_crc(damaged, b.offset);
@@ -406,7 +427,7 @@ size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding, bool skip_t
       EXPECT_TRUE(dec.apply_raw({pm.vsplits.begin() + first, pm.vsplits.begin() + first + count}).is_ok());
     } else {
       out.clear();
-      // (Encoding 3 codes each batch in encoding 3 or 2: the chunk would say which.)
+      // (Encodings 3 and 4 code each batch in that or 2: the chunk would say which.)
       const Status s = dec.decode_batch(enc.batch_encoding(), bytes.data(), bytes.size(), 0, first, count,
                                         header, error, error_model, &out);
       EXPECT_TRUE(s.is_ok()) << s.message();
@@ -458,7 +479,28 @@ TEST_F(VsplCodecTest, PredictedPlacementsRoundTripAndCodeSmaller) {
   }
 }
 
-// Encoding 3 skips its trial of encoding 2 after clear wins: on the meshes where encoding 3
+// Encoding 4 round-trips on prepared PMs (canonical wings) and codes smaller than encoding 3 on
+// curved meshes (a cylinder's batches go to encoding 2, whose placement its flat quadrics
+// need); on a PM whose wings are not canonical it falls back to encoding 3.
+TEST_F(VsplCodecTest, CanonicalWingsRoundTripAndCodeSmaller) {
+  for (const char* name : {"sphere", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    ProgressiveMesh prepared;
+    ASSERT_TRUE(encode_pm_file(find(name).pm, {}, &prepared).is_ok());
+    ASSERT_EQ(backwards_wings(prepared), 0u);
+    const size_t v3 = coded_round_trip(prepared, kVsplitEncodingPredicted);
+    const size_t v4 = coded_round_trip(prepared, kVsplitEncodingWings);
+    ASSERT_GT(v3, 0u);
+    ASSERT_GT(v4, 0u);
+    EXPECT_LT(v4, v3);
+  }
+  // The builder's own order: wings both ways round, so encoding 4 is never used.
+  const ProgressiveMesh& raw = find("bunny-lowres").pm;
+  ASSERT_GT(backwards_wings(raw), 0u);
+  EXPECT_EQ(coded_round_trip(raw, kVsplitEncodingWings), coded_round_trip(raw, kVsplitEncodingPredicted));
+}
+
+// Encoding 4 skips its trial of encoding 2 after clear wins: on the meshes where encoding 4
 // wins every batch it skips most trials, and the stream stays within 0.5 % of trying both
 // encodings on every batch (round-tripping either way).
 TEST_F(VsplCodecTest, SkippedEncodingTrialsCostAlmostNothing) {
@@ -468,8 +510,8 @@ TEST_F(VsplCodecTest, SkippedEncodingTrialsCostAlmostNothing) {
     ProgressiveMesh prepared;
     ASSERT_TRUE(encode_pm_file(find(name).pm, {}, &prepared).is_ok());
     uint32_t skipped = 0, never = 0;
-    const size_t tried = coded_round_trip(prepared, kVsplitEncodingPredicted, false, &never);
-    const size_t quick = coded_round_trip(prepared, kVsplitEncodingPredicted, true, &skipped);
+    const size_t tried = coded_round_trip(prepared, kVsplitEncodingWings, false, &never);
+    const size_t quick = coded_round_trip(prepared, kVsplitEncodingWings, true, &skipped);
     ASSERT_GT(tried, 0u);
     ASSERT_GT(quick, 0u);
     EXPECT_EQ(never, 0u);
@@ -590,7 +632,7 @@ TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
         // (Encoding 3 where its predictions code smaller: it keeps encoding 2's lattice for the
         // records it does not predict.)
         const uint8_t encoding = (*bytes)[b.payload() + 24];
-        ASSERT_TRUE(encoding == kVsplitEncodingFrame || encoding == kVsplitEncodingPredicted);
+        ASSERT_TRUE(encoding == kVsplitEncodingFrame || predicts_placements(encoding));
         const int offset_shift = (*bytes)[b.payload() + kVsplPrefixSize + 4];
         if (shift == kOffsetStepShift) {
           EXPECT_EQ(offset_shift, shift) << "batch at byte " << b.offset;

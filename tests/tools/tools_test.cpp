@@ -483,7 +483,9 @@ TEST_F(ToolsTest, DecodeOfACoarseLodReadsOnlyTheBatchesItNeeds) {
   // Damage after the LOD asked for is not read: a streamed prefix would give the same LOD.
   build_sample();
   const std::vector<uint8_t> bytes = read_bytes(pm_path());
-  ASSERT_GT(bytes.size(), 3 * 4096u);  // past the first slices read_pm_file decodes
+  // The damage lies past the first two 4096-byte slices read_pm_file decodes, which hold
+  // every LOD asked for below.
+  ASSERT_GT(bytes.size(), 2 * 4096u + 100);
   std::vector<uint8_t> bad = bytes;
   bad[bytes.size() - 100] ^= 0x04;
   const std::string path = file("late-flip.pm");
