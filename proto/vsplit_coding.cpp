@@ -144,6 +144,32 @@ SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs, const std::vecto
   return predict_split_and_frame(mesh, vs, nb, il, ir, false, nullptr);
 }
 
+void wing_start_order(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                      uint32_t gap, uint32_t* order) {
+  const int32_t* pos = mesh.positions().data();
+  const int32_t* c = &pos[3 * size_t(vs)];
+  const uint32_t n = uint32_t(nb.size()) - gap;
+  // |nb[i] - vs|^2 < 3 * 2^48 on a grid of at most 24 bits: a pair's sum fits 64 bits.
+  auto squared = [&](uint32_t i) {
+    const int32_t* q = &pos[3 * size_t(nb[i])];
+    int64_t s = 0;
+    for (int a = 0; a < 3; ++a) s += (int64_t(q[a]) - c[a]) * (int64_t(q[a]) - c[a]);
+    return s;
+  };
+  int64_t key[kMaxTreeSize];
+  for (uint32_t a = 0; a < n; ++a) {
+    key[a] = squared(a) + squared(a + gap);
+    order[a] = a;
+  }
+  // Insertion sort of at most 32 starts by (key, a): stable, so ties keep a's order.
+  for (uint32_t i = 1; i < n; ++i) {
+    const uint32_t a = order[i];
+    uint32_t j = i;
+    for (; j > 0 && key[order[j - 1]] > key[a]; --j) order[j] = order[j - 1];
+    order[j] = a;
+  }
+}
+
 uint32_t nearest_segment_point(const int32_t* before, const std::array<int32_t, 3>& a,
                                const std::array<int32_t, 3>& b) {
   int64_t best = INT64_MAX;

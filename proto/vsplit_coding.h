@@ -49,7 +49,7 @@ struct VsplitContexts {
   IndexTreeModel vl_index;
   IndexTreeModel vr_offset;
   IndexTreeModel wing_gap;    // encoding 4, closed fan: ir - il - 1
-  IndexTreeModel wing_start;  // encoding 4, closed fan: il
+  IndexTreeModel wing_start;  // encoding 4, closed fan: il's rank (wing_start_order)
   SIntModel edge[kScaleContexts][3];      // D = vt - vs(after), per scale and axis
   IndexTreeModel placement;               // j of the nearest segment point to vs(before)
   SIntModel offset[kScaleContexts][3];    // vs(before) - that segment point (encoding 2: / step)
@@ -95,6 +95,16 @@ struct SplitPrediction {
 // wings at fan positions il and ir (kInvalidIndex when absent).
 SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs,
                               const std::vector<uint32_t>& nb, uint32_t il, uint32_t ir);
+
+// Encoding 4 codes the wings of a closed fan (vl before vr in the canonical fan `nb` of vs)
+// as their distance gap = ir - il, then il's rank among the possible starts a in [0, K - gap):
+// the wing pairs (nb[a], nb[a + gap]) nearer vs's position come first (squared distances
+// summed, ties by a), since the wings of a split are the ring's narrow sides. Writes the
+// starts in that order to order[0 .. K - gap); only for K - gap <= kMaxTreeSize (larger
+// ranges code il itself).
+void wing_start_order(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                      uint32_t gap, uint32_t* order);
+inline bool ranks_wing_starts(uint32_t fan, uint32_t gap) { return fan - gap <= kMaxTreeSize; }
 
 // The local frame of encoding 2 (PROTOCOL.md 3.6.6): the normal of vs's fan, scaled down to at
 // most kFrameNormalBits bits, and its dominant axis. On a smooth surface the edge vector lies

@@ -206,11 +206,17 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
       }
       uint32_t il = kInvalidIndex, ir = kInvalidIndex;
       if (closed && canonical) {
-        // vl before vr in the canonical fan: their distance, then vl's position.
+        // vl before vr in the canonical fan: their distance, then vl's rank.
         const uint32_t gap = decode_index(rc, ctx.wing_gap, fan - 1) + 1;
         if (gap >= fan) return bad(rc.position(), "wing distance " + std::to_string(gap) + " >= fan size " + std::to_string(fan));
-        il = decode_index(rc, ctx.wing_start, fan - gap);
-        if (il >= fan - gap) return bad(rc.position(), "vl fan position " + std::to_string(il) + " leaves no room for vr " + std::to_string(gap) + " further in a fan of " + std::to_string(fan));
+        const uint32_t rank = decode_index(rc, ctx.wing_start, fan - gap);
+        if (rank >= fan - gap) return bad(rc.position(), "vl rank " + std::to_string(rank) + " leaves no room for vr " + std::to_string(gap) + " further in a fan of " + std::to_string(fan));
+        il = rank;
+        if (ranks_wing_starts(fan, gap)) {
+          uint32_t order[kMaxTreeSize];
+          wing_start_order(mesh_, s.vs, nb_, gap, order);
+          il = order[rank];
+        }
         ir = il + gap;
       } else if (has_l) {
         il = decode_index(rc, ctx.vl_index, fan);

@@ -22,6 +22,7 @@ struct VsplitEncoder::Record {
   uint32_t flags_begin = 0, flags_end = 0;  // encoding 2: its vs flags in flag_context_
   bool closed = false, has_l = false, has_r = false;
   uint32_t fan = 0, l_symbol = 0, r_symbol = 0;
+  uint32_t wing_rank = 0;  // encoding 4, closed fan with vl before vr: il's wing_start rank
   SplitPrediction prediction;
   LocalFrame frame;
   std::array<int64_t, 3> edge{}, offset{};
@@ -172,6 +173,15 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     rec.l_symbol = rec.has_l ? il : ir;
     rec.r_symbol = rec.has_l && rec.has_r ? (ir + rec.fan - il) % rec.fan - 1 : 0;
     if (rec.closed && il > ir) canonical_wings = false;
+    if (rec.closed && il < ir) {
+      const uint32_t gap = ir - il;
+      rec.wing_rank = il;
+      if (ranks_wing_starts(rec.fan, gap)) {
+        uint32_t order[kMaxTreeSize];
+        wing_start_order(mesh_, s.vs, nb_, gap, order);
+        rec.wing_rank = uint32_t(std::find(order, order + rec.fan - gap, il) - order);
+      }
+    }
 
     rec.prediction = predict_split(mesh_, s.vs, nb_, il, ir);
     if (encoding_ != kVsplitEncodingCoded) rec.frame = fan_frame(mesh_, s.vs, nb_, rec.closed);
@@ -258,9 +268,9 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
         if (!(rec.has_l && rec.has_r)) rc.encode(ctx.wing_l_present, rec.has_l);
       }
       if (rec.closed && enc == kVsplitEncodingWings) {
-        // vl before vr (canonical_wings): their distance, then vl's position.
+        // vl before vr (canonical_wings): their distance, then vl's rank.
         encode_index(rc, ctx.wing_gap, rec.fan - 1, rec.r_symbol);
-        encode_index(rc, ctx.wing_start, rec.fan - 1 - rec.r_symbol, rec.l_symbol);
+        encode_index(rc, ctx.wing_start, rec.fan - 1 - rec.r_symbol, rec.wing_rank);
       } else if (rec.has_l) {
         encode_index(rc, ctx.vl_index, rec.fan, rec.l_symbol);
         if (rec.has_r) encode_index(rc, ctx.vr_offset, rec.fan - 1, rec.r_symbol);

@@ -313,7 +313,7 @@ def decode_vs(st, models, mesh, first, prev_vs, n0, marked):
     raise FormatError("no vs flag set in the round's range")
 
 
-def decode_wings(st, models, nb, closed):
+def decode_wings(st, models, mesh, nb, closed, p):
     rd, K = st.rd, len(nb)
     if closed or rd.bit(models.wings, 0):
         has_l = has_r = True
@@ -324,8 +324,12 @@ def decode_wings(st, models, nb, closed):
     il = ir = None
     if closed and st.encoding == 4:  # canonical wings: vl before vr
         gap = models.wing_gap.read(rd, K - 1) + 1
-        il = models.wing_start.read(rd, K - gap)
-        return il, il + gap
+        rank = models.wing_start.read(rd, K - gap)
+        if K - gap <= 32:  # vl's rank among the starts, nearest pairs first
+            def sq(v):
+                return sum((c - d) ** 2 for c, d in zip(mesh.pos[v], p))
+            rank = sorted(range(K - gap), key=lambda a: (sq(nb[a]) + sq(nb[a + gap]), a))[rank]
+        return rank, rank + gap
     if has_l:
         il = models.vl_index.read(rd, K)
         if has_r:
@@ -436,8 +440,8 @@ def _decode_rounds(st, count, mesh, models, limit, on_record):
             nb, closed = mesh.canonical_fan(vs)
             if len(nb) < 2:
                 raise FormatError("vertex %d has fewer than 2 neighbours" % vs)
-            il, ir = decode_wings(st, models, nb, closed)
             p = mesh.pos[vs]
+            il, ir = decode_wings(st, models, mesh, nb, closed, p)
             P, sigma = prediction(mesh, nb, il, ir, p)
             D = decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit)
             guess = frm = None

@@ -725,6 +725,44 @@ TEST(VsplitFrameTest, FanNormalAndTangentPlane) {
   EXPECT_EQ(tangent_complete(LocalFrame{}, 100, 100), 0);
 }
 
+// Encoding 4's wing starts: for a ring of 6 around vertex 0 with neighbours 2 and 5 nearest,
+// the pair (2, 5) three apart comes first, then by distance, ties by position.
+TEST(VsplitWingsTest, StartsOfNearerWingPairsComeFirst) {
+  // Vertex 0 at (100, 100, 0); ring 1..6 counter-clockwise at distances 40, 10, 40, 40, 10, 40
+  // (squared: 1600, 100, ...), in the plane.
+  QuantizedMesh m;
+  m.positions = {100, 100, 0, 140, 100, 0, 105, 109, 0, 80, 135, 0,
+                 60, 100, 0, 95, 91, 0, 120, 65, 0};
+  m.indices = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5, 0, 5, 6, 0, 6, 1};
+  LodMesh mesh;
+  ASSERT_TRUE(mesh.reset(m).is_ok());
+  std::vector<uint32_t> corners, nb;
+  ASSERT_TRUE(canonical_fan(mesh, 0, corners, nb));
+  ASSERT_EQ(nb.size(), 6u);
+  EXPECT_EQ(nb[0], 1u);  // the smallest neighbour first
+  std::array<uint32_t, kMaxTreeSize> order{};
+  wing_start_order(mesh, 0, nb, 3, order.data());
+  // Starts 0, 1, 2 pair opposite vertices: the near pair (2, 5) first, then the two far ones
+  // in position order; each key is the pair's summed squared distances.
+  auto sq = [&](uint32_t v) {
+    int64_t s = 0;
+    for (int a = 0; a < 3; ++a) s += int64_t(m.positions[3 * v + a] - m.positions[a]) * (m.positions[3 * v + a] - m.positions[a]);
+    return s;
+  };
+  const uint32_t at2 = uint32_t(std::find(nb.begin(), nb.end(), 2u) - nb.begin());
+  const uint32_t at5 = uint32_t(std::find(nb.begin(), nb.end(), 5u) - nb.begin());
+  const uint32_t near_start = std::min(at2, at5);
+  ASSERT_EQ(std::max(at2, at5), near_start + 3);
+  EXPECT_EQ(order[0], near_start);
+  for (uint32_t i = 1; i < 3; ++i) {
+    const int64_t before = sq(nb[order[i - 1]]) + sq(nb[order[i - 1] + 3]);
+    const int64_t here = sq(nb[order[i]]) + sq(nb[order[i] + 3]);
+    EXPECT_TRUE(before < here || (before == here && order[i - 1] < order[i])) << i;
+  }
+  ASSERT_TRUE(ranks_wing_starts(6, 3));
+  EXPECT_FALSE(ranks_wing_starts(40, 3));
+}
+
 TEST(RangeCoderTest, RoundTripsBitsAndIntegersAndConsumesExactly) {
   std::mt19937 rng(3);
   std::vector<uint8_t> out;
