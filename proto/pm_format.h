@@ -80,8 +80,12 @@ inline constexpr uint8_t kVsplitEncodingPredicted = 3;
 // canonical fan, which the encoder's preparation guarantees by turning splits round), coded as
 // their distance and then the first one's position
 inline constexpr uint8_t kVsplitEncodingWings = 4;
-// Encodings 3 and 4 predict placements; encoding 4 codes canonical wings.
+// 1.4: encoding 2 with the wings of encoding 4 (for batches whose placements the prediction
+// does not help: flat parts, segment and lattice placement)
+inline constexpr uint8_t kVsplitEncodingFrameWings = 5;
+// Encodings 3 and 4 predict placements; encodings 4 and 5 code canonical wings.
 inline bool predicts_placements(uint8_t encoding) { return encoding == 3 || encoding == 4; }
+inline bool codes_canonical_wings(uint8_t encoding) { return encoding == 4 || encoding == 5; }
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits
 // 16-31 are informational (ignored when unknown). None is defined in 1.0.

@@ -77,13 +77,15 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
                                    float prev_error, float prev_error_model,
                                    std::vector<VertexSplit>* out) {
   if (encoding != kVsplitEncodingCoded && encoding != kVsplitEncodingFrame &&
-      encoding != kVsplitEncodingPredicted && encoding != kVsplitEncodingWings) {
+      encoding != kVsplitEncodingPredicted && encoding != kVsplitEncodingWings &&
+      encoding != kVsplitEncodingFrameWings) {
     return Status::unsupported("vsplit encoding " + std::to_string(encoding) + " is not coded");
   }
-  // Encoding 3 is encoding 2 with predicted placements, encoding 4 adds canonical wings.
+  // Encoding 3 is encoding 2 with predicted placements; encodings 4 and 5 are 3 and 2 with
+  // canonical wings.
   const bool predicted = predicts_placements(encoding);
-  const bool canonical = encoding == kVsplitEncodingWings;
-  const bool frame = encoding == kVsplitEncodingFrame || predicted;
+  const bool canonical = codes_canonical_wings(encoding);
+  const bool frame = encoding != kVsplitEncodingCoded;
   if (!broken_.is_ok()) {
     return Status::corrupt("a coded batch needs the current mesh, which is not available: " +
                            broken_.message());

@@ -267,7 +267,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
         rc.encode(ctx.wings_both, rec.has_l && rec.has_r);
         if (!(rec.has_l && rec.has_r)) rc.encode(ctx.wing_l_present, rec.has_l);
       }
-      if (rec.closed && enc == kVsplitEncodingWings) {
+      if (rec.closed && codes_canonical_wings(enc)) {
         // vl before vr (canonical_wings): their distance, then vl's rank.
         encode_index(rc, ctx.wing_gap, rec.fan - 1, rec.r_symbol);
         encode_index(rc, ctx.wing_start, rec.fan - 1 - rec.r_symbol, rec.wing_rank);
@@ -328,17 +328,17 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   // The contexts carry over from batch to batch; kept to undo this batch if it goes out raw.
   if (!saved_) saved_ = std::make_unique<VsplitContexts>();
   *saved_ = ctx;
-  batch_encoding_ = encoding_;
+  // Canonical wings (encodings 4 and 5) when asked for and every closed fan of the batch has
+  // them (a PM prepared by prepare_for_encoding); else encodings 3 and 2.
+  const bool wings = codes_canonical_wings(encoding_) && canonical_wings;
+  const uint8_t predicting = wings ? kVsplitEncodingWings : kVsplitEncodingPredicted;
+  const uint8_t plain = wings ? kVsplitEncodingFrameWings : kVsplitEncodingFrame;
+  batch_encoding_ = encoding_ == kVsplitEncodingCoded ? encoding_ : plain;
   bool coded = false;
   if (predicts_placements(encoding_)) {
-    // Encoding 4 when every closed fan of the batch has its wings in canonical order (a PM
-    // prepared by prepare_for_encoding), else 3.
-    const uint8_t predicting =
-        encoding_ == kVsplitEncodingWings && canonical_wings ? kVsplitEncodingWings
-                                                              : kVsplitEncodingPredicted;
-    // That where it codes smaller, else 2: the prediction follows the builder's memoryless
-    // placement, and some batches (flat ones, or of a PM built --fast) code smaller in 2.
-    batch_encoding_ = kVsplitEncodingFrame;
+    // The predicting encoding where it codes smaller, else the plain one: the prediction
+    // follows the builder's memoryless placement, and some batches (flat ones, or of a PM
+    // built --fast) code smaller without it.
     // The share of records encodings 3 and 4 predict, in 1/1024 (the trial's outcome follows it).
     uint32_t predicted = 0;
     for (const Record& rec : records_) predicted += rec.predicted;
@@ -349,14 +349,14 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       // records: code in the winner's encoding only.
       --trials_to_skip_;
       ++trials_skipped_;
-      batch_encoding_ = trial_winner_ == kVsplitEncodingFrame ? trial_winner_ : predicting;
+      batch_encoding_ = predicts_placements(trial_winner_) ? predicting : plain;
     } else if (any_predicted) {
       code(predicting, out, false);
       if (!alternative_) alternative_ = std::make_unique<VsplitContexts>();
       *alternative_ = ctx;  // after encoding 3 or 4
       ctx = *saved_;
       scratch_.clear();
-      code(kVsplitEncodingFrame, &scratch_, false);
+      code(plain, &scratch_, false);
       const size_t size_3 = out->size() - batch_start, size_2 = scratch_.size();
       if (size_2 < size_3) {
         out->resize(batch_start);

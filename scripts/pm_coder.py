@@ -272,7 +272,7 @@ class BatchState:
     """What the records of a coded batch carry from one record to the next."""
 
     def __init__(self, payload, encoding, prev_e_bits, prev_m_bits):
-        header = 4 if encoding == 1 else 5  # encodings 2 and 3 add offset_shift
+        header = 4 if encoding == 1 else 5  # encodings 2 to 5 add offset_shift
         if len(payload) < header + 5:
             raise FormatError("coded VSPL payload too short")
         self.encoding = encoding
@@ -322,7 +322,7 @@ def decode_wings(st, models, mesh, nb, closed, p):
     else:
         has_l, has_r = False, True
     il = ir = None
-    if closed and st.encoding == 4:  # canonical wings: vl before vr
+    if closed and st.encoding in (4, 5):  # canonical wings: vl before vr
         gap = models.wing_gap.read(rd, K - 1) + 1
         rank = models.wing_start.read(rd, K - gap)
         if K - gap <= 32:  # vl's rank among the starts, nearest pairs first

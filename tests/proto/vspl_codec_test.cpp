@@ -368,7 +368,7 @@ TEST_F(VsplCodecTest, OffsetShiftAbove31IsRefused) {
   ASSERT_TRUE(bytes.is_ok());
   const test::RawChunk b = coded_batches(*bytes).front();
   const uint8_t encoding = (*bytes)[b.payload() + 24];
-  ASSERT_TRUE(encoding == kVsplitEncodingFrame || predicts_placements(encoding));
+  ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingFrameWings);
   std::vector<uint8_t> damaged = *bytes;
   damaged[b.payload() + kVsplPrefixSize + 4] = 32;
   test::fix_crc(damaged, b.offset);
@@ -479,25 +479,27 @@ TEST_F(VsplCodecTest, PredictedPlacementsRoundTripAndCodeSmaller) {
   }
 }
 
-// Encoding 4 round-trips on prepared PMs (canonical wings) and codes smaller than encoding 3 on
-// curved meshes (a cylinder's batches go to encoding 2, whose placement its flat quadrics
-// need); on a PM whose wings are not canonical it falls back to encoding 3.
+// Encodings 4 and 5 round-trip on prepared PMs (canonical wings) and code smaller than
+// encodings 3 and 2; on a PM whose wings are not canonical they fall back to 3 and 2.
 TEST_F(VsplCodecTest, CanonicalWingsRoundTripAndCodeSmaller) {
-  for (const char* name : {"sphere", "bunny-lowres"}) {
+  for (const char* name : {"sphere", "cylinder", "plane", "bunny-lowres"}) {
     SCOPED_TRACE(name);
     ProgressiveMesh prepared;
     ASSERT_TRUE(encode_pm_file(find(name).pm, {}, &prepared).is_ok());
     ASSERT_EQ(backwards_wings(prepared), 0u);
+    const size_t v2 = coded_round_trip(prepared, kVsplitEncodingFrame);
     const size_t v3 = coded_round_trip(prepared, kVsplitEncodingPredicted);
     const size_t v4 = coded_round_trip(prepared, kVsplitEncodingWings);
-    ASSERT_GT(v3, 0u);
-    ASSERT_GT(v4, 0u);
+    const size_t v5 = coded_round_trip(prepared, kVsplitEncodingFrameWings);
+    ASSERT_GT(v2 * v3 * v4 * v5, 0u);
     EXPECT_LT(v4, v3);
+    EXPECT_LT(v5, v2);
   }
-  // The builder's own order: wings both ways round, so encoding 4 is never used.
+  // The builder's own order: wings both ways round, so encodings 4 and 5 are never used.
   const ProgressiveMesh& raw = find("bunny-lowres").pm;
   ASSERT_GT(backwards_wings(raw), 0u);
   EXPECT_EQ(coded_round_trip(raw, kVsplitEncodingWings), coded_round_trip(raw, kVsplitEncodingPredicted));
+  EXPECT_EQ(coded_round_trip(raw, kVsplitEncodingFrameWings), coded_round_trip(raw, kVsplitEncodingFrame));
 }
 
 // Encoding 4 skips its trial of encoding 2 after clear wins: on the meshes where encoding 4
@@ -632,7 +634,7 @@ TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
         // (Encoding 3 where its predictions code smaller: it keeps encoding 2's lattice for the
         // records it does not predict.)
         const uint8_t encoding = (*bytes)[b.payload() + 24];
-        ASSERT_TRUE(encoding == kVsplitEncodingFrame || predicts_placements(encoding));
+        ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingFrameWings);
         const int offset_shift = (*bytes)[b.payload() + kVsplPrefixSize + 4];
         if (shift == kOffsetStepShift) {
           EXPECT_EQ(offset_shift, shift) << "batch at byte " << b.offset;
