@@ -225,7 +225,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   // BuildOptions::lattice_placement, or snapped): the first of the shifts the builder may use
   // (kOffsetStepShift, then finer ones) whose lattice holds 9 in 10 of the batch's offsets.
   int offset_shift = 0;
-  const bool frame = encoding_ != kVsplitEncodingCoded;  // encodings 2 and 3
+  const bool frame = encoding_ != kVsplitEncodingCoded;  // encodings 2 to 5
   const int last_shift = frame ? kMaxLatticeShift : 0;
   for (int shift = kOffsetStepShift; offset_shift == 0 && shift <= last_shift; ++shift) {
     uint32_t on_lattice = 0;

@@ -361,7 +361,7 @@ TEST_F(VsplCodecTest, CodedPayloadMustBeConsumedExactly) {
   }
 }
 
-// The placement lattice shift of encodings 2 and 3 is bounded: 32 is refused, naming the field.
+// The placement lattice shift of encodings 2 to 5 is bounded: 32 is refused, naming the field.
 TEST_F(VsplCodecTest, OffsetShiftAbove31IsRefused) {
   const Case& c = find("sphere");
   auto bytes = encode_pm_file(c.pm);
@@ -631,8 +631,8 @@ TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
       const std::vector<test::RawChunk> batches = coded_batches(*bytes);
       ASSERT_FALSE(batches.empty());
       for (const test::RawChunk& b : batches) {
-        // (Encoding 3 where its predictions code smaller: it keeps encoding 2's lattice for the
-        // records it does not predict.)
+        // (Encodings 3 and 4 where their predictions code smaller: they keep encoding 2's
+        // lattice for the records they do not predict.)
         const uint8_t encoding = (*bytes)[b.payload() + 24];
         ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingFrameWings);
         const int offset_shift = (*bytes)[b.payload() + kVsplPrefixSize + 4];
