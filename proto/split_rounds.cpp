@@ -12,11 +12,9 @@ namespace pm {
 
 namespace {
 
-// Whether a split of a closed fan has its wings the wrong way round for the canonical
-// orientation of VSPL encoding 4 (PROTOCOL.md 3.6.4): vl after vr in vs's canonical fan.
-bool wings_backwards(const LodMesh& mesh, const VertexSplit& s, std::vector<uint32_t>& corners,
-                     std::vector<uint32_t>& nbrs) {
-  if (s.vs >= mesh.vertex_count() || !canonical_fan(mesh, s.vs, corners, nbrs)) return false;
+// Whether a split whose vs has the closed canonical fan `nbrs` has its wings the wrong way
+// round for VSPL encodings 4 and 5 (PROTOCOL.md 3.6.5): vl after vr.
+bool wings_backwards(const std::vector<uint32_t>& nbrs, const VertexSplit& s) {
   const auto l = std::find(nbrs.begin(), nbrs.end(), s.vl);
   const auto r = std::find(nbrs.begin(), nbrs.end(), s.vr);
   return l != nbrs.end() && r != nbrs.end() && l > r;
@@ -36,6 +34,7 @@ Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
   std::vector<uint32_t> new_id(size_t(nb) + n, kInvalidIndex);
   std::iota(new_id.begin(), new_id.begin() + nb, 0u);
   std::vector<uint32_t> stamp(size_t(nb) + n, 0), corners, members, rounds, nbrs;
+  std::vector<uint8_t> backwards;  // per member: its wings are to be turned round
   auto remap = [&](uint32_t v) { return v == kInvalidIndex ? v : new_id[v]; };
   uint32_t round = 0;
   for (size_t i = 0; i < n;) {
@@ -44,6 +43,7 @@ Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
     ++round;
     const uint32_t n0 = mesh.vertex_count();
     members.clear();
+    backwards.clear();
     for (size_t j = i; j < n; ++j) {
       VertexSplit& s = out[j];
       s.vs = remap(pm.vsplits[j].vs);
@@ -53,14 +53,17 @@ Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
           (s.vr != kInvalidIndex && s.vr >= n0)) {
         break;
       }
+      // vs and its ring are taken for the round; the fan also tells the wings' order.
       stamp[s.vs] = round;
-      mesh.corners_around(s.vs, corners);
-      for (uint32_t c : corners) {
-        for (uint32_t k : {c - c % 3, c - c % 3 + 1, c - c % 3 + 2}) stamp[mesh.indices()[k]] = round;
-      }
+      const bool closed = canonical_fan(mesh, s.vs, corners, nbrs);
+      for (uint32_t v : nbrs) stamp[v] = round;
       members.push_back(uint32_t(j));
+      backwards.push_back(closed && wings_backwards(nbrs, s));
     }
-    if (members.empty()) members.push_back(uint32_t(i));  // a vs made by the previous split
+    if (members.empty()) {  // not a valid split here: mesh.refine() below says why
+      members.push_back(uint32_t(i));
+      backwards.push_back(0);
+    }
     std::vector<VertexSplit> sorted;
     sorted.reserve(members.size());
     for (uint32_t j : members) sorted.push_back(out[j]);
@@ -77,7 +80,7 @@ Result<std::vector<uint32_t>> order_rounds_by_vs(ProgressiveMesh& pm) {
       s.error_model = pm.vsplits[i + r].error_model;
       const uint32_t j = members[order[r]];
       new_id[size_t(nb) + j] = n0 + uint32_t(r);
-      if (wings_backwards(mesh, s, corners, nbrs)) {
+      if (backwards[order[r]]) {
         // Turned round: vs(after) and vt exchange places, and so do vl and vr (the faces
         // (vs, vt, vl) and (vt, vs, vr) stay the same faces). The vertex the old records
         // call vs is then the new one, and the one they call vt keeps vs's index.
