@@ -1,8 +1,9 @@
 // Coding vertex-split batches (PROTOCOL.md section 3.6). Two passes per batch: the first walks
 // the splits over the tracked mesh and records every symbol and prediction, the second picks
-// the batch's prediction weights (least squares) and range-codes the symbols (in encoding 3
-// and in 2, keeping the smaller, when the encoding asked for is 3; after clear wins of one of
-// them, only in that one for the next few batches).
+// the batch's prediction weights (least squares) and range-codes the symbols. When the
+// encoding asked for predicts placements (4 or 3), a batch is coded in it and in the plain one
+// (5 or 2) and the smaller kept; after clear wins of one of them, in that one alone for the
+// next few batches.
 #include "proto/vsplit_encoder.h"
 
 #include <algorithm>
@@ -338,8 +339,8 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   if (predicts_placements(encoding_)) {
     // The predicting encoding where it codes smaller, else the plain one: the prediction
     // follows the builder's memoryless placement, and some batches (flat ones, or of a PM
-    // built --fast) code smaller without it.
-    // The share of records encodings 3 and 4 predict, in 1/1024 (the trial's outcome follows it).
+    // built --fast) code smaller without it. Which one wins follows the share of records the
+    // prediction covers (here in 1/1024).
     uint32_t predicted = 0;
     for (const Record& rec : records_) predicted += rec.predicted;
     const uint32_t share = uint32_t(uint64_t(predicted) * 1024 / count);
@@ -357,8 +358,8 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       ctx = *saved_;
       scratch_.clear();
       code(plain, &scratch_, false);
-      const size_t size_3 = out->size() - batch_start, size_2 = scratch_.size();
-      if (size_2 < size_3) {
+      const size_t predicting_size = out->size() - batch_start, plain_size = scratch_.size();
+      if (plain_size < predicting_size) {
         out->resize(batch_start);
         out->insert(out->end(), scratch_.begin(), scratch_.end());
       } else {
@@ -369,7 +370,8 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       // Trying both costs a quarter of the encoding time, and the winner rarely changes from
       // one batch to the next (the builder's options decide it): after a clear win, skip
       // trials for a while, for longer after each clear win in a row.
-      const size_t winner = std::min(size_2, size_3), loser = std::max(size_2, size_3);
+      const size_t winner = std::min(plain_size, predicting_size);
+      const size_t loser = std::max(plain_size, predicting_size);
       if (loser * kTrialMarginDen > winner * kTrialMarginNum) {
         trial_winner_ = batch_encoding_;
         trial_share_ = share;

@@ -47,11 +47,11 @@ class VsplitEncoder {
   void reserve(uint32_t vertices, uint32_t faces) { mesh_.reserve(vertices, faces); }
 
   // The coded encoding to write, set before the first batch: kVsplitEncodingWings (4, the
-  // default; each batch in encoding 4, or 3 if some closed fan has its wings the other way
-  // round, or 2, whichever is smaller, except that after a clear win the next few batches are
-  // coded in the winner's encoding without a trial), kVsplitEncodingPredicted (3; the same
-  // without 4), kVsplitEncodingFrame (2) or kVsplitEncodingCoded (1, for tests of older
-  // streams).
+  // default: each batch in encoding 4 or 5, whichever is smaller, or in 3 or 2 if some closed
+  // fan of the batch has its wings the other way round; after a clear win the next few batches
+  // are coded in the winner's encoding without a trial), kVsplitEncodingPredicted (3: 3 or 2),
+  // kVsplitEncodingFrameWings (5: 5, or 2), kVsplitEncodingFrame (2) or kVsplitEncodingCoded
+  // (1, for tests of older streams).
   void set_encoding(uint8_t encoding) { encoding_ = encoding; }
   uint8_t encoding() const { return encoding_; }
   // Whether encodings 3 and 4 may skip the trial of encoding 2 after clear wins (on by default: the
