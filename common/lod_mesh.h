@@ -130,8 +130,11 @@ class LodMesh {
     if (v >= vertex_corner_.size()) return;
     const uint32_t c = vertex_corner_[v];
     if (c < corners_.size()) {
-      __builtin_prefetch(&corners_[c - c % 3]);
-      __builtin_prefetch(&opposite_next_[c - c % 3]);
+      // The face's first corner, 3 floor(c / 3), by the multiply GCC uses for c % 3 in hot code
+      // (in code it takes for cold, such as a caller's rarely taken branch, it emits a divide).
+      const uint32_t first = uint32_t((uint64_t(c) * 0xAAAAAAABu) >> 33) * 3;
+      __builtin_prefetch(&corners_[first]);
+      __builtin_prefetch(&opposite_next_[first]);
     }
   }
 

@@ -4,6 +4,7 @@
 #include "proto/placement_predict.h"
 
 #include <cmath>
+#include <cstring>
 
 namespace pm {
 
@@ -115,6 +116,236 @@ bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
     (*out)[a] = q;
   }
   return true;
+}
+
+namespace {
+
+// predict_placements(): four lanes of binary64, one split each. GCC and Clang lower the
+// vectors to AVX2 registers in the avx2 version and to pairs of SSE2 registers otherwise; each
+// lane is the scalar operation, correctly rounded, so every build gives the same bits.
+// (The helpers taking and returning vectors are inlined: no call passes one, so GCC's note
+// that such calls would change the ABI without AVX does not apply.)
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double Lanes __attribute__((vector_size(32)));
+typedef int64_t Mask __attribute__((vector_size(32)));  // per lane: all ones or zero
+
+[[gnu::always_inline]] inline Lanes select(Mask m, Lanes a, Lanes b) {
+  return (Lanes)(((Mask)a & m) | ((Mask)b & ~m));
+}
+[[gnu::always_inline]] inline Mask select(Mask m, Mask a, Mask b) { return (a & m) | (b & ~m); }
+[[gnu::always_inline]] inline Lanes splat(double x) { return Lanes{x, x, x, x}; }
+[[gnu::always_inline]] inline Mask is_finite(Lanes x) {
+  return (x < splat(INFINITY)) & (x > splat(-INFINITY));
+}
+
+struct LaneSums {
+  Lanes a00, a01, a02, a11, a12, a22, b0, b1, b2, g0, g1, g2, h;
+
+  // Sums::add_face, lane by lane.
+  [[gnu::always_inline]] void add_face(const Lanes* a, const Lanes* b, const Lanes* c) {
+    const Lanes e0 = b[0] - a[0], e1 = b[1] - a[1], e2 = b[2] - a[2];
+    const Lanes f0 = c[0] - a[0], f1 = c[1] - a[1], f2 = c[2] - a[2];
+    const Lanes n0 = e1 * f2 - e2 * f1;
+    const Lanes n1 = e2 * f0 - e0 * f2;
+    const Lanes n2 = e0 * f1 - e1 * f0;
+    const Lanes d = n0 * a[0] + n1 * a[1] + n2 * a[2];
+    a00 += n0 * n0, a01 += n0 * n1, a02 += n0 * n2;
+    a11 += n1 * n1, a12 += n1 * n2, a22 += n2 * n2;
+    b0 += d * n0, b1 += d * n1, b2 += d * n2;
+    g0 += n0, g1 += n1, g2 += n2;
+    h += d;
+  }
+};
+
+// Cofactors, lane by lane.
+struct LaneCofactors {
+  Lanes c00, c01, c02, c11, c12, c22, det;
+  [[gnu::always_inline]] LaneCofactors(Lanes m00, Lanes m01, Lanes m02, Lanes m11, Lanes m12,
+                                       Lanes m22) {
+    c00 = m11 * m22 - m12 * m12;
+    c01 = m02 * m12 - m01 * m22;
+    c02 = m01 * m12 - m02 * m11;
+    c11 = m00 * m22 - m02 * m02;
+    c12 = m01 * m02 - m00 * m12;
+    c22 = m00 * m11 - m01 * m01;
+    det = m00 * c00 + m01 * c01 + m02 * c02;
+  }
+  [[gnu::always_inline]] void solve(const Lanes* v, Lanes* x) const {
+    x[0] = (c00 * v[0] + c01 * v[1] + c02 * v[2]) / det;
+    x[1] = (c01 * v[0] + c11 * v[1] + c12 * v[2]) / det;
+    x[2] = (c02 * v[0] + c12 * v[1] + c22 * v[2]) / det;
+  }
+};
+
+// Whether predict_placement() goes past its first test for this query.
+bool admissible(const PlacementQuery& q) {
+  const uint32_t k = uint32_t(q.nb->size());
+  return k >= 3 && k <= kMaxPlacementFan && q.il < k && q.ir < k && q.il != q.ir;
+}
+
+// The body of predict_placements(), inlined into each target's clone.
+[[gnu::always_inline]] inline void predict_lanes(const PlacementQuery* queries, uint32_t count,
+                                                 const int32_t* positions, int32_t max_value,
+                                                 bool* ok, std::array<int64_t, 3>* out) {
+  constexpr uint32_t W = kPlacementLanes;
+  // Lanes without an admissible query repeat the first admissible one (their results are
+  // dropped), so that every lane computes on real, finite data.
+  uint32_t lane_query[W];
+  uint32_t first = W;
+  for (uint32_t l = 0; l < W; ++l) {
+    const bool live = l < count && admissible(queries[l]);
+    if (l < count) ok[l] = false;
+    if (live && first == W) first = l;
+    lane_query[l] = live ? l : W;
+  }
+  if (first == W) return;
+  uint32_t kmax = 0, kmin = kMaxPlacementFan;
+  for (uint32_t l = 0; l < W; ++l) {
+    if (lane_query[l] == W) lane_query[l] = first;
+    const uint32_t k = uint32_t(queries[lane_query[l]].nb->size());
+    kmax = k > kmax ? k : kmax;
+    kmin = k < kmin ? k : kmin;
+  }
+  // The rings relative to p: rel[l][i] is nb[i] - p of lane l, rel[l][k] = rel[l][0], zeros
+  // past that up to kmax; then ring[i][a] is coordinate a of rel[.][i] in each lane, so fan
+  // face i of a lane is (vn, ring[i + 1], ring[i]) for i < k. Past its k a lane's face is
+  // made (vn, vn, vn), which adds exact zeros to its sums (they start at +0, so they are never
+  // -0, and x + +-0 = x). Lanes are gathered from scalars already in memory, not stored one
+  // element at a time into a vector (a load of a vector written that way waits for all four
+  // stores).
+  double rel[W][kMaxPlacementFan + 1][3];
+  Lanes ring[kMaxPlacementFan + 1][3];
+  Mask kv, ilv, runv;
+  Lanes dd[3], y[3], wl[3], wr[3];
+  for (uint32_t l = 0; l < W; ++l) {
+    const PlacementQuery& q = queries[lane_query[l]];
+    const uint32_t k = uint32_t(q.nb->size());
+    const uint32_t* nb = q.nb->data();
+    for (uint32_t i = 0; i < k; ++i) {
+      const int32_t* v = &positions[3 * size_t(nb[i])];
+      for (int a = 0; a < 3; ++a) rel[l][i][a] = double(int64_t(v[a]) - q.p[a]);
+    }
+    for (int a = 0; a < 3; ++a) rel[l][k][a] = rel[l][0][a];
+    for (uint32_t i = k + 1; i <= kmax; ++i) rel[l][i][0] = rel[l][i][1] = rel[l][i][2] = 0;
+    kv[l] = k;
+    ilv[l] = q.il;
+    runv[l] = q.ir > q.il ? q.ir - q.il : q.ir + k - q.il;
+  }
+  for (uint32_t i = 0; i <= kmax; ++i) {
+    for (int a = 0; a < 3; ++a) ring[i][a] = Lanes{rel[0][i][a], rel[1][i][a], rel[2][i][a], rel[3][i][a]};
+  }
+  for (int a = 0; a < 3; ++a) {
+    const PlacementQuery* q[W] = {&queries[lane_query[0]], &queries[lane_query[1]],
+                                  &queries[lane_query[2]], &queries[lane_query[3]]};
+    dd[a] = Lanes{double(q[0]->d[size_t(a)]), double(q[1]->d[size_t(a)]),
+                  double(q[2]->d[size_t(a)]), double(q[3]->d[size_t(a)])};
+    y[a] = -dd[a] * splat(0.5);
+    wl[a] = Lanes{rel[0][q[0]->il][a], rel[1][q[1]->il][a], rel[2][q[2]->il][a], rel[3][q[3]->il][a]};
+    wr[a] = Lanes{rel[0][q[0]->ir][a], rel[1][q[1]->ir][a], rel[2][q[2]->ir][a], rel[3][q[3]->ir][a]};
+  }
+  // Per face: whether it goes to vt (its position from il, mod k, is below the run) and
+  // whether it is in the lane's fan at all.
+  Mask to_t[kMaxPlacementFan], in_fan[kMaxPlacementFan];
+  for (uint32_t i = 0; i < kmax; ++i) {
+    const Mask iv = Mask{i, i, i, i};
+    const Mask from_l = select(iv >= ilv, iv - ilv, iv + kv - ilv);
+    to_t[i] = from_l < runv;
+    in_fan[i] = iv < kv;
+  }
+  Mask bad = Mask{0, 0, 0, 0};
+  Lanes flatness = splat(0);
+  const Lanes zero = splat(0);
+  for (int step = 0; step < kSteps; ++step) {
+    const Lanes t[3] = {y[0] + dd[0], y[1] + dd[1], y[2] + dd[2]};  // vt
+    LaneSums s{zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero};
+    for (uint32_t i = 0; i < kmin; ++i) {
+      const Lanes vn[3] = {select(to_t[i], t[0], y[0]), select(to_t[i], t[1], y[1]),
+                           select(to_t[i], t[2], y[2])};
+      s.add_face(vn, ring[i + 1], ring[i]);
+    }
+    for (uint32_t i = kmin; i < kmax; ++i) {
+      const Mask m = in_fan[i];
+      const Lanes vn[3] = {select(to_t[i], t[0], y[0]), select(to_t[i], t[1], y[1]),
+                           select(to_t[i], t[2], y[2])};
+      const Lanes b[3] = {select(m, ring[i + 1][0], vn[0]), select(m, ring[i + 1][1], vn[1]),
+                          select(m, ring[i + 1][2], vn[2])};
+      const Lanes c[3] = {select(m, ring[i][0], vn[0]), select(m, ring[i][1], vn[1]),
+                          select(m, ring[i][2], vn[2])};
+      s.add_face(vn, b, c);
+    }
+    s.add_face(y, t, wl);  // fl = (vs, vt, vl)
+    s.add_face(t, y, wr);  // fr = (vt, vs, vr)
+    const Lanes trace = s.a00 + s.a11 + s.a22;
+    bad |= ~(trace > zero) | ~is_finite(trace);
+    const Lanes r = trace * splat(kRegularization);
+    const LaneCofactors plain(s.a00, s.a01, s.a02, s.a11, s.a12, s.a22);
+    const Lanes third = trace / splat(3);
+    flatness = plain.det / (third * third * third);
+    const LaneCofactors inv(s.a00 + r, s.a01, s.a02, s.a11 + r, s.a12, s.a22 + r);
+    bad |= ~(inv.det > zero) | ~is_finite(inv.det);
+    const Lanes half = splat(0.5);
+    const Lanes rhs[3] = {s.b0 + r * (y[0] + dd[0] * half), s.b1 + r * (y[1] + dd[1] * half),
+                          s.b2 + r * (y[2] + dd[2] * half)};
+    Lanes x[3];
+    inv.solve(rhs, x);
+    const Lanes g[3] = {s.g0, s.g1, s.g2};
+    Lanes ag[3];
+    inv.solve(g, ag);
+    const Lanes den = g[0] * ag[0] + g[1] * ag[1] + g[2] * ag[2];
+    const Mask project = den > zero;
+    const Lanes u = (g[0] * x[0] + g[1] * x[1] + g[2] * x[2] - s.h) / den;
+    for (int a = 0; a < 3; ++a) x[a] = select(project, x[a] - u * ag[a], x[a]);
+    for (int a = 0; a < 3; ++a) y[a] = y[a] - x[a];
+  }
+  bad |= ~(flatness > splat(kMinFlatness));
+  constexpr double kLimit = 1 << 30;  // as in predict_placement()
+  for (uint32_t l = 0; l < count; ++l) {
+    if (lane_query[l] != l || bad[l] != 0) continue;
+    const PlacementQuery& q = queries[l];
+    std::array<int64_t, 3> result;
+    bool fits = true;
+    for (int a = 0; a < 3 && fits; ++a) {
+      const double ya = y[a][l];
+      fits = std::fabs(ya) < kLimit;
+      if (!fits) break;
+      const int64_t v = int64_t(q.p[a]) + int64_t(std::floor(ya + 0.5));
+      fits = v >= 0 && v <= max_value;
+      result[size_t(a)] = v;
+    }
+    if (fits) {
+      ok[l] = true;
+      out[l] = result;
+    }
+  }
+}
+
+#if defined(__x86_64__) || defined(__i386__)
+[[gnu::target("avx2")]] void predict_placements_avx2(const PlacementQuery* queries,
+                                                    uint32_t count, const int32_t* positions,
+                                                    int32_t max_value, bool* ok,
+                                                    std::array<int64_t, 3>* out) {
+  predict_lanes(queries, count, positions, max_value, ok, out);
+}
+#endif
+
+void predict_placements_portable(const PlacementQuery* queries, uint32_t count,
+                             const int32_t* positions, int32_t max_value, bool* ok,
+                             std::array<int64_t, 3>* out) {
+  predict_lanes(queries, count, positions, max_value, ok, out);
+}
+
+}  // namespace
+
+void predict_placements(const PlacementQuery* queries, uint32_t count, const int32_t* positions,
+                        int32_t max_value, bool* ok, std::array<int64_t, 3>* out) {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) {
+    predict_placements_avx2(queries, count, positions, max_value, ok, out);
+    return;
+  }
+#endif
+  predict_placements_portable(queries, count, positions, max_value, ok, out);
 }
 
 }  // namespace pm

@@ -31,4 +31,21 @@ bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
                        const int32_t* positions, const std::vector<uint32_t>& nb, uint32_t il,
                        uint32_t ir, int32_t max_value, std::array<int64_t, 3>* out);
 
+// One split's question to predict_placements(): the arguments of predict_placement().
+struct PlacementQuery {
+  const int32_t* p = nullptr;
+  std::array<int64_t, 3> d{};
+  const std::vector<uint32_t>* nb = nullptr;
+  uint32_t il = 0, ir = 0;
+};
+
+// Up to kPlacementLanes predictions at once: ok[i] and out[i] are what predict_placement()
+// returns for queries[i], bit for bit. The splits' chains of dependent floating-point
+// operations run side by side in the lanes of one vector each (AVX2 where the CPU has it),
+// so a decoder that knows several splits' questions at once (VSPL encoding 6) waits on one
+// chain instead of one per split. Every lane does the scalar operations in the scalar order.
+inline constexpr uint32_t kPlacementLanes = 4;
+void predict_placements(const PlacementQuery* queries, uint32_t count, const int32_t* positions,
+                        int32_t max_value, bool* ok, std::array<int64_t, 3>* out);
+
 }  // namespace pm

@@ -342,7 +342,7 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
     if (vsplit_decoder_.usable()) (void)vsplit_decoder_.apply_raw(b.vsplits);
   } else if (encoding == kVsplitEncodingCoded || encoding == kVsplitEncodingFrame ||
              encoding == kVsplitEncodingPredicted || encoding == kVsplitEncodingWings ||
-             encoding == kVsplitEncodingFrameWings) {
+             encoding == kVsplitEncodingFrameWings || encoding == kVsplitEncodingGrouped) {
     PM_RETURN_IF_ERROR(vsplit_decoder_.decode_batch(encoding, r.current(), r.remaining(), r.offset(),
                                                     vsplits_, count, h, last_error_,
                                                     last_error_model_, &b.vsplits));

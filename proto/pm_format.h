@@ -34,8 +34,9 @@ inline constexpr std::array<uint8_t, 8> kPmSignature = {0x89, 'P',  'M',  'S',
 // A decoder reads any file with its own major version and any minor version (newer minors
 // only add what older decoders can skip); it refuses another major version.
 inline constexpr uint16_t kPmVersionMajor = 1;
-// 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2, 1.3 encoding 3, 1.4 encoding 4
-inline constexpr uint16_t kPmVersionMinor = 4;
+// 1.1 added VSPL encoding 1 (coded), 1.2 encoding 2, 1.3 encoding 3, 1.4 encodings 4 and 5,
+// 1.5 encoding 6
+inline constexpr uint16_t kPmVersionMinor = 5;
 
 // A fourcc as the u32 whose little-endian bytes spell it, so "HEAD" is stored as 'H' 'E' 'A' 'D'.
 constexpr uint32_t fourcc(char a, char b, char c, char d) {
@@ -83,9 +84,17 @@ inline constexpr uint8_t kVsplitEncodingWings = 4;
 // 1.4: encoding 2 with the wings of encoding 4 (for batches whose placements the prediction
 // does not help: flat parts, segment and lattice placement)
 inline constexpr uint8_t kVsplitEncodingFrameWings = 5;
-// Encodings 3 and 4 predict placements; encodings 4 and 5 code canonical wings.
-inline bool predicts_placements(uint8_t encoding) { return encoding == 3 || encoding == 4; }
-inline bool codes_canonical_wings(uint8_t encoding) { return encoding == 4 || encoding == 5; }
+// 1.5: encoding 4 with the records of a round coded in groups of up to 4: the fronts (vs,
+// wings, edge vector) of the group's records, then their placements and errors, so that a
+// decoder predicts the group's placements together (proto/placement_predict.h).
+inline constexpr uint8_t kVsplitEncodingGrouped = 6;
+// Encodings 3, 4 and 6 predict placements; encodings 4 to 6 code canonical wings; encoding 6
+// groups the records.
+inline bool predicts_placements(uint8_t encoding) {
+  return encoding == 3 || encoding == 4 || encoding == 6;
+}
+inline bool codes_canonical_wings(uint8_t encoding) { return encoding >= 4 && encoding <= 6; }
+inline bool groups_placements(uint8_t encoding) { return encoding == 6; }
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits
 // 16-31 are informational (ignored when unknown). None is defined in 1.0.

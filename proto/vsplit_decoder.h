@@ -3,6 +3,7 @@
 // that mesh, can be turned back into absolute VertexSplit records. PmStreamDecoder owns one.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "common/lod_mesh.h"
 #include "common/pm.h"
 #include "common/status.h"
+#include "proto/placement_predict.h"
 #include "proto/pm_format.h"
 #include "proto/vsplit_coding.h"
 
@@ -59,7 +61,19 @@ class VsplitDecoder {
   std::vector<uint32_t> stamp_;  // round id per vertex: vs of this round or next to one
   std::vector<uint32_t> faces_;  // face count per vertex of the tracked mesh (vs contexts)
   uint32_t round_id_ = 0;
-  std::vector<uint32_t> corners_, nb_;  // scratch
+  // A record between its front (vs, wings, edge vector) and its placement: encoding 6 decodes
+  // the fronts of a group of records, then predicts their placements together.
+  struct Pending {
+    VertexSplit split;
+    std::vector<uint32_t> corners, nb;  // vs's fan and canonical ring, as walked
+    bool closed = false;
+    uint32_t il = kInvalidIndex, ir = kInvalidIndex;
+    LocalFrame frame;
+    int ring_scale = 0;  // the prediction's scale (the offsets' context in encoding 1)
+    std::array<int64_t, 3> d{};
+    int32_t before[3] = {0, 0, 0};  // vs's position before the split
+  };
+  std::array<Pending, kPlacementLanes> pending_;
 };
 
 }  // namespace pm

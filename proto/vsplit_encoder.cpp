@@ -226,7 +226,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   // BuildOptions::lattice_placement, or snapped): the first of the shifts the builder may use
   // (kOffsetStepShift, then finer ones) whose lattice holds 9 in 10 of the batch's offsets.
   int offset_shift = 0;
-  const bool frame = encoding_ != kVsplitEncodingCoded;  // encodings 2 to 5
+  const bool frame = encoding_ != kVsplitEncodingCoded;  // encodings 2 to 6
   const int last_shift = frame ? kMaxLatticeShift : 0;
   for (int shift = kOffsetStepShift; offset_shift == 0 && shift <= last_shift; ++shift) {
     uint32_t on_lattice = 0;
@@ -249,7 +249,8 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     w.write_u16(uint16_t(int16_t(weight_edge)));
     if (frame_enc) w.write_u8(uint8_t(offset_shift));
     RangeEncoder rc(dst);
-    for (uint32_t k = 0; k < count; ++k) {
+    // The front of record k: the round's size, vs, the wings and the edge vector.
+    auto code_front = [&](uint32_t k) {
       const Record& rec = records_[k];
       const bool starts_round = rec.round_size > 0;
       rc.set_cost_sink(measure ? &field_bits_.vs : nullptr);
@@ -291,6 +292,11 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       } else {
         for (int a = 0; a < 3; ++a) encode_sint(rc, ctx.edge[p.scale][a], r[a]);
       }
+    };
+    // The rest of record k: the placement and the errors.
+    auto code_back = [&](uint32_t k) {
+      const Record& rec = records_[k];
+      const SplitPrediction& p = rec.prediction;
       rc.set_cost_sink(measure ? &field_bits_.placement : nullptr);
       if (predicts_placements(enc) && rec.predicted) {
         // In the frame, as D: the residual lies nearly in the tangent plane.
@@ -321,6 +327,18 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       rc.set_cost_sink(measure ? &field_bits_.errors : nullptr);
       encode_sint(rc, ctx.error_delta, rec.error_drop);
       encode_sint(rc, ctx.error_model_delta, rec.model_drop);
+    };
+    // Record by record, or (encoding 6) in groups of up to kPlacementLanes records of a round:
+    // their fronts, then their backs.
+    const uint32_t group_size = groups_placements(enc) ? kPlacementLanes : 1;
+    for (uint32_t k = 0; k < count;) {
+      const uint32_t round_end = k + records_[k].round_size;
+      while (k < round_end) {
+        const uint32_t group = std::min(group_size, round_end - k);
+        for (uint32_t m = 0; m < group; ++m) code_front(k + m);
+        for (uint32_t m = 0; m < group; ++m) code_back(k + m);
+        k += group;
+      }
     }
     rc.set_cost_sink(nullptr);
     rc.flush();
@@ -332,7 +350,9 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
   // Canonical wings (encodings 4 and 5) when asked for and every closed fan of the batch has
   // them (a PM prepared by prepare_for_encoding); else encodings 3 and 2.
   const bool wings = codes_canonical_wings(encoding_) && canonical_wings;
-  const uint8_t predicting = wings ? kVsplitEncodingWings : kVsplitEncodingPredicted;
+  const uint8_t predicting = !wings                             ? kVsplitEncodingPredicted
+                             : encoding_ == kVsplitEncodingWings ? kVsplitEncodingWings
+                                                                 : kVsplitEncodingGrouped;
   const uint8_t plain = wings ? kVsplitEncodingFrameWings : kVsplitEncodingFrame;
   batch_encoding_ = encoding_ == kVsplitEncodingCoded ? encoding_ : plain;
   bool coded = false;

@@ -46,10 +46,11 @@ class VsplitEncoder {
   // mesh). A hint; call after reset().
   void reserve(uint32_t vertices, uint32_t faces) { mesh_.reserve(vertices, faces); }
 
-  // The coded encoding to write, set before the first batch: kVsplitEncodingWings (4, the
-  // default: each batch in encoding 4 or 5, whichever is smaller, or in 3 or 2 if some closed
+  // The coded encoding to write, set before the first batch: kVsplitEncodingGrouped (6, the
+  // default: each batch in encoding 6 or 5, whichever is smaller, or in 3 or 2 if some closed
   // fan of the batch has its wings the other way round; after a clear win the next few batches
-  // are coded in the winner's encoding without a trial), kVsplitEncodingPredicted (3: 3 or 2),
+  // are coded in the winner's encoding without a trial), kVsplitEncodingWings (4: 4 or 5, or 3
+  // or 2: the same bytes in the order of 1.4), kVsplitEncodingPredicted (3: 3 or 2),
   // kVsplitEncodingFrameWings (5: 5, or 2), kVsplitEncodingFrame (2) or kVsplitEncodingCoded
   // (1, for tests of older streams).
   void set_encoding(uint8_t encoding) { encoding_ = encoding; }
@@ -84,8 +85,8 @@ class VsplitEncoder {
   int32_t max_value_ = 0;  // of the grid
   FieldBits field_bits_;
   bool measure_ = false;
-  uint8_t encoding_ = kVsplitEncodingWings;
-  uint8_t batch_encoding_ = kVsplitEncodingWings;
+  uint8_t encoding_ = kVsplitEncodingGrouped;
+  uint8_t batch_encoding_ = kVsplitEncodingGrouped;
   // Encodings 3 and 4's trials (see encode_batch): a loser over kTrialMarginNum / kTrialMarginDen
   // times the winner's size is a clear win; then 1, 3, 7, 15, 16, 16 .. batches skip the trial.
   static constexpr size_t kTrialMarginNum = 21, kTrialMarginDen = 20;

@@ -223,7 +223,7 @@ def _solve(c, det, v):
 
 
 def predict_placement(mesh, nb, il, ir, p, D, limit):
-    """The prediction of vs(after) of encodings 3 and 4 (3.6.6), or None where it is not used."""
+    """The prediction of vs(after) of encodings 3, 4 and 6 (3.6.6), or None where it is not used."""
     K = len(nb)
     if K < 3 or K > 256:
         return None
@@ -272,7 +272,7 @@ class BatchState:
     """What the records of a coded batch carry from one record to the next."""
 
     def __init__(self, payload, encoding, prev_e_bits, prev_m_bits):
-        header = 4 if encoding == 1 else 5  # encodings 2 to 5 add offset_shift
+        header = 4 if encoding == 1 else 5  # encodings 2 to 6 add offset_shift
         if len(payload) < header + 5:
             raise FormatError("coded VSPL payload too short")
         self.encoding = encoding
@@ -322,7 +322,7 @@ def decode_wings(st, models, mesh, nb, closed, p):
     else:
         has_l, has_r = False, True
     il = ir = None
-    if closed and st.encoding in (4, 5):  # canonical wings: vl before vr
+    if closed and st.encoding in (4, 5, 6):  # canonical wings: vl before vr
         gap = models.wing_gap.read(rd, K - 1) + 1
         rank = models.wing_start.read(rd, K - gap)
         if K - gap <= 32:  # vl's rank among the starts, nearest pairs first
@@ -427,6 +427,8 @@ def decode_coded_batch(payload, encoding, count, mesh, models, prev_bits, head, 
 
 def _decode_rounds(st, count, mesh, models, limit, on_record):
     """The rounds of 3.6.5 until `count` records are decoded."""
+    # Encoding 6 codes a round's records in groups of 4: the fronts, then the rest of each.
+    group_size = 4 if st.encoding == 6 else 1
     done = 0
     while done < count:
         k = models.round_size.read(st.rd) + 1
@@ -435,28 +437,36 @@ def _decode_rounds(st, count, mesh, models, limit, on_record):
         n0 = len(mesh.pos)
         marked = set()
         prev_vs = None
-        for r in range(k):
-            vs = decode_vs(st, models, mesh, r == 0, prev_vs, n0, marked)
-            nb, closed = mesh.canonical_fan(vs)
-            if len(nb) < 2:
-                raise FormatError("vertex %d has fewer than 2 neighbours" % vs)
-            p = mesh.pos[vs]
-            il, ir = decode_wings(st, models, mesh, nb, closed, p)
-            P, sigma = prediction(mesh, nb, il, ir, p)
-            D = decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit)
-            guess = frm = None
-            if st.encoding in (3, 4) and closed:
-                guess = predict_placement(mesh, nb, il, ir, p, D, limit)
-                frm = frame(mesh, nb, closed, p)
-            vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit, guess, frm)
-            e_bits, m_bits = decode_errors(st, models)
-            vl = nb[il] if il is not None else ABSENT
-            vr = nb[ir] if ir is not None else ABSENT
-            on_record((vs, vl, vr, vs_pos, vt_pos, e_bits, m_bits))
-            st.decoded += 1
-            marked.add(vs)
-            marked.update(nb)
-            prev_vs = vs
+        for g0 in range(0, k, group_size):
+            fronts = []
+            for r in range(g0, min(k, g0 + group_size)):
+                vs = decode_vs(st, models, mesh, r == 0, prev_vs, n0, marked)
+                nb, closed = mesh.canonical_fan(vs)
+                if len(nb) < 2:
+                    raise FormatError("vertex %d has fewer than 2 neighbours" % vs)
+                p = mesh.pos[vs]
+                il, ir = decode_wings(st, models, mesh, nb, closed, p)
+                P, sigma = prediction(mesh, nb, il, ir, p)
+                D = decode_edge(st, models, mesh, nb, closed, P, sigma, p, limit)
+                fronts.append((vs, nb, closed, p, il, ir, D, sigma))
+                marked.add(vs)
+                marked.update(nb)
+                prev_vs = vs
+            records = []
+            for vs, nb, closed, p, il, ir, D, sigma in fronts:
+                guess = frm = None
+                if st.encoding in (3, 4, 6) and closed:
+                    guess = predict_placement(mesh, nb, il, ir, p, D, limit)
+                    frm = frame(mesh, nb, closed, p)
+                vs_pos, vt_pos = decode_positions(st, models, D, sigma, p, limit, guess, frm)
+                e_bits, m_bits = decode_errors(st, models)
+                vl = nb[il] if il is not None else ABSENT
+                vr = nb[ir] if ir is not None else ABSENT
+                records.append((vs, vl, vr, vs_pos, vt_pos, e_bits, m_bits))
+                st.decoded += 1
+            # The group's splits touch disjoint fans: applied after it, as after each record.
+            for rec in records:
+                on_record(rec)
         done += k
 
 

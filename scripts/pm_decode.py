@@ -80,7 +80,7 @@ def apply_vspl(payload, out, models, state):
     if encoding == 0:
         for rec in parse_raw_records(payload[28:], count):
             on_record(rec)
-    elif encoding in (1, 2, 3, 4, 5):
+    elif encoding in (1, 2, 3, 4, 5, 6):
         if count > 8 * (len(payload) - 28):
             raise FormatError("%s: count %d over 8 times the coded bytes" % (where, count))
         try:

@@ -11,7 +11,7 @@ import tempfile
 
 SIGNATURE = b"\x89PMS\r\n\x1a\n"
 ABSENT = 0xFFFFFFFF
-DECODER_VERSION = (1, 4)
+DECODER_VERSION = (1, 5)
 
 
 class FormatError(Exception):

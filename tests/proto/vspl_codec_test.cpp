@@ -361,14 +361,14 @@ TEST_F(VsplCodecTest, CodedPayloadMustBeConsumedExactly) {
   }
 }
 
-// The placement lattice shift of encodings 2 to 5 is bounded: 32 is refused, naming the field.
+// The placement lattice shift of encodings 2 to 6 is bounded: 32 is refused, naming the field.
 TEST_F(VsplCodecTest, OffsetShiftAbove31IsRefused) {
   const Case& c = find("sphere");
   auto bytes = encode_pm_file(c.pm);
   ASSERT_TRUE(bytes.is_ok());
   const test::RawChunk b = coded_batches(*bytes).front();
   const uint8_t encoding = (*bytes)[b.payload() + 24];
-  ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingFrameWings);
+  ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingGrouped);
   std::vector<uint8_t> damaged = *bytes;
   damaged[b.payload() + kVsplPrefixSize + 4] = 32;
   test::fix_crc(damaged, b.offset);
@@ -502,6 +502,34 @@ TEST_F(VsplCodecTest, CanonicalWingsRoundTripAndCodeSmaller) {
   EXPECT_EQ(coded_round_trip(raw, kVsplitEncodingFrameWings), coded_round_trip(raw, kVsplitEncodingFrame));
 }
 
+// Encoding 6 is encoding 4 in another order (a round's records in groups of 4: fronts, then
+// placements): it round-trips, codes within half a percent of encoding 4 (the adaptive
+// contexts see the same symbols), and is what the encoder writes by default. On the builder's
+// own order it falls back to encoding 3, as encoding 4 does.
+TEST_F(VsplCodecTest, GroupedRecordsRoundTripAtTheSizeOfEncoding4) {
+  for (const char* name : {"sphere", "cylinder", "plane", "bunny-lowres"}) {
+    SCOPED_TRACE(name);
+    ProgressiveMesh prepared;
+    auto bytes = encode_pm_file(find(name).pm, {}, &prepared);
+    ASSERT_TRUE(bytes.is_ok());
+    const size_t v4 = coded_round_trip(prepared, kVsplitEncodingWings);
+    const size_t v6 = coded_round_trip(prepared, kVsplitEncodingGrouped);
+    ASSERT_GT(v4 * v6, 0u);
+    EXPECT_LE(v6 * 1000, v4 * 1005);
+    EXPECT_LE(v4 * 1000, v6 * 1005);
+    // (The plane's and the cylinder's batches code smaller plain: 5 or 2.)
+    if (std::string(name) == "sphere" || std::string(name) == "bunny-lowres") {
+      uint32_t grouped = 0;
+      for (const test::RawChunk& b : coded_batches(*bytes)) {
+        grouped += (*bytes)[b.payload() + 24] == kVsplitEncodingGrouped;
+      }
+      EXPECT_GT(grouped, 0u);
+    }
+  }
+  const ProgressiveMesh& raw = find("bunny-lowres").pm;
+  EXPECT_EQ(coded_round_trip(raw, kVsplitEncodingGrouped), coded_round_trip(raw, kVsplitEncodingPredicted));
+}
+
 // Encoding 4 skips its trial of encoding 2 after clear wins: on the meshes where encoding 4
 // wins every batch it skips most trials, and the stream stays within 0.5 % of trying both
 // encodings on every batch (round-tripping either way).
@@ -573,6 +601,69 @@ TEST_F(VsplCodecTest, PlacementPredictionLandsNearTheBuildersPlacement) {
   }
 }
 
+// predict_placements() is predict_placement() four at a time: the same verdict and the same
+// bits for every query, whatever else shares its group. Before each split of three builds, a
+// group of 1 to 4 queries on the mesh as it is: the split's own, and others of random vertices
+// with random wings (fans of every size, open ones, some made to fail with an edge vector far
+// off the grid or both wings at one place).
+TEST_F(VsplCodecTest, GroupedPlacementPredictionsMatchTheScalarOnes) {
+  std::mt19937 rng(5);
+  uint32_t compared = 0, defined = 0, full_groups = 0;
+  for (const char* name : {"sphere", "bunny-lowres", "plane"}) {
+    SCOPED_TRACE(name);
+    const ProgressiveMesh& pm = find(name).pm;
+    const int32_t max_value = pm.quantizer.max_value();
+    LodMesh mesh;
+    ASSERT_TRUE(mesh.reset(pm.base).is_ok());
+    std::vector<uint32_t> corners;
+    std::vector<std::vector<uint32_t>> rings(kPlacementLanes);
+    PlacementQuery group[kPlacementLanes];
+    for (const VertexSplit& s : pm.vsplits) {
+      const uint32_t count = 1 + uint32_t(rng() % kPlacementLanes);
+      full_groups += count == kPlacementLanes;
+      for (uint32_t slot = 0; slot < count; ++slot) {
+        std::vector<uint32_t>& nb = rings[slot];
+        PlacementQuery& q = group[slot];
+        const uint32_t v = slot == 0 ? s.vs : uint32_t(rng() % mesh.vertex_count());
+        canonical_fan(mesh, v, corners, nb);
+        const uint32_t k = uint32_t(nb.size());
+        q.p = &mesh.positions()[3 * size_t(v)];
+        q.nb = &nb;
+        for (int a = 0; a < 3; ++a) q.d[size_t(a)] = int64_t(s.vt_position[a]) - s.vs_position[a];
+        const auto at = [&](uint32_t w) { return uint32_t(std::find(nb.begin(), nb.end(), w) - nb.begin()); };
+        if (slot == 0) {
+          q.il = s.vl == kInvalidIndex ? 0 : at(s.vl);
+          q.ir = s.vr == kInvalidIndex ? 0 : at(s.vr);
+        } else if (k >= 2) {
+          q.il = uint32_t(rng() % k);
+          q.ir = (q.il + 1 + uint32_t(rng() % (k - 1))) % k;
+        }
+        const uint32_t twist = rng() % 16;
+        if (twist == 0) q.d = {int64_t(max_value) * 40, -int64_t(max_value) * 40, 3};
+        if (twist == 1) q.ir = q.il;
+      }
+      bool ok[kPlacementLanes];
+      std::array<int64_t, 3> out[kPlacementLanes];
+      predict_placements(group, count, mesh.positions().data(), max_value, ok, out);
+      for (uint32_t i = 0; i < count; ++i) {
+        std::array<int64_t, 3> expected{};
+        const bool want = predict_placement(group[i].p, group[i].d, mesh.positions().data(),
+                                            *group[i].nb, group[i].il, group[i].ir, max_value,
+                                            &expected);
+        ASSERT_EQ(ok[i], want) << "query " << compared;
+        if (want) {
+          EXPECT_EQ(out[i], expected) << "query " << compared;
+          ++defined;
+        }
+        ++compared;
+      }
+      ASSERT_TRUE(mesh.refine(s).is_ok());
+    }
+  }
+  EXPECT_GT(full_groups, 100u);
+  EXPECT_GT(defined, compared / 4);
+}
+
 // The finest mesh's positions, sorted (numbering-independent).
 std::vector<std::array<int32_t, 3>> finest_positions(const ProgressiveMesh& pm) {
   auto full = extract_lod(pm, pm.vsplits.size());
@@ -634,7 +725,7 @@ TEST_F(VsplCodecTest, LatticePlacementIsCodedOnItsLatticeAndRoundTrips) {
         // (Encodings 3 and 4 where their predictions code smaller: they keep encoding 2's
         // lattice for the records they do not predict.)
         const uint8_t encoding = (*bytes)[b.payload() + 24];
-        ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingFrameWings);
+        ASSERT_TRUE(encoding >= kVsplitEncodingFrame && encoding <= kVsplitEncodingGrouped);
         const int offset_shift = (*bytes)[b.payload() + kVsplPrefixSize + 4];
         if (shift == kOffsetStepShift) {
           EXPECT_EQ(offset_shift, shift) << "batch at byte " << b.offset;
