@@ -177,6 +177,9 @@ struct LaneCofactors {
   }
 };
 
+// The largest fan the lanes take (their arrays are on the stack); larger ones go one by one.
+constexpr uint32_t kLaneFan = 32;
+
 // Whether predict_placement() goes past its first test for this query.
 bool admissible(const PlacementQuery& q) {
   const uint32_t k = uint32_t(q.nb->size());
@@ -206,6 +209,14 @@ bool admissible(const PlacementQuery& q) {
     kmax = k > kmax ? k : kmax;
     kmin = k < kmin ? k : kmin;
   }
+  if (kmax > kLaneFan) {
+    // A rare large fan: each query alone (the same results), so the lanes' arrays stay small.
+    for (uint32_t l = 0; l < count; ++l) {
+      const PlacementQuery& q = queries[l];
+      ok[l] = predict_placement(q.p, q.d, positions, *q.nb, q.il, q.ir, max_value, &out[l]);
+    }
+    return;
+  }
   // The rings relative to p: rel[l][i] is nb[i] - p of lane l, rel[l][k] = rel[l][0], zeros
   // past that up to kmax; then ring[i][a] is coordinate a of rel[.][i] in each lane, so fan
   // face i of a lane is (vn, ring[i + 1], ring[i]) for i < k. Past its k a lane's face is
@@ -213,8 +224,8 @@ bool admissible(const PlacementQuery& q) {
   // -0, and x + +-0 = x). Lanes are gathered from scalars already in memory, not stored one
   // element at a time into a vector (a load of a vector written that way waits for all four
   // stores).
-  double rel[W][kMaxPlacementFan + 1][3];
-  Lanes ring[kMaxPlacementFan + 1][3];
+  double rel[W][kLaneFan + 1][3];
+  Lanes ring[kLaneFan + 1][3];
   Mask kv, ilv, runv;
   Lanes dd[3], y[3], wl[3], wr[3];
   for (uint32_t l = 0; l < W; ++l) {
@@ -245,7 +256,7 @@ bool admissible(const PlacementQuery& q) {
   }
   // Per face: whether it goes to vt (its position from il, mod k, is below the run) and
   // whether it is in the lane's fan at all.
-  Mask to_t[kMaxPlacementFan], in_fan[kMaxPlacementFan];
+  Mask to_t[kLaneFan], in_fan[kLaneFan];
   for (uint32_t i = 0; i < kmax; ++i) {
     const Mask iv = Mask{i, i, i, i};
     const Mask from_l = select(iv >= ilv, iv - ilv, iv + kv - ilv);

@@ -250,7 +250,8 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
     if (frame_enc) w.write_u8(uint8_t(offset_shift));
     RangeEncoder rc(dst);
     // The front of record k: the round's size, vs, the wings and the edge vector.
-    auto code_front = [&](uint32_t k) {
+    // (Inlined: a call would keep the range coder's state in memory, a store and a load a bit.)
+    auto code_front = [&](uint32_t k) __attribute__((always_inline)) {
       const Record& rec = records_[k];
       const bool starts_round = rec.round_size > 0;
       rc.set_cost_sink(measure ? &field_bits_.vs : nullptr);
@@ -294,7 +295,7 @@ Status VsplitEncoder::encode_batch(const std::vector<VertexSplit>& splits, uint3
       }
     };
     // The rest of record k: the placement and the errors.
-    auto code_back = [&](uint32_t k) {
+    auto code_back = [&](uint32_t k) __attribute__((always_inline)) {
       const Record& rec = records_[k];
       const SplitPrediction& p = rec.prediction;
       rc.set_cost_sink(measure ? &field_bits_.placement : nullptr);

@@ -602,36 +602,41 @@ TEST_F(VsplCodecTest, PlacementPredictionLandsNearTheBuildersPlacement) {
 }
 
 // predict_placements() is predict_placement() four at a time: the same verdict and the same
-// bits for every query, whatever else shares its group. Before each split of three builds, a
+// bits for every query, whatever else shares its group. Before each split of four builds, a
 // group of 1 to 4 queries on the mesh as it is: the split's own, and others of random vertices
 // with random wings (fans of every size, open ones, some made to fail with an edge vector far
-// off the grid or both wings at one place).
+// off the grid or both wings at one place); then every vertex of the finest mesh, four at a
+// time (a sphere's poles of 40 faces among them: fans past what the lanes take).
 TEST_F(VsplCodecTest, GroupedPlacementPredictionsMatchTheScalarOnes) {
   std::mt19937 rng(5);
-  uint32_t compared = 0, defined = 0, full_groups = 0;
-  for (const char* name : {"sphere", "bunny-lowres", "plane"}) {
+  uint32_t compared = 0, defined = 0, full_groups = 0, large_fans = 0;
+  auto poles = build(test::uv_sphere(10, 40));
+  ASSERT_TRUE(poles.is_ok());
+  for (const char* name : {"sphere", "bunny-lowres", "plane", "sphere-40"}) {
     SCOPED_TRACE(name);
-    const ProgressiveMesh& pm = find(name).pm;
+    const ProgressiveMesh& pm = std::string(name) == "sphere-40" ? *poles : find(name).pm;
     const int32_t max_value = pm.quantizer.max_value();
     LodMesh mesh;
     ASSERT_TRUE(mesh.reset(pm.base).is_ok());
     std::vector<uint32_t> corners;
     std::vector<std::vector<uint32_t>> rings(kPlacementLanes);
     PlacementQuery group[kPlacementLanes];
-    for (const VertexSplit& s : pm.vsplits) {
-      const uint32_t count = 1 + uint32_t(rng() % kPlacementLanes);
+    // Asks predict_placements() about vertices[0, count) (the first with split s's wings) on
+    // the mesh as it is, and compares each answer with predict_placement()'s.
+    auto check = [&](const uint32_t* vertices, uint32_t count, const VertexSplit& s, bool own) {
       full_groups += count == kPlacementLanes;
       for (uint32_t slot = 0; slot < count; ++slot) {
         std::vector<uint32_t>& nb = rings[slot];
         PlacementQuery& q = group[slot];
-        const uint32_t v = slot == 0 ? s.vs : uint32_t(rng() % mesh.vertex_count());
-        canonical_fan(mesh, v, corners, nb);
+        canonical_fan(mesh, vertices[slot], corners, nb);
         const uint32_t k = uint32_t(nb.size());
-        q.p = &mesh.positions()[3 * size_t(v)];
+        large_fans += k > 32;
+        q.p = &mesh.positions()[3 * size_t(vertices[slot])];
         q.nb = &nb;
         for (int a = 0; a < 3; ++a) q.d[size_t(a)] = int64_t(s.vt_position[a]) - s.vs_position[a];
         const auto at = [&](uint32_t w) { return uint32_t(std::find(nb.begin(), nb.end(), w) - nb.begin()); };
-        if (slot == 0) {
+        q.il = q.ir = 0;
+        if (own && slot == 0) {
           q.il = s.vl == kInvalidIndex ? 0 : at(s.vl);
           q.ir = s.vr == kInvalidIndex ? 0 : at(s.vr);
         } else if (k >= 2) {
@@ -657,11 +662,24 @@ TEST_F(VsplCodecTest, GroupedPlacementPredictionsMatchTheScalarOnes) {
         }
         ++compared;
       }
+    };
+    for (const VertexSplit& s : pm.vsplits) {
+      uint32_t vertices[kPlacementLanes] = {s.vs};
+      const uint32_t count = 1 + uint32_t(rng() % kPlacementLanes);
+      for (uint32_t slot = 1; slot < count; ++slot) vertices[slot] = uint32_t(rng() % mesh.vertex_count());
+      check(vertices, count, s, true);
       ASSERT_TRUE(mesh.refine(s).is_ok());
+    }
+    for (uint32_t v = 0; v < mesh.vertex_count(); v += kPlacementLanes) {
+      uint32_t vertices[kPlacementLanes];
+      const uint32_t count = std::min(kPlacementLanes, mesh.vertex_count() - v);
+      for (uint32_t slot = 0; slot < count; ++slot) vertices[slot] = v + slot;
+      check(vertices, count, pm.vsplits[rng() % pm.vsplits.size()], false);
     }
   }
   EXPECT_GT(full_groups, 100u);
   EXPECT_GT(defined, compared / 4);
+  EXPECT_GT(large_fans, 0u);
 }
 
 // The finest mesh's positions, sorted (numbering-independent).
