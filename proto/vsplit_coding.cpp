@@ -170,6 +170,35 @@ void wing_start_order(const LodMesh& mesh, uint32_t vs, const std::vector<uint32
   }
 }
 
+uint32_t wing_start_at(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                       uint32_t gap, uint32_t rank) {
+  const int32_t* pos = mesh.positions().data();
+  const int32_t* c = &pos[3 * size_t(vs)];
+  const uint32_t k = uint32_t(nb.size()), n = k - gap;
+  int64_t squared[2 * kMaxTreeSize];  // n + gap = k entries; n <= 32 and gap < k
+  int64_t key[kMaxTreeSize];
+  if (k > 2 * kMaxTreeSize) {  // (a gap of more than 32: the keys from wing_start_order)
+    uint32_t order[kMaxTreeSize];
+    wing_start_order(mesh, vs, nb, gap, order);
+    return order[rank];
+  }
+  for (uint32_t i = 0; i < k; ++i) {
+    const int32_t* q = &pos[3 * size_t(nb[i])];
+    int64_t s = 0;
+    for (int a = 0; a < 3; ++a) s += (int64_t(q[a]) - c[a]) * (int64_t(q[a]) - c[a]);
+    squared[i] = s;
+  }
+  // (key, a) as one integer, key * 32 + a: keys are below 6 * 2^48 and a below 32, so the
+  // order of these is the stable order by key, and no two are equal.
+  for (uint32_t a = 0; a < n; ++a) key[a] = (squared[a] + squared[a + gap]) * 32 + a;
+  for (uint32_t a = 0; a < n; ++a) {
+    uint32_t before = 0;
+    for (uint32_t b = 0; b < n; ++b) before += uint32_t(key[b] < key[a]);
+    if (before == rank) return a;
+  }
+  return 0;  // (unreachable: the ranks are a permutation of 0 .. n - 1)
+}
+
 uint32_t nearest_segment_point(const int32_t* before, const std::array<int32_t, 3>& a,
                                const std::array<int32_t, 3>& b) {
   int64_t best = INT64_MAX;

@@ -104,6 +104,11 @@ SplitPrediction predict_split(const LodMesh& mesh, uint32_t vs,
 // ranges code il itself).
 void wing_start_order(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
                       uint32_t gap, uint32_t* order);
+// order[rank] of wing_start_order() without the sort (what a decoder needs): the start whose
+// rank is `rank` (< K - gap). Each start's rank is the number of starts before it in the
+// order, counted without a branch; the ring's squared distances are computed once.
+uint32_t wing_start_at(const LodMesh& mesh, uint32_t vs, const std::vector<uint32_t>& nb,
+                       uint32_t gap, uint32_t rank);
 inline bool ranks_wing_starts(uint32_t fan, uint32_t gap) { return fan - gap <= kMaxTreeSize; }
 
 // The local frame of encoding 2 (PROTOCOL.md 3.6.6): the normal of vs's fan, scaled down to at

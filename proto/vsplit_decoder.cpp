@@ -224,12 +224,7 @@ Status VsplitDecoder::decode_batch(uint8_t encoding, const uint8_t* data, size_t
           if (gap >= fan) return bad(m, rc.position(), "wing distance " + std::to_string(gap) + " >= fan size " + std::to_string(fan));
           const uint32_t rank = decode_index(rc, ctx.wing_start, fan - gap);
           if (rank >= fan - gap) return bad(m, rc.position(), "vl rank " + std::to_string(rank) + " leaves no room for vr " + std::to_string(gap) + " further in a fan of " + std::to_string(fan));
-          il = rank;
-          if (ranks_wing_starts(fan, gap)) {
-            uint32_t order[kMaxTreeSize];
-            wing_start_order(mesh_, s.vs, nb, gap, order);
-            il = order[rank];
-          }
+          il = ranks_wing_starts(fan, gap) ? wing_start_at(mesh_, s.vs, nb, gap, rank) : rank;
           ir = il + gap;
         } else if (has_l) {
           il = decode_index(rc, ctx.vl_index, fan);

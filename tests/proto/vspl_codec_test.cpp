@@ -836,6 +836,41 @@ TEST(VsplitFrameTest, FanNormalAndTangentPlane) {
   EXPECT_EQ(tangent_complete(LocalFrame{}, 100, 100), 0);
 }
 
+// wing_start_at(rank) is order[rank] of wing_start_order, for every gap and rank of every
+// closed fan of the base and the half-way LOD of two builds (ties included: a grid's rings
+// are symmetric) and of a sphere with 40-face poles.
+TEST(VsplitWingsTest, StartAtRankIsTheSortedOrdersEntry) {
+  uint32_t checked = 0;
+  auto poles = build(test::uv_sphere(10, 40));
+  ASSERT_TRUE(poles.is_ok());
+  auto sphere = extract_lod(*poles, poles->vsplits.size());
+  ASSERT_TRUE(sphere.is_ok());
+  for (Result<Mesh> input : {Result<Mesh>(test::grid_plane(10)), read_mesh(test::sample_path())}) {
+    ASSERT_TRUE(input.is_ok());
+    auto pm = build(*input);
+    ASSERT_TRUE(pm.is_ok());
+    for (const QuantizedMesh& m : {pm->base, *extract_lod(*pm, pm->vsplits.size() / 2), *sphere}) {
+      LodMesh mesh;
+      ASSERT_TRUE(mesh.reset(m).is_ok());
+      std::vector<uint32_t> corners, nb;
+      for (uint32_t v = 0; v < mesh.vertex_count(); ++v) {
+        if (!canonical_fan(mesh, v, corners, nb)) continue;
+        const uint32_t k = uint32_t(nb.size());
+        for (uint32_t gap = 1; gap < k; ++gap) {
+          if (!ranks_wing_starts(k, gap)) continue;
+          uint32_t order[kMaxTreeSize];
+          wing_start_order(mesh, v, nb, gap, order);
+          for (uint32_t r = 0; r < k - gap; ++r) {
+            ASSERT_EQ(wing_start_at(mesh, v, nb, gap, r), order[r]) << "vertex " << v << " gap " << gap;
+            ++checked;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked, 1000u);
+}
+
 // Encoding 4's wing starts: for a ring of 6 around vertex 0 with neighbours 2 and 5 nearest,
 // the pair (2, 5) three apart comes first, then by distance, ties by position.
 TEST(VsplitWingsTest, StartsOfNearerWingPairsComeFirst) {
