@@ -14,19 +14,29 @@ constexpr int kSteps = 3;                // fixed-point steps
 constexpr double kRegularization = 1e-7;  // of the trace, toward the edge's midpoint
 constexpr double kMinFlatness = 1e-8;     // det(A) / (trace(A) / 3)^3 below this: too flat
 
-struct Sums {
-  double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0;
-  double b0 = 0, b1 = 0, b2 = 0;
-  double g0 = 0, g1 = 0, g2 = 0, h = 0;
+// One split's values (double), or four splits' (Lanes, one split a lane: predict_placements).
+// GCC and Clang lower Lanes to AVX2 registers in the avx2 version and to pairs of SSE2
+// registers otherwise; each lane is the scalar operation, correctly rounded, so every build
+// gives the same bits. (The helpers taking and returning vectors are inlined: no call passes
+// one, so GCC's note that such calls would change the ABI without AVX does not apply.)
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double Lanes __attribute__((vector_size(32)));
+typedef int64_t Mask __attribute__((vector_size(32)));  // per lane: all ones or zero
+
+template <class T>
+struct PlaneSums {
+  T a00{}, a01{}, a02{}, a11{}, a12{}, a22{};
+  T b0{}, b1{}, b2{};
+  T g0{}, g1{}, g2{}, h{};
 
   // The plane of face (a, b, c): n = (b - a) x (c - a), d = n.a; adds n n^T, d n, n and d.
-  void add_face(const double* a, const double* b, const double* c) {
-    const double e0 = b[0] - a[0], e1 = b[1] - a[1], e2 = b[2] - a[2];
-    const double f0 = c[0] - a[0], f1 = c[1] - a[1], f2 = c[2] - a[2];
-    const double n0 = e1 * f2 - e2 * f1;
-    const double n1 = e2 * f0 - e0 * f2;
-    const double n2 = e0 * f1 - e1 * f0;
-    const double d = n0 * a[0] + n1 * a[1] + n2 * a[2];
+  [[gnu::always_inline]] void add_face(const T* a, const T* b, const T* c) {
+    const T e0 = b[0] - a[0], e1 = b[1] - a[1], e2 = b[2] - a[2];
+    const T f0 = c[0] - a[0], f1 = c[1] - a[1], f2 = c[2] - a[2];
+    const T n0 = e1 * f2 - e2 * f1;
+    const T n1 = e2 * f0 - e0 * f2;
+    const T n2 = e0 * f1 - e1 * f0;
+    const T d = n0 * a[0] + n1 * a[1] + n2 * a[2];
     a00 += n0 * n0, a01 += n0 * n1, a02 += n0 * n2;
     a11 += n1 * n1, a12 += n1 * n2, a22 += n2 * n2;
     b0 += d * n0, b1 += d * n1, b2 += d * n2;
@@ -36,9 +46,10 @@ struct Sums {
 };
 
 // x = M^-1 v for the symmetric M given by its entries and cofactors, det its determinant.
+template <class T>
 struct Cofactors {
-  double c00, c01, c02, c11, c12, c22, det;
-  Cofactors(double m00, double m01, double m02, double m11, double m12, double m22) {
+  T c00, c01, c02, c11, c12, c22, det;
+  [[gnu::always_inline]] Cofactors(T m00, T m01, T m02, T m11, T m12, T m22) {
     c00 = m11 * m22 - m12 * m12;
     c01 = m02 * m12 - m01 * m22;
     c02 = m01 * m12 - m02 * m11;
@@ -47,12 +58,29 @@ struct Cofactors {
     c22 = m00 * m11 - m01 * m01;
     det = m00 * c00 + m01 * c01 + m02 * c02;
   }
-  void solve(const double* v, double* x) const {
+  [[gnu::always_inline]] void solve(const T* v, T* x) const {
     x[0] = (c00 * v[0] + c01 * v[1] + c02 * v[2]) / det;
     x[1] = (c01 * v[0] + c11 * v[1] + c12 * v[2]) / det;
     x[2] = (c02 * v[0] + c12 * v[1] + c22 * v[2]) / det;
   }
 };
+
+// The optimum x of the sums' quadric, pulled toward the edge's midpoint by r, and what moves
+// it along A^-1 g onto the plane g.x = h that keeps the enclosed volume (the builder's
+// keep_volume): ag = A^-1 g, den = g.ag and u = (g.x - h) / den; x - u ag is on the plane
+// when den > 0 (the caller's test: u is garbage otherwise).
+template <class T>
+[[gnu::always_inline]] inline void volume_optimum(const PlaneSums<T>& s, const Cofactors<T>& inv,
+                                                  T r, const T* y, const T* dd, T half, T* x,
+                                                  T* ag, T* den, T* u) {
+  const T rhs[3] = {s.b0 + r * (y[0] + dd[0] * half), s.b1 + r * (y[1] + dd[1] * half),
+                    s.b2 + r * (y[2] + dd[2] * half)};
+  inv.solve(rhs, x);
+  const T g[3] = {s.g0, s.g1, s.g2};
+  inv.solve(g, ag);
+  *den = g[0] * ag[0] + g[1] * ag[1] + g[2] * ag[2];
+  *u = (g[0] * x[0] + g[1] * x[1] + g[2] * x[2] - s.h) / *den;
+}
 
 }  // namespace
 
@@ -75,7 +103,7 @@ bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
   double flatness = 0;
   for (int step = 0; step < kSteps; ++step) {
     const double t[3] = {y[0] + dd[0], y[1] + dd[1], y[2] + dd[2]};  // vt
-    Sums s;
+    PlaneSums<double> s;
     for (uint32_t i = 0; i < k; ++i) {
       const uint32_t from_l = i >= il ? i - il : i + k - il;
       s.add_face(from_l < run ? t : y, ring[i + 1 < k ? i + 1 : 0], ring[i]);
@@ -85,23 +113,16 @@ bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
     const double trace = s.a00 + s.a11 + s.a22;
     if (!(trace > 0) || !std::isfinite(trace)) return false;
     const double r = trace * kRegularization;
-    const Cofactors plain(s.a00, s.a01, s.a02, s.a11, s.a12, s.a22);
+    const Cofactors<double> plain(s.a00, s.a01, s.a02, s.a11, s.a12, s.a22);
     const double third = trace / 3;
     flatness = plain.det / (third * third * third);
-    const Cofactors inv(s.a00 + r, s.a01, s.a02, s.a11 + r, s.a12, s.a22 + r);
+    const Cofactors<double> inv(s.a00 + r, s.a01, s.a02, s.a11 + r, s.a12, s.a22 + r);
     if (!(inv.det > 0) || !std::isfinite(inv.det)) return false;
     // The optimum, pulled toward the edge's midpoint by r, then moved along A^-1 g onto the
     // plane g.x = h that keeps the enclosed volume (the builder's keep_volume).
-    const double rhs[3] = {s.b0 + r * (y[0] + dd[0] * 0.5), s.b1 + r * (y[1] + dd[1] * 0.5),
-                           s.b2 + r * (y[2] + dd[2] * 0.5)};
-    double x[3];
-    inv.solve(rhs, x);
-    const double g[3] = {s.g0, s.g1, s.g2};
-    double ag[3];
-    inv.solve(g, ag);
-    const double den = g[0] * ag[0] + g[1] * ag[1] + g[2] * ag[2];
+    double x[3], ag[3], den, u;
+    volume_optimum(s, inv, r, y, dd, 0.5, x, ag, &den, &u);
     if (den > 0) {
-      const double u = (g[0] * x[0] + g[1] * x[1] + g[2] * x[2] - s.h) / den;
       for (int a = 0; a < 3; ++a) x[a] = x[a] - u * ag[a];
     }
     // p (here 0) should be the optimum: move vs(after) by the miss.
@@ -120,15 +141,7 @@ bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
 
 namespace {
 
-// predict_placements(): four lanes of binary64, one split each. GCC and Clang lower the
-// vectors to AVX2 registers in the avx2 version and to pairs of SSE2 registers otherwise; each
-// lane is the scalar operation, correctly rounded, so every build gives the same bits.
-// (The helpers taking and returning vectors are inlined: no call passes one, so GCC's note
-// that such calls would change the ABI without AVX does not apply.)
-#pragma GCC diagnostic ignored "-Wpsabi"
-typedef double Lanes __attribute__((vector_size(32)));
-typedef int64_t Mask __attribute__((vector_size(32)));  // per lane: all ones or zero
-
+// predict_placements(): four lanes of binary64, one split each (Lanes, above).
 [[gnu::always_inline]] inline Lanes select(Mask m, Lanes a, Lanes b) {
   return (Lanes)(((Mask)a & m) | ((Mask)b & ~m));
 }
@@ -137,45 +150,6 @@ typedef int64_t Mask __attribute__((vector_size(32)));  // per lane: all ones or
 [[gnu::always_inline]] inline Mask is_finite(Lanes x) {
   return (x < splat(INFINITY)) & (x > splat(-INFINITY));
 }
-
-struct LaneSums {
-  Lanes a00, a01, a02, a11, a12, a22, b0, b1, b2, g0, g1, g2, h;
-
-  // Sums::add_face, lane by lane.
-  [[gnu::always_inline]] void add_face(const Lanes* a, const Lanes* b, const Lanes* c) {
-    const Lanes e0 = b[0] - a[0], e1 = b[1] - a[1], e2 = b[2] - a[2];
-    const Lanes f0 = c[0] - a[0], f1 = c[1] - a[1], f2 = c[2] - a[2];
-    const Lanes n0 = e1 * f2 - e2 * f1;
-    const Lanes n1 = e2 * f0 - e0 * f2;
-    const Lanes n2 = e0 * f1 - e1 * f0;
-    const Lanes d = n0 * a[0] + n1 * a[1] + n2 * a[2];
-    a00 += n0 * n0, a01 += n0 * n1, a02 += n0 * n2;
-    a11 += n1 * n1, a12 += n1 * n2, a22 += n2 * n2;
-    b0 += d * n0, b1 += d * n1, b2 += d * n2;
-    g0 += n0, g1 += n1, g2 += n2;
-    h += d;
-  }
-};
-
-// Cofactors, lane by lane.
-struct LaneCofactors {
-  Lanes c00, c01, c02, c11, c12, c22, det;
-  [[gnu::always_inline]] LaneCofactors(Lanes m00, Lanes m01, Lanes m02, Lanes m11, Lanes m12,
-                                       Lanes m22) {
-    c00 = m11 * m22 - m12 * m12;
-    c01 = m02 * m12 - m01 * m22;
-    c02 = m01 * m12 - m02 * m11;
-    c11 = m00 * m22 - m02 * m02;
-    c12 = m01 * m02 - m00 * m12;
-    c22 = m00 * m11 - m01 * m01;
-    det = m00 * c00 + m01 * c01 + m02 * c02;
-  }
-  [[gnu::always_inline]] void solve(const Lanes* v, Lanes* x) const {
-    x[0] = (c00 * v[0] + c01 * v[1] + c02 * v[2]) / det;
-    x[1] = (c01 * v[0] + c11 * v[1] + c12 * v[2]) / det;
-    x[2] = (c02 * v[0] + c12 * v[1] + c22 * v[2]) / det;
-  }
-};
 
 // The largest fan the lanes take (their arrays are on the stack); larger ones go one by one.
 constexpr uint32_t kLaneFan = 32;
@@ -268,7 +242,7 @@ bool admissible(const PlacementQuery& q) {
   const Lanes zero = splat(0);
   for (int step = 0; step < kSteps; ++step) {
     const Lanes t[3] = {y[0] + dd[0], y[1] + dd[1], y[2] + dd[2]};  // vt
-    LaneSums s{zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero};
+    PlaneSums<Lanes> s;
     for (uint32_t i = 0; i < kmin; ++i) {
       const Lanes vn[3] = {select(to_t[i], t[0], y[0]), select(to_t[i], t[1], y[1]),
                            select(to_t[i], t[2], y[2])};
@@ -289,22 +263,14 @@ bool admissible(const PlacementQuery& q) {
     const Lanes trace = s.a00 + s.a11 + s.a22;
     bad |= ~(trace > zero) | ~is_finite(trace);
     const Lanes r = trace * splat(kRegularization);
-    const LaneCofactors plain(s.a00, s.a01, s.a02, s.a11, s.a12, s.a22);
+    const Cofactors<Lanes> plain(s.a00, s.a01, s.a02, s.a11, s.a12, s.a22);
     const Lanes third = trace / splat(3);
     flatness = plain.det / (third * third * third);
-    const LaneCofactors inv(s.a00 + r, s.a01, s.a02, s.a11 + r, s.a12, s.a22 + r);
+    const Cofactors<Lanes> inv(s.a00 + r, s.a01, s.a02, s.a11 + r, s.a12, s.a22 + r);
     bad |= ~(inv.det > zero) | ~is_finite(inv.det);
-    const Lanes half = splat(0.5);
-    const Lanes rhs[3] = {s.b0 + r * (y[0] + dd[0] * half), s.b1 + r * (y[1] + dd[1] * half),
-                          s.b2 + r * (y[2] + dd[2] * half)};
-    Lanes x[3];
-    inv.solve(rhs, x);
-    const Lanes g[3] = {s.g0, s.g1, s.g2};
-    Lanes ag[3];
-    inv.solve(g, ag);
-    const Lanes den = g[0] * ag[0] + g[1] * ag[1] + g[2] * ag[2];
+    Lanes x[3], ag[3], den, u;
+    volume_optimum(s, inv, r, y, dd, splat(0.5), x, ag, &den, &u);
     const Mask project = den > zero;
-    const Lanes u = (g[0] * x[0] + g[1] * x[1] + g[2] * x[2] - s.h) / den;
     for (int a = 0; a < 3; ++a) x[a] = select(project, x[a] - u * ag[a], x[a]);
     for (int a = 0; a < 3; ++a) y[a] = y[a] - x[a];
   }
