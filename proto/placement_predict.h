@@ -1,4 +1,4 @@
-// The placement prediction of VSPL encoding 3 (proto/PROTOCOL.md 3.6.6): where vs(after) lies,
+// The placement prediction of VSPL encodings 3, 4 and 6 (PROTOCOL.md 3.6.6): where vs(after) lies,
 // given vs's position p before the split, the edge vector D = vt - vs(after) and the ring of
 // vs. pmstream's builder places the merged vertex of a collapse mostly by the quadric of the
 // faces around the edge as they are just before it (the memoryless term, volume kept), and a

@@ -1,6 +1,7 @@
 // The decoder side of the vertex-split encodings: it tracks the current mesh (a LodMesh), so
-// that coded batches (VSPL encoding 1, PROTOCOL.md section 3.6), whose records are relative to
-// that mesh, can be turned back into absolute VertexSplit records. PmStreamDecoder owns one.
+// that coded batches (VSPL encodings 1 to 6, PROTOCOL.md section 3.6), whose records are
+// relative to that mesh, can be turned back into absolute VertexSplit records.
+// PmStreamDecoder owns one.
 #pragma once
 
 #include <array>
@@ -33,9 +34,9 @@ class VsplitDecoder {
   // unusable for later coded batches (the error is returned and kept).
   Status apply_raw(const std::vector<VertexSplit>& splits);
 
-  // Decodes `count` records of a batch in coded encoding `encoding` (kVsplitEncodingCoded or
-  // kVsplitEncodingFrame; they differ only in how the positions are coded) starting at split
-  // `first_index` from `data`
+  // Decodes `count` records of a batch in coded encoding `encoding` (1 to 6, PROTOCOL.md 3.6;
+  // encoding 6 reads a round's records in groups of four and predicts their placements
+  // together, predict_placements) starting at split `first_index` from `data`
   // (the payload after the 28-byte VSPL prefix; `offset` is the stream offset of data[0], for
   // messages), appends them to *out and applies them. `prev_error` and `prev_error_model` are
   // the errors before the batch (the previous batch's, or the header's base errors). Every
