@@ -131,9 +131,13 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
            decoded->indices == pm.base.indices);
   }
 #endif
+  assert(options.format_minor <= kPmVersionMinor);
   const std::vector<uint32_t> batches =
-      plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), options);
+      options.batch_sizes.empty()
+          ? plan_batches(pm.base_vertices(), uint32_t(pm.vsplits.size()), options)
+          : options.batch_sizes;
   PmHeader header = make_header(pm, finest_checksum, uint32_t(batches.size()));
+  header.version_minor = options.format_minor;
 
   const size_t base_bytes =
       draco.empty() ? pm.base.positions.size() * 4 + pm.base.indices.size() * 4 : draco.size();
@@ -158,7 +162,11 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
 
   // Coded batches track the mesh; a PM whose splits do not apply is written raw from there on.
   VsplitEncoder coder;
-  bool coding = options.vsplit_encoding == VsplitEncoding::kCoded && coder.reset(pm.base, pm.quantizer.bits).is_ok();
+  const uint8_t coded_encoding = vsplit_encoding_for_minor(options.format_minor);
+  bool coding = options.vsplit_encoding == VsplitEncoding::kCoded &&
+                coded_encoding != kVsplitEncodingRaw &&
+                coder.reset(pm.base, pm.quantizer.bits).is_ok();
+  coder.set_encoding(coded_encoding);
   if (coding) {
     uint64_t full_faces = pm.base_faces();
     for (const VertexSplit& s : pm.vsplits) full_faces += s.face_count();
@@ -209,6 +217,25 @@ std::vector<uint8_t> write_stream(const ProgressiveMesh& pm, uint32_t finest_che
 }
 
 }  // namespace
+
+Status check_encode_options(const EncodeOptions& options, uint32_t vsplit_count) {
+  if (options.format_minor > kPmVersionMinor) {
+    return Status::invalid_argument("format " + version_string(kPmVersionMajor, options.format_minor) +
+                                    " is newer than this encoder (" +
+                                    version_string(kPmVersionMajor, kPmVersionMinor) + ")");
+  }
+  if (options.batch_sizes.empty()) return Status::ok();
+  uint64_t sum = 0;
+  for (uint32_t n : options.batch_sizes) {
+    if (n == 0) return Status::invalid_argument("a batch of the plan has no split");
+    sum += n;
+  }
+  if (sum != vsplit_count) {
+    return Status::invalid_argument("the batch plan has " + std::to_string(sum) + " splits, the PM " +
+                                    std::to_string(vsplit_count));
+  }
+  return Status::ok();
+}
 
 void round_errors_for_coding(ProgressiveMesh& pm) {
   // Truncating the bit pattern keeps the order of non-negative floats, so the errors stay
@@ -311,6 +338,7 @@ Result<std::vector<uint8_t>> encode_pm_file(ProgressiveMesh pm, const EncodeOpti
       !std::isfinite(options.growth)) {
     return Status::invalid_argument("batch sizes must be >= 1 and batch growth finite and >= 1");
   }
+  PM_RETURN_IF_ERROR(check_encode_options(options, uint32_t(pm.vsplits.size())));
   PM_RETURN_IF_ERROR(validate_pm(pm));
   PM_ASSIGN_OR_RETURN(const EncodedBase base, prepare_for_encoding(pm, options));
   // After the renumbering: the checksum covers vertex and face order.

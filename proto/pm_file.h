@@ -59,7 +59,20 @@ struct EncodeOptions {
   // finest mesh stays exact, but flat CAD models lose accuracy at mid LODs (fandisk: up to 8x
   // the RMS at 1000 vertices; bench/RESULTS.md), so it is off by default.
   bool snap_placements = false;
+  // The format version written, 1.format_minor: HEAD says so, and the VSPL batches use only
+  // the encodings that version has (vsplit_encoding_for_minor and its fallbacks; 0: raw
+  // only), so that every decoder of 1.format_minor or later reads the stream (PROTOCOL.md
+  // section 4). At most kPmVersionMinor.
+  uint16_t format_minor = kPmVersionMinor;
+  // When not empty, the batch plan itself: the record counts of the VSPL chunks in order, each
+  // >= 1, summing to the split count (transcode_pm keeps a stream's batches). Empty: the plan
+  // of first_batch, growth and max_batch (plan_batches).
+  std::vector<uint32_t> batch_sizes = {};
 };
+
+// Ok if format_minor is one this encoder writes and batch_sizes (if any) is a plan for
+// vsplit_count splits; else kInvalidArgument saying which.
+Status check_encode_options(const EncodeOptions& options, uint32_t vsplit_count);
 
 // The batch sizes encode_pm uses for vsplit_count records after a base of base_vertices
 // (empty when vsplit_count is 0).

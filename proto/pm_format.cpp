@@ -7,13 +7,14 @@
 #include "common/crc32c.h"
 
 namespace pm {
-namespace {
-
-bool is_letter(uint8_t c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z'); }
 
 std::string version_string(uint16_t major, uint16_t minor) {
   return std::to_string(major) + "." + std::to_string(minor);
 }
+
+namespace {
+
+bool is_letter(uint8_t c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z'); }
 
 std::string index_string(uint32_t v) {
   return v == kInvalidIndex ? std::string("absent") : std::to_string(v);

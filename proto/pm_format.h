@@ -15,6 +15,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -66,7 +67,7 @@ inline constexpr size_t kRawVsplitSize = 44;   // one raw VertexSplit record
 inline constexpr uint32_t kDefaultMaxChunkPayload = 64u << 20;
 
 // Payload encodings. New ids may be added in a minor version; a decoder refuses an id it does
-// not know with kUnsupported (a server only sends encodings the client said it supports).
+// not know with kUnsupported (a client asks for the formats it reads: PROTOCOL.md 6.1 `format`).
 inline constexpr uint8_t kBaseEncodingRaw = 0;
 inline constexpr uint8_t kBaseEncodingDraco = 1;  // Draco 2.2 bitstream, proto/draco_base.h
 inline constexpr uint8_t kVsplitEncodingRaw = 0;
@@ -95,6 +96,21 @@ inline bool predicts_placements(uint8_t encoding) {
 }
 inline bool codes_canonical_wings(uint8_t encoding) { return encoding >= 4 && encoding <= 6; }
 inline bool groups_placements(uint8_t encoding) { return encoding == 6; }
+
+// "1.5".
+std::string version_string(uint16_t major, uint16_t minor);
+
+// The minor version that introduced VSPL encoding `encoding` (0 for raw), so the oldest
+// decoder of major 1 that reads it; kPmVersionMinor + 1 for an id this version does not know.
+inline uint16_t minor_of_vsplit_encoding(uint8_t encoding) {
+  constexpr uint16_t kIntroduced[] = {0, 1, 2, 3, 4, 4, 5};
+  return encoding < std::size(kIntroduced) ? kIntroduced[encoding] : kPmVersionMinor + 1;
+}
+// The coded encoding an encoder writing format 1.`minor` aims for (its fallbacks are older):
+// 0 (raw only) for 1.0, then 1, 2, 3, 4, and 6 from 1.5 on.
+inline uint8_t vsplit_encoding_for_minor(uint16_t minor) {
+  return minor >= 5 ? kVsplitEncodingGrouped : uint8_t(minor);
+}
 
 // HEAD flags. Bits 0-15 are critical (a decoder refuses a set bit it does not know), bits
 // 16-31 are informational (ignored when unknown). None is defined in 1.0.

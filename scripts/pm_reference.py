@@ -66,6 +66,8 @@ def main(argv=None):
     st = sub.add_parser("stream", help="stream a model over WebSocket and verify it")
     st.add_argument("url")
     st.add_argument("--rate", type=int, help="ask the server for at most R bytes/s")
+    st.add_argument("--format", metavar="1.M",
+                    help="ask for format 1.M (6.1) and check that nothing newer arrives")
     st.add_argument("--limit-message", action="store_true",
                     help="send --faces as a `limit` message after hello, not in the query")
     st.add_argument("--resume", action="store_true",

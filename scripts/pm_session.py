@@ -8,7 +8,7 @@ import struct
 import time
 
 from pm_decode import decode_stream, finish
-from pm_format import FormatError, SIGNATURE
+from pm_format import FormatError, SIGNATURE, split_chunks
 from pm_websocket import ConnectionDropped, WebSocket, close_frame
 
 
@@ -199,6 +199,22 @@ def stream_message(args):
     return msg
 
 
+# The minor version of major 1 that introduced each VSPL encoding (PROTOCOL.md 3.3).
+ENCODING_MINOR = {0: 0, 1: 1, 2: 2, 3: 3, 4: 4, 5: 4, 6: 5}
+
+
+def check_format(data, hello, fmt):
+    """format=1.M (6.1): no VSPL chunk uses an encoding newer than 1.M. (The HEAD, and hello's
+    version, may name a newer minor when the stream uses nothing newer than 1.M: decoders of
+    1.M read any minor's HEAD, section 4.)"""
+    if not str(hello.get("version", "")).startswith("1."):
+        raise FormatError("asked for format %s, hello says %r" % (fmt, hello.get("version")))
+    minor = int(fmt.split(".")[1])
+    for ctype, payload, offset in split_chunks(data):
+        if ctype == "VSPL" and ENCODING_MINOR.get(payload[24], 99) > minor:
+            raise FormatError("format %s: VSPL encoding %d at byte %d" % (fmt, payload[24], offset))
+
+
 def verify_stream(s, args, from_batch=0, stopped=False):
     """One stream (6.2) checked and decoded: whole-chunk frames, hello and end against the
     bytes, the end reason, and the limits and rate the stream was asked for."""
@@ -208,6 +224,8 @@ def verify_stream(s, args, from_batch=0, stopped=False):
     out = decode_stream(data)
     out.frames = s.frames
     check_hello(out, s.hello, s.end, len(data))
+    if args.format:
+        check_format(data, s.hello, args.format)
     if s.end.get("batches_sent") != len(out.batches):
         raise FormatError("end batches_sent differs from the batches received")
     reason = s.end.get("reason")
@@ -281,6 +299,8 @@ DECOY_RATE = 1111  # the rate of the --replace decoy `stream` message, which tel
 
 def cmd_stream(args):
     t0 = time.monotonic()
+    if args.format:  # on every connection, resumes included
+        args.url = with_query(args.url, {"format": args.format})
     if args.send:
         return send_and_check(args)
     keep_open = bool(args.again or args.restart_after or args.idle is not None)

@@ -12,7 +12,7 @@ namespace pm::net {
 const char* const kFetchUsage =
     "Usage: pmstream-client fetch URL [--faces N | --error E | --bytes B] [--rate R]\n"
     "                             [-o OUT.ply] [--snapshots 1,5,25,100] [--token T]\n"
-    "                             [--json] [--quiet] [--insecure] [--ca FILE]\n"
+    "                             [--format 1.M] [--json] [--quiet] [--insecure] [--ca FILE]\n"
     "\n"
     "Streams a progressive mesh from a pmstream server (URL like\n"
     "ws://127.0.0.1:8080/v1/stream/bunny, or wss:// for TLS), refining it as batches arrive,\n"
@@ -27,6 +27,8 @@ const char* const kFetchUsage =
     "  -o, --output OUT.ply|OUT.obj   write the LOD (the full mesh without a limit)\n"
     "  --snapshots P,.. also write OUT-Ppct.ply when P % of the full face count is reached\n"
     "  --token T        bearer token, if the server wants one\n"
+    "  --format 1.M     ask for a stream in format 1.M or older, as a client of that version\n"
+    "                   does (the server rewrites newer models); default: this client's\n"
     "  --json           print the summary as one JSON object\n"
     "  --quiet          no progress line and no summary (errors still go to stderr)\n"
     "  --insecure       wss: do not verify the server's certificate\n"
@@ -53,6 +55,20 @@ Result<std::vector<double>> parse_snapshot_list(const std::string& option, const
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
+}
+
+Result<uint16_t> parse_format_version(const std::string& option, const std::string& text) {
+  const std::string mine = version_string(kPmVersionMajor, kPmVersionMinor);
+  const std::string prefix = std::to_string(kPmVersionMajor) + ".";
+  const std::string minor = text.substr(std::min(text.size(), prefix.size()));
+  const bool digits = !minor.empty() && minor.size() <= 4 &&
+                      std::all_of(minor.begin(), minor.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (text.compare(0, prefix.size(), prefix) != 0 || !digits ||
+      std::stoul(minor) > kPmVersionMinor) {
+    return Status::invalid_argument(option + " takes a format version from " + prefix + "0 to " +
+                                    mine + " (got '" + text + "')");
+  }
+  return uint16_t(std::stoul(minor));
 }
 
 std::string snapshot_path(const std::string& output, double percent) {
@@ -87,7 +103,8 @@ Result<FetchArgs> parse_fetch_args(const std::vector<std::string>& args) {
     }
     const bool known = name == "-o" || name == "--output" || name == "--faces" ||
                        name == "--error" || name == "--bytes" || name == "--rate" ||
-                       name == "--snapshots" || name == "--token" || name == "--ca";
+                       name == "--snapshots" || name == "--token" || name == "--ca" ||
+                       name == "--format";
     if (!known) return Status::invalid_argument("unknown option '" + name + "'");
     PM_ASSIGN_OR_RETURN(const std::string value, cur.value());
     if (name == "-o" || name == "--output") {
@@ -114,6 +131,8 @@ Result<FetchArgs> parse_fetch_args(const std::vector<std::string>& args) {
       PM_ASSIGN_OR_RETURN(out.snapshots, parse_snapshot_list(name, value));
     } else if (name == "--token") {
       out.request.token = value;
+    } else if (name == "--format") {
+      PM_ASSIGN_OR_RETURN(out.request.format_minor, parse_format_version(name, value));
     } else {
       out.ca_file = value;
     }

@@ -34,6 +34,9 @@ Result<FetchArgs> parse_fetch_args(const std::vector<std::string>& args);
 // Parses "1,5,25,100": percents in (0, 100], sorted and deduplicated.
 Result<std::vector<double>> parse_snapshot_list(const std::string& option, const std::string& text);
 
+// "1.4" -> 4: a format version this client decodes (1.0 to its own), for --format.
+Result<uint16_t> parse_format_version(const std::string& option, const std::string& text);
+
 // "out/bunny.ply" and 5 -> "out/bunny-5pct.ply"; 2.5 -> "out/bunny-2.5pct.ply".
 std::string snapshot_path(const std::string& output, double percent);
 

@@ -2,6 +2,7 @@
 
 #include "client/cli/cli_common.h"
 #include "client/net/byte_rate.h"
+#include "client/net/fetch_args.h"
 
 namespace pm::net {
 
@@ -9,7 +10,8 @@ const char* const kLoadUsage =
     "Usage: pmstream-client load URL --clients N [--duration S | --streams M] [--ramp S]\n"
     "                            [--rate R] [--drop P] [--discard] [--reuse-connection]\n"
     "                            [--threads T] [--json]\n"
-    "                            [--token T] [--seed X] [--insecure] [--ca FILE]\n"
+    "                            [--token T] [--format 1.M] [--seed X] [--insecure]\n"
+    "                            [--ca FILE]\n"
     "\n"
     "Load test: N concurrent sessions on one event loop stream the model at URL.\n"
     "\n"
@@ -28,6 +30,7 @@ const char* const kLoadUsage =
     "  --threads T    event loop threads (default 2)\n"
     "  --json         print the report as one JSON object\n"
     "  --token T      bearer token, if the server wants one\n"
+    "  --format 1.M   ask for streams in format 1.M or older, as clients of that version do\n"
     "  --seed X       seed of the drop choices (default 1)\n"
     "  --insecure     wss: do not verify the server's certificate\n"
     "  --ca FILE      wss: trust the CA certificates in FILE\n"
@@ -64,7 +67,7 @@ Result<LoadArgs> parse_load_args(const std::vector<std::string>& args) {
     const bool known = name == "--clients" || name == "--duration" || name == "--streams" ||
                        name == "--ramp" || name == "--rate" || name == "--drop" ||
                        name == "--threads" || name == "--token" || name == "--seed" ||
-                       name == "--ca";
+                       name == "--ca" || name == "--format";
     if (!known) return Status::invalid_argument("unknown option '" + name + "'");
     PM_ASSIGN_OR_RETURN(const std::string value, cur.value());
     if (name == "--clients" || name == "--threads") {
@@ -93,6 +96,8 @@ Result<LoadArgs> parse_load_args(const std::vector<std::string>& args) {
       PM_ASSIGN_OR_RETURN(out.seed, cli::parse_count(name, value));
     } else if (name == "--token") {
       out.request.token = value;
+    } else if (name == "--format") {
+      PM_ASSIGN_OR_RETURN(out.request.format_minor, parse_format_version(name, value));
     } else {
       out.ca_file = value;
     }

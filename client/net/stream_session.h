@@ -21,6 +21,7 @@
 #include "client/net/stream_receiver.h"
 #include "client/net/url.h"
 #include "common/status.h"
+#include "proto/pm_format.h"
 
 namespace pm::net {
 
@@ -32,6 +33,9 @@ struct StreamRequest {
   std::optional<double> max_error;   // model units
   std::optional<uint64_t> max_bytes; // over the whole stream, across resumes
   uint64_t rate = 0;                 // bytes/s, 0: no cap asked
+  // Sent as format=1.M: the newest format to send. This decoder's by default, so that a newer
+  // server sends nothing it cannot read; older ones ask the server to rewrite the model.
+  uint16_t format_minor = kPmVersionMinor;
 };
 
 struct SessionOptions {

@@ -84,6 +84,7 @@ inline std::string query_for(const StreamRequest& r, std::optional<uint32_t> fro
     add("checksum", hex);
   }
   if (keep_open) add("keep_open", "1");
+  add("format", version_string(kPmVersionMajor, r.format_minor));
   return q;
 }
 

@@ -149,6 +149,11 @@ HttpReply metrics_reply(const Metrics& metrics, const ModelStore& store) {
     r.body += std::string("pmstream_models{state=\"") + model_state_name(s) + "\"} " +
               std::to_string(count[size_t(s)]) + "\n";
   }
+  const ModelStore::RewriteCounts rewrites = store.rewrite_counts();
+  r.body += "# HELP pmstream_model_rewrites_total Models rewritten for clients of an older format.\n"
+            "# TYPE pmstream_model_rewrites_total counter\n";
+  r.body += "pmstream_model_rewrites_total{outcome=\"done\"} " + std::to_string(rewrites.done) + "\n";
+  r.body += "pmstream_model_rewrites_total{outcome=\"failed\"} " + std::to_string(rewrites.failed) + "\n";
   return r;
 }
 

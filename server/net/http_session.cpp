@@ -218,8 +218,11 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     // A model that is ready comes back at once, on this strand: dispatch goes on without a
     // trip through the io_context queue (behind every busy stream's write); one that is being
     // built comes back on the build thread and is posted.
-    ctx_->store->acquire(route.id, [self = this->shared_from_this(), q = std::move(*query)](
-                                       Result<std::shared_ptr<const Model>> m) mutable {
+    // A client that reads an older format than the model's gets the model rewritten for it.
+    const uint16_t format_minor = query->format_minor;
+    ctx_->store->acquire(route.id, format_minor, [self = this->shared_from_this(),
+                                                  q = std::move(*query)](
+                                                     Result<std::shared_ptr<const Model>> m) mutable {
       net::dispatch(self->executor_, [self, q = std::move(q), m = std::move(m)]() mutable {
         if (!self->stopping_) self->on_stream_model(std::move(q), std::move(m));
       });

@@ -7,6 +7,7 @@
 #include "common/checksum.h"
 #include "common/crc32c.h"
 #include "proto/pm_file.h"
+#include "proto/pm_transcode.h"
 #include "server/net/hello_text.h"
 
 namespace pm {
@@ -77,6 +78,7 @@ Result<std::shared_ptr<const Model>> index_model(std::string id, std::string pat
   for (uint32_t u = 0; u < model->units(); ++u) {
     model->largest_unit = std::max(model->largest_unit, model->unit_size(u));
   }
+  model->minor_needed = minor_needed(bytes.data(), decoder.chunks());
   model->file_crc = crc32c(bytes.data(), bytes.size());
   char etag[48];
   std::snprintf(etag, sizeof etag, "\"%08x-%llx\"", model->file_crc,

@@ -39,6 +39,9 @@ struct Model {
   std::vector<BatchInfo> batches;    // header.batch_count entries
   uint64_t largest_unit = 0;         // bytes of the largest unit
   uint32_t file_crc = 0;             // CRC-32C of the whole file, for the ETag
+  // The oldest format 1.M whose decoders read these bytes (proto/pm_transcode.h); a client
+  // asking for an older one gets a rewritten copy (ModelStore::acquire with a format).
+  uint16_t minor_needed = 0;
   // The whole unshaped stream, framed (stream_image.h); null when the server did not ask for
   // one (index_model's image_frame_bytes) or the kernel has no file for it.
   std::shared_ptr<const StreamImage> image;

@@ -11,6 +11,7 @@
 #include "server/net/log.h"
 #include "server/net/model_bytes.h"
 #include "server/net/model_id.h"
+#include "proto/pm_transcode.h"
 #include "server/precompute/precompute.h"
 
 namespace pm {
@@ -79,6 +80,8 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
         spool.clear();
       }
     }
+    store->image_frame_bytes_ = options.image_frame_bytes;
+    store->spool_dir_ = spool;
     store->load_ = [verify = options.verify_checksum, frames = options.image_frame_bytes,
                     spool = std::move(spool)](const std::string& id, const std::string& path) {
       return load_model(id, path, verify, frames, spool);
@@ -246,6 +249,92 @@ void ModelStore::acquire(const std::string& id, Done done) {
   }
 }
 
+void ModelStore::acquire(const std::string& id, uint16_t format_minor, Done done) {
+  acquire(id, [self = shared_from_this(), format_minor,
+               done = std::move(done)](Result<std::shared_ptr<const Model>> m) mutable {
+    if (!m || (*m)->minor_needed <= format_minor) return done(std::move(m));
+    self->acquire_variant(std::move(*m), format_minor, std::move(done));
+  });
+}
+
+void ModelStore::acquire_variant(std::shared_ptr<const Model> source, uint16_t format_minor,
+                                 Done done) {
+  std::unique_lock lock(variant_mutex_);
+  if (!variants_accepting_) return;  // cancel_waiters() ran: like a dropped waiter
+  Variant& v = variants_[{source->id, format_minor}];
+  if (v.source != source && !v.running) v = Variant{source, nullptr, {}, false, {}};
+  if (v.model) {
+    std::shared_ptr<const Model> m = v.model;
+    lock.unlock();
+    return done(std::move(m));
+  }
+  if (!v.error.empty()) {
+    const std::string error = v.error;
+    lock.unlock();
+    return done(Status::unsupported("model '" + source->id + "' could not be rewritten as format " +
+                                    version_string(kPmVersionMajor, format_minor) + ": " + error));
+  }
+  v.waiters.push_back(std::move(done));
+  if (v.running) return;
+  v.running = true;
+  // Detached like a build: the thread owns a reference to the store.
+  std::thread([self = shared_from_this(), source = std::move(source), format_minor] {
+    self->rewrite(source, format_minor);
+  }).detach();
+}
+
+ModelStore::RewriteCounts ModelStore::rewrite_counts() const {
+  std::lock_guard lock(variant_mutex_);
+  return rewrites_;
+}
+
+void ModelStore::rewrite(std::shared_ptr<const Model> source, uint16_t format_minor) {
+  std::lock_guard one_at_a_time(rewrite_mutex_);
+  const std::string format = version_string(kPmVersionMajor, format_minor);
+  const std::string fields = "model=" + source->id + " format=" + format;
+  log_event(LogLevel::kInfo, "rewrite_start", fields + " from=" +
+                                                  version_string(kPmVersionMajor, source->minor_needed));
+  const auto t0 = std::chrono::steady_clock::now();
+  Result<std::shared_ptr<const Model>> result = [&]() -> Result<std::shared_ptr<const Model>> {
+    PM_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes,
+                        transcode_pm(source->bytes.data(), source->bytes.size(), format_minor));
+    return index_model(source->id, source->path + " as format " + format, std::move(bytes),
+                       verify_checksum_, image_frame_bytes_, spool_dir_);
+  }();
+  char seconds[32];
+  std::snprintf(seconds, sizeof seconds, " seconds=%.2f",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  if (result) {
+    log_event(LogLevel::kInfo, "rewrite_done", fields + model_fields(**result) + seconds);
+  } else {
+    log_event(LogLevel::kError, "rewrite_failed",
+              fields + " error=" + log_value(result.status().message()));
+  }
+
+  // Waiters are called under the lock so that cancel_waiters() can promise none runs later.
+  std::lock_guard lock(variant_mutex_);
+  Variant& v = variants_[{source->id, format_minor}];
+  v.running = false;
+  if (result) {
+    v.model = *result;
+    ++rewrites_.done;
+  } else {
+    v.error = result.status().message();
+    ++rewrites_.failed;
+  }
+  std::vector<Done> waiters = std::move(v.waiters);
+  v.waiters.clear();
+  if (!variants_accepting_) return;
+  for (Done& w : waiters) {
+    if (result) {
+      w(*result);
+    } else {
+      w(Status::unsupported("model '" + source->id + "' could not be rewritten as format " +
+                            format + ": " + v.error));
+    }
+  }
+}
+
 void ModelStore::start_build_locked(const std::string& id) {
   slots_.at(id).entry.state = State::kBuilding;
   // Detached: the thread owns a reference to the store, so it may outlive the server.
@@ -344,6 +433,9 @@ void ModelStore::cancel_waiters() {
   std::lock_guard lock(mutex_);
   accepting_ = false;
   for (auto& [id, slot] : slots_) slot.waiters.clear();
+  std::lock_guard variant_lock(variant_mutex_);
+  variants_accepting_ = false;
+  for (auto& [key, variant] : variants_) variant.waiters.clear();
 }
 
 }  // namespace pm

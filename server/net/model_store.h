@@ -14,6 +14,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/status.h"
@@ -75,6 +76,19 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   // a time) or moving the model to the front of the loader's queue.
   void acquire(const std::string& id, Done done);
 
+  // acquire(id, done), then, when the model needs a newer format than 1.format_minor (the
+  // `format` a client asked for), its stream rewritten as 1.format_minor (transcode_pm): the
+  // same meshes and batches in older encodings. Rewrites run one at a time on a thread of
+  // their own, once per model and format (at most kPmVersionMinor copies of a model), and are
+  // kept in memory; callers wait for the one they need.
+  void acquire(const std::string& id, uint16_t format_minor, Done done);
+
+  // Rewrites run so far (acquire with a format), by outcome.
+  struct RewriteCounts {
+    uint64_t done = 0, failed = 0;
+  };
+  RewriteCounts rewrite_counts() const;
+
   // Waits until the loader threads have nothing left to load (at once if none ran).
   void wait_until_loaded() const;
 
@@ -95,6 +109,18 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     std::string load_path;  // the .pm to load, when kLoading: the source or the cached build
   };
 
+  // A model rewritten for an older format, or the rewrite under way.
+  struct Variant {
+    std::shared_ptr<const Model> source;  // what it was rewritten from
+    std::shared_ptr<const Model> model;   // set once ready
+    std::string error;                    // set if the rewrite failed
+    bool running = false;
+    std::vector<Done> waiters;
+  };
+  using VariantKey = std::pair<std::string, uint16_t>;  // model id, format minor
+
+  void acquire_variant(std::shared_ptr<const Model> source, uint16_t format_minor, Done done);
+  void rewrite(std::shared_ptr<const Model> source, uint16_t format_minor);
   void build(const std::string& id);
   void load_queued();  // a loader thread: loads load_queue_ until it is empty
   void start_build_locked(const std::string& id);
@@ -115,6 +141,15 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   mutable std::condition_variable loader_done_;
   bool accepting_ = true;
   std::mutex build_mutex_;  // one build at a time: a build uses a whole core
+  // Models' bytes and images, as load_ makes them (kept for rewritten models).
+  std::optional<uint64_t> image_frame_bytes_;
+  std::string spool_dir_;
+  // Taken after mutex_ when both are (a model's waiter may ask for a variant), never before.
+  mutable std::mutex variant_mutex_;  // guards variants_ to rewrites_
+  std::map<VariantKey, Variant> variants_;
+  RewriteCounts rewrites_;
+  bool variants_accepting_ = true;
+  std::mutex rewrite_mutex_;  // one rewrite at a time
 };
 
 const char* model_state_name(ModelStore::State state);

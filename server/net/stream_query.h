@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "common/status.h"
+#include "proto/pm_format.h"
 
 namespace pm {
 
@@ -24,11 +25,14 @@ struct StreamQuery {
   std::optional<uint32_t> checksum;    // finest_checksum the client has (with from_batch)
   std::optional<std::string> token;    // the `token` parameter, percent-decoded
   bool keep_open = false;              // keep_open=1: more streams on this connection (6.7)
+  // format=1.M: the newest format the client reads, as a minor version of major 1 (a newer
+  // minor than the server's is taken as the server's); the server sends nothing newer.
+  uint16_t format_minor = kPmVersionMinor;
 };
 
 // Parses "max_faces=100&rate=5000". Unknown parameters are ignored; a known one with a value
 // that is not a decimal number in range (or, for checksum, not 8 hex digits), a malformed
-// percent escape, or from_batch without checksum is kInvalidArgument naming the parameter,
+// percent escape, a format that is not 1.M, or from_batch without checksum is kInvalidArgument naming the parameter,
 // e.g. "bad query parameter max_faces: 'ten' is not a decimal number".
 Result<StreamQuery> parse_stream_query(std::string_view query);
 

@@ -36,6 +36,25 @@ TEST(FetchArgsTest, ParsesEveryOption) {
   EXPECT_TRUE(a->quiet);
   EXPECT_TRUE(a->json);
   EXPECT_FALSE(a->request.max_error);
+  EXPECT_EQ(a->request.format_minor, kPmVersionMinor);  // this client's format by default
+}
+
+TEST(FetchArgsTest, FormatIsAVersionThisClientDecodes) {
+  Result<FetchArgs> a = parse_fetch_args({kUrl, "--format", "1.3"});
+  ASSERT_TRUE(a) << a.status().message();
+  EXPECT_EQ(a->request.format_minor, 3u);
+  Result<LoadArgs> l = parse_load_args({kUrl, "--clients", "2", "--format=1.0"});
+  ASSERT_TRUE(l) << l.status().message();
+  EXPECT_EQ(l->request.format_minor, 0u);
+  const std::string newer = "1." + std::to_string(kPmVersionMinor + 1);
+  for (const std::string& bad : {std::string("2.0"), std::string("1"), std::string("1."),
+                                 std::string("1.x"), std::string("1.3.1"), newer, std::string("")}) {
+    Result<FetchArgs> b = parse_fetch_args({kUrl, "--format", bad});
+    ASSERT_FALSE(b) << bad;
+    EXPECT_NE(b.status().message().find("--format takes a format version from 1.0 to 1."),
+              std::string::npos)
+        << b.status().message();
+  }
 }
 
 TEST(FetchArgsTest, ErrorAndBytesLimits) {

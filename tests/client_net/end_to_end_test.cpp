@@ -312,6 +312,34 @@ TEST_F(EndToEndTest, FetchFacesIsByteIdenticalToDecodeFaces) {
   }
 }
 
+TEST_F(EndToEndTest, AnOlderClientsFormatGetsTheSameMeshes) {
+  // As a 1.M client would: the server rewrites the model, the meshes are the same.
+  const std::string pm = dir_->file("models/bunny.pm");
+  const std::string a = dir_->file("decode-full.ply");
+  ASSERT_EQ(client({"decode", pm, "-o", a}).exit_code, 0);
+  for (const char* format : {"1.0", "1.3"}) {
+    const std::string b = dir_->file(std::string("fetch-") + format + ".ply");
+    const test::RunResult f = client({"fetch", url("bunny"), "--format", format, "-o", b, "--json"});
+    ASSERT_EQ(f.exit_code, 0) << f.err;
+    const nlohmann::json j = nlohmann::json::parse(f.out);
+    EXPECT_EQ(j["checksum_ok"], true) << f.out;
+    EXPECT_EQ(j["version"], format) << f.out;
+    EXPECT_EQ(test::read_bytes(b), test::read_bytes(a)) << format;
+  }
+  // The library session too, with a forced drop: the resume continues the rewritten stream.
+  StreamRequest request;
+  request.format_minor = 2;
+  SessionOptions options;
+  options.drop_probability = 1;
+  options.seed = 4;
+  const Fetched f = fetch(url("bunny"), options, request);
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  EXPECT_TRUE(f.result.complete);
+  EXPECT_EQ(f.result.forced_drops, 1u);
+  EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+  EXPECT_NE(f.result.hello.bytes, bunny_->bytes.size());  // another stream of the same meshes
+}
+
 TEST_F(EndToEndTest, FetchWritesSnapshotsAndAJsonSummary) {
   const std::string out = dir_->file("snap.ply");
   const test::RunResult r =

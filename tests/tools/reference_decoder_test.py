@@ -304,6 +304,14 @@ def case_stream(tools, tmp):
                 raise Failure("full stream of %s not verified: %s" % (model, r.stdout))
             check_server_frames(os.path.join(models, model + ".pm"), got["frames"])
             print("ok  stream %s: %s" % (model, r.stdout.decode().splitlines()[1]))
+        # format=1.M (6.1): the model rewritten in the encodings of 1.M, the same mesh.
+        url = "ws://127.0.0.1:%d/v1/stream/sample" % port
+        for fmt in ("1.0", "1.2", "1.4"):
+            r = reference("stream", url, "--format", fmt, "--resume", "--json")
+            got = json.loads(r.stdout.decode().splitlines()[-1])
+            if not got["checksum_ok"] or not got["complete"]:
+                raise Failure("stream in format %s not verified: %s" % (fmt, r.stdout))
+            print("ok  stream format %s: %s" % (fmt, r.stdout.decode().splitlines()[1]))
         # Stop after the first batch with at least N faces (N between two batch boundaries).
         n = faces[2] + 1
         url = "ws://127.0.0.1:%d/v1/stream/sample" % port
