@@ -12,6 +12,20 @@ std::string version_string(uint16_t major, uint16_t minor) {
   return std::to_string(major) + "." + std::to_string(minor);
 }
 
+std::optional<uint16_t> parse_format_version(std::string_view text) {
+  const std::string prefix = std::to_string(kPmVersionMajor) + ".";
+  if (text.substr(0, prefix.size()) != prefix) return std::nullopt;
+  const std::string_view minor = text.substr(prefix.size());
+  if (minor.empty() || minor.size() > 5) return std::nullopt;
+  uint32_t v = 0;
+  for (char c : minor) {
+    if (c < '0' || c > '9') return std::nullopt;
+    v = v * 10 + uint32_t(c - '0');
+  }
+  if (v > UINT16_MAX) return std::nullopt;
+  return uint16_t(v);
+}
+
 namespace {
 
 bool is_letter(uint8_t c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z'); }

@@ -16,7 +16,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <iterator>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/mesh.h"
@@ -99,6 +101,9 @@ inline bool groups_placements(uint8_t encoding) { return encoding == 6; }
 
 // "1.5".
 std::string version_string(uint16_t major, uint16_t minor);
+// The minor of "1.M" (this major, a dot, 1 to 5 decimal digits up to 65535), else nullopt. Not
+// checked against kPmVersionMinor: callers decide what a newer minor means.
+std::optional<uint16_t> parse_format_version(std::string_view text);
 
 // The minor version that introduced VSPL encoding `encoding` (0 for raw), so the oldest
 // decoder of major 1 that reads it; kPmVersionMinor + 1 for an id this version does not know.

@@ -58,17 +58,14 @@ Result<std::vector<double>> parse_snapshot_list(const std::string& option, const
 }
 
 Result<uint16_t> parse_format_version(const std::string& option, const std::string& text) {
-  const std::string mine = version_string(kPmVersionMajor, kPmVersionMinor);
-  const std::string prefix = std::to_string(kPmVersionMajor) + ".";
-  const std::string minor = text.substr(std::min(text.size(), prefix.size()));
-  const bool digits = !minor.empty() && minor.size() <= 4 &&
-                      std::all_of(minor.begin(), minor.end(), [](char c) { return c >= '0' && c <= '9'; });
-  if (text.compare(0, prefix.size(), prefix) != 0 || !digits ||
-      std::stoul(minor) > kPmVersionMinor) {
-    return Status::invalid_argument(option + " takes a format version from " + prefix + "0 to " +
-                                    mine + " (got '" + text + "')");
+  const std::optional<uint16_t> minor = pm::parse_format_version(text);
+  if (!minor || *minor > kPmVersionMinor) {
+    return Status::invalid_argument(option + " takes a format version from " +
+                                    version_string(kPmVersionMajor, 0) + " to " +
+                                    version_string(kPmVersionMajor, kPmVersionMinor) + " (got '" +
+                                    text + "')");
   }
-  return uint16_t(std::stoul(minor));
+  return *minor;
 }
 
 std::string snapshot_path(const std::string& output, double percent) {

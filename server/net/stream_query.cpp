@@ -99,13 +99,11 @@ Result<StreamQuery> parse_stream_query(std::string_view query) {
       q.token = std::string(value);
     } else if (name == "format") {
       // "1.M": only major 1 is a format this server streams (a major bump is a new format).
-      const std::optional<uint64_t> minor =
-          value.size() > 2 && value.substr(0, 2) == "1." ? parse_decimal_u64(value.substr(2))
-                                                          : std::nullopt;
+      const std::optional<uint16_t> minor = parse_format_version(value);
       if (!minor) {
         return bad_parameter(name, value, "is not a format version 1.M this server streams");
       }
-      q.format_minor = uint16_t(std::min<uint64_t>(*minor, kPmVersionMinor));
+      q.format_minor = std::min<uint16_t>(*minor, kPmVersionMinor);
     } else if (name == "keep_open") {
       if (value != "0" && value != "1") return bad_parameter(name, value, "is not 0 or 1");
       q.keep_open = value == "1";

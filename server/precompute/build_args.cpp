@@ -3,8 +3,10 @@
 #include <charconv>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 #include "common/quantize.h"
+#include "proto/pm_format.h"
 
 namespace pm {
 namespace {
@@ -50,6 +52,8 @@ std::string build_usage() {
          "  --vsplit-encoding coded|raw\n"
          "                        how the vertex splits are stored: range-coded against the\n"
          "                        current mesh (default) or 44-byte raw records\n"
+         "  --format 1.M          write format 1.M, for decoders of that version: only its\n"
+         "                        encodings (default: the newest, 1." + std::to_string(kPmVersionMinor) + ")\n"
          "  --json                print the statistics as one JSON object instead of the summary\n"
          "  --fast                plain quadric simplification, 1.3-1.7x faster to build; the\n"
          "                        default adds volume preservation, a memoryless error term and\n"
@@ -160,6 +164,15 @@ Result<BuildArgs> parse_build_args(const std::vector<std::string>& args) {
         return Status::invalid_argument("--base-encoding must be 'draco' or 'raw' (got '" + value +
                                         "')");
       }
+    } else if (name == "--format") {
+      PM_RETURN_IF_ERROR(take_value());
+      const std::optional<uint16_t> minor = parse_format_version(value);
+      if (!minor || *minor > kPmVersionMinor) {
+        return Status::invalid_argument("--format must be a version from 1.0 to " +
+                                        version_string(kPmVersionMajor, kPmVersionMinor) +
+                                        " (got '" + value + "')");
+      }
+      out.precompute.encode.format_minor = *minor;
     } else if (name == "--vsplit-encoding") {
       PM_RETURN_IF_ERROR(take_value());
       if (value == "coded") {

@@ -196,7 +196,8 @@ std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& 
       << " model units\n";
   out << "options     metric " << metric_name(o.build.metric) << ", mode "
       << mode_name(o.build.mode) << ", base encoding " << encoding_name(o.encode.base_encoding)
-      << ", vsplit encoding " << vsplit_encoding_name(o.encode.vsplit_encoding) << ", base faces "
+      << ", vsplit encoding " << vsplit_encoding_name(o.encode.vsplit_encoding) << ", format "
+      << version_string(kPmVersionMajor, o.encode.format_minor) << ", base faces "
       << (r.base_faces_asked == 0 ? std::string("as few as possible")
                                   : "<= " + std::to_string(r.base_faces_asked))
       << (o.auto_base_faces ? " (auto)" : "")
@@ -261,7 +262,8 @@ nlohmann::json build_report_json(const BuildArgs& args, const PrecomputeReport& 
         {"mode", mode_name(o.build.mode)},
         {"fast", o.build.memoryless_weight == 0 && !o.build.preserve_volume && !o.build.snap_search},
         {"base_encoding", encoding_name(o.encode.base_encoding)},
-        {"vsplit_encoding", vsplit_encoding_name(o.encode.vsplit_encoding)}}},
+        {"vsplit_encoding", vsplit_encoding_name(o.encode.vsplit_encoding)},
+        {"format", version_string(kPmVersionMajor, o.encode.format_minor)}}},
       {"quantization_step", r.quantizer.step},
       {"base_vertices", r.base_vertices},
       {"base_faces", r.base_faces},

@@ -47,9 +47,10 @@ TEST(StreamQueryTest, FormatIsOneDotMinorAndNewerMinorsAreTheServers) {
   EXPECT_EQ(parse_stream_query("")->format_minor, kPmVersionMinor);
   EXPECT_EQ(parse_stream_query("format=1.0")->format_minor, 0u);
   EXPECT_EQ(parse_stream_query("max_faces=5&format=1.3")->format_minor, 3u);
-  EXPECT_EQ(parse_stream_query("format=1.99999")->format_minor, kPmVersionMinor);
+  EXPECT_EQ(parse_stream_query("format=1.65535")->format_minor, kPmVersionMinor);
   for (const char* bad : {"format=", "format=1", "format=1.", "format=2.0", "format=0.5",
-                          "format=1.3.0", "format=1.-3", "format=v1.3", "format=1.123456789012345678901"}) {
+                          "format=1.3.0", "format=1.-3", "format=v1.3", "format=1.65536",
+                          "format=1.123456789012345678901"}) {
     Result<StreamQuery> q = parse_stream_query(bad);
     ASSERT_FALSE(q) << bad;
     EXPECT_NE(q.status().message().find("bad query parameter format"), std::string::npos)

@@ -31,6 +31,10 @@ TEST(BuildArgsTest, ParsesEveryOptionInBothForms) {
   EXPECT_EQ(a->precompute.build.mode, CollapseMode::kHalfEdge);
   EXPECT_TRUE(a->json);
   EXPECT_TRUE(a->quiet);
+  EXPECT_EQ(a->precompute.encode.format_minor, kPmVersionMinor);  // the newest by default
+  Result<BuildArgs> f = parse_build_args({"in.obj", "-o", "o.pm", "--format=1.3"});
+  ASSERT_TRUE(f) << f.status().message();
+  EXPECT_EQ(f->precompute.encode.format_minor, 3);
 }
 
 TEST(BuildArgsTest, BaseFacesTakesZeroOrAuto) {
@@ -104,6 +108,9 @@ TEST(BuildArgsTest, RejectsBadValuesWithAMessage) {
       {"in.ply", "-o", "o.pm", "--metric", "x"},
       {"in.ply", "-o", "o.pm", "--mode"},
       {"in.ply", "-o", "o.pm", "--json=1"},
+      {"in.ply", "-o", "o.pm", "--format", "1.6"},
+      {"in.ply", "-o", "o.pm", "--format", "2.0"},
+      {"in.ply", "-o", "o.pm", "--format", "1"},
       {"in.ply"},
       {"in.ply", "-o", "in.ply"},
   };

@@ -10,6 +10,7 @@
 
 #include "common/mesh_io.h"
 #include "proto/pm_file.h"
+#include "proto/pm_transcode.h"
 #include "server/precompute/precompute.h"
 #include "test_meshes.h"
 #include "tools/tool_runner.h"
@@ -133,6 +134,28 @@ TEST_F(ToolsTest, BuildHonoursOptions) {
   EXPECT_EQ(info["header"]["bits"], 10);
   EXPECT_EQ(info["base_encoding"], "raw");
   EXPECT_EQ(info["bytes"]["base"], j["base_chunk_bytes"]);
+}
+
+TEST_F(ToolsTest, BuildFormatWritesOnlyThatVersionsEncodingsForTheSameMesh) {
+  const std::string newest = file("newest.pm");
+  ASSERT_EQ(build({sample_path(), "-o", newest, "--quiet"}).exit_code, 0);
+  const json j = build_sample({"--format", "1.2"});
+  EXPECT_EQ(j["options"]["format"], "1.2");
+  Result<std::vector<uint8_t>> bytes = read_file(pm_path());
+  ASSERT_TRUE(bytes.is_ok());
+  DecodeInfo info;
+  ASSERT_TRUE(decode_pm(bytes->data(), bytes->size(), &info).is_ok());
+  EXPECT_EQ(info.header.version_minor, 2);
+  EXPECT_EQ(minor_needed(bytes->data(), info.chunks), 2);  // coded, in encoding 2
+  // The same meshes as the newest format's, and its checksum.
+  const std::string a = file("a.ply"), b = file("b.ply");
+  const RunResult d = client({"decode", pm_path(), "-o", a});
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  EXPECT_NE(d.out.find("checksum ok"), std::string::npos) << d.out;
+  ASSERT_EQ(client({"decode", newest, "-o", b}).exit_code, 0);
+  EXPECT_EQ(read_file(a).value(), read_file(b).value());
+  expect_usage_error(build({sample_path(), "-o", pm_path(), "--format", "1.9"}));
+  expect_usage_error(build({sample_path(), "-o", pm_path(), "--format=2.0"}));
 }
 
 TEST_F(ToolsTest, BuildPicksTheBaseSizeUnlessTold) {
