@@ -154,6 +154,10 @@ HttpReply metrics_reply(const Metrics& metrics, const ModelStore& store) {
             "# TYPE pmstream_model_rewrites_total counter\n";
   r.body += "pmstream_model_rewrites_total{outcome=\"done\"} " + std::to_string(rewrites.done) + "\n";
   r.body += "pmstream_model_rewrites_total{outcome=\"failed\"} " + std::to_string(rewrites.failed) + "\n";
+  r.body += "pmstream_model_rewrites_total{outcome=\"dropped\"} " + std::to_string(rewrites.dropped) + "\n";
+  r.body += "# HELP pmstream_model_rewrite_bytes Bytes of the rewritten models kept.\n"
+            "# TYPE pmstream_model_rewrite_bytes gauge\n"
+            "pmstream_model_rewrite_bytes " + std::to_string(rewrites.bytes_held) + "\n";
   return r;
 }
 

@@ -64,6 +64,7 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
                           ? (fs::path(options.models_dir) / ".pmcache").string()
                           : options.cache_dir;
   store->verify_checksum_ = options.verify_checksum;
+  store->rewrite_cache_bytes_ = options.rewrite_cache_bytes;
   store->load_ = options.load;
   if (!store->load_) {
     // The models' bytes go to unlinked files (model_bytes.h), by default in the cache folder if
@@ -80,7 +81,6 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
         spool.clear();
       }
     }
-    store->image_frame_bytes_ = options.image_frame_bytes;
     store->spool_dir_ = spool;
     store->load_ = [verify = options.verify_checksum, frames = options.image_frame_bytes,
                     spool = std::move(spool)](const std::string& id, const std::string& path) {
@@ -262,9 +262,13 @@ void ModelStore::acquire_variant(std::shared_ptr<const Model> source, uint16_t f
   std::unique_lock lock(variant_mutex_);
   if (!variants_accepting_) return;  // cancel_waiters() ran: like a dropped waiter
   Variant& v = variants_[{source->id, format_minor}];
-  if (v.source != source && !v.running) v = Variant{source, nullptr, {}, false, {}};
+  if (v.source != source && !v.running) {
+    v = Variant{};
+    v.source = source;
+  }
   if (v.model) {
     std::shared_ptr<const Model> m = v.model;
+    v.last_asked = ++variant_clock_;
     lock.unlock();
     return done(std::move(m));
   }
@@ -285,7 +289,34 @@ void ModelStore::acquire_variant(std::shared_ptr<const Model> source, uint16_t f
 
 ModelStore::RewriteCounts ModelStore::rewrite_counts() const {
   std::lock_guard lock(variant_mutex_);
-  return rewrites_;
+  RewriteCounts c = rewrites_;
+  for (const auto& [key, v] : variants_) c.bytes_held += v.model ? v.model->bytes.size() : 0;
+  return c;
+}
+
+void ModelStore::drop_unused_variants_locked() {
+  // Held bytes only grow when a rewrite ends, so trimming here bounds them by the budget plus
+  // what streams hold. Waiters of the new one are not served yet, so it is spared explicitly.
+  uint64_t held = 0;
+  for (const auto& [key, v] : variants_) held += v.model ? v.model->bytes.size() : 0;
+  while (held > rewrite_cache_bytes_) {
+    auto victim = variants_.end();
+    for (auto it = variants_.begin(); it != variants_.end(); ++it) {
+      const Variant& v = it->second;
+      // use_count 1: only this cache holds it, no stream is sending it.
+      const bool unused = v.model && v.model.use_count() == 1 && v.last_asked != variant_clock_;
+      if (unused && (victim == variants_.end() || v.last_asked < victim->second.last_asked)) victim = it;
+    }
+    if (victim == variants_.end()) break;
+    const uint64_t size = victim->second.model->bytes.size();
+    log_event(LogLevel::kInfo, "rewrite_dropped",
+              "model=" + victim->first.first + " format=" +
+                  version_string(kPmVersionMajor, victim->first.second) + " bytes=" +
+                  std::to_string(size));
+    held -= size;
+    ++rewrites_.dropped;
+    variants_.erase(victim);
+  }
 }
 
 void ModelStore::rewrite(std::shared_ptr<const Model> source, uint16_t format_minor) {
@@ -298,8 +329,9 @@ void ModelStore::rewrite(std::shared_ptr<const Model> source, uint16_t format_mi
   Result<std::shared_ptr<const Model>> result = [&]() -> Result<std::shared_ptr<const Model>> {
     PM_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes,
                         transcode_pm(source->bytes.data(), source->bytes.size(), format_minor));
+    // No stream image: rewrites are for the few old clients, and go out frame by frame.
     return index_model(source->id, source->path + " as format " + format, std::move(bytes),
-                       verify_checksum_, image_frame_bytes_, spool_dir_);
+                       verify_checksum_, std::nullopt, spool_dir_);
   }();
   char seconds[32];
   std::snprintf(seconds, sizeof seconds, " seconds=%.2f",
@@ -317,7 +349,9 @@ void ModelStore::rewrite(std::shared_ptr<const Model> source, uint16_t format_mi
   v.running = false;
   if (result) {
     v.model = *result;
+    v.last_asked = ++variant_clock_;
     ++rewrites_.done;
+    drop_unused_variants_locked();
   } else {
     v.error = result.status().message();
     ++rewrites_.failed;

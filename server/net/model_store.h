@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <deque>
 #include <functional>
 #include <map>
@@ -45,6 +46,10 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     // How a .pm file becomes a Model; empty: load_model(id, path, verify_checksum). Tests
     // replace it to hold a load back.
     LoadFn load;
+    // Bytes of rewritten models (acquire with a format) kept for later streams. When a rewrite
+    // ends over it, the least recently asked for ones that no stream holds are dropped (and
+    // rewritten again if asked for again), so clients cannot fill the memory with rewrites.
+    uint64_t rewrite_cache_bytes = uint64_t(1) << 30;
   };
 
   enum class State { kReady, kLoading, kNotBuilt, kBuilding, kFailed };
@@ -85,7 +90,8 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
 
   // Rewrites run so far (acquire with a format), by outcome.
   struct RewriteCounts {
-    uint64_t done = 0, failed = 0;
+    uint64_t done = 0, failed = 0, dropped = 0;
+    uint64_t bytes_held = 0;  // of the rewritten models kept now
   };
   RewriteCounts rewrite_counts() const;
 
@@ -115,12 +121,14 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     std::shared_ptr<const Model> model;   // set once ready
     std::string error;                    // set if the rewrite failed
     bool running = false;
+    uint64_t last_asked = 0;  // variant_clock_ when a caller last got it
     std::vector<Done> waiters;
   };
   using VariantKey = std::pair<std::string, uint16_t>;  // model id, format minor
 
   void acquire_variant(std::shared_ptr<const Model> source, uint16_t format_minor, Done done);
   void rewrite(std::shared_ptr<const Model> source, uint16_t format_minor);
+  void drop_unused_variants_locked();
   void build(const std::string& id);
   void load_queued();  // a loader thread: loads load_queue_ until it is empty
   void start_build_locked(const std::string& id);
@@ -141,13 +149,13 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   mutable std::condition_variable loader_done_;
   bool accepting_ = true;
   std::mutex build_mutex_;  // one build at a time: a build uses a whole core
-  // Models' bytes and images, as load_ makes them (kept for rewritten models).
-  std::optional<uint64_t> image_frame_bytes_;
-  std::string spool_dir_;
+  std::string spool_dir_;  // where load_ puts the models' bytes (rewritten ones too)
   // Taken after mutex_ when both are (a model's waiter may ask for a variant), never before.
   mutable std::mutex variant_mutex_;  // guards variants_ to rewrites_
   std::map<VariantKey, Variant> variants_;
   RewriteCounts rewrites_;
+  uint64_t variant_clock_ = 0;
+  uint64_t rewrite_cache_bytes_ = 0;
   bool variants_accepting_ = true;
   std::mutex rewrite_mutex_;  // one rewrite at a time
 };

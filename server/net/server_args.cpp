@@ -121,6 +121,10 @@ Result<ServerOptions> parse_server_args(const std::vector<std::string>& args) {
       const auto n = parse_rate(v);
       if (!n || *n > (16u << 20)) return bad_value(a, "bytes in 0..16M, e.g. 65536 or 256k (0: one chunk a frame)", v);
       o.max_frame_bytes = uint32_t(*n);
+    } else if (a == "--rewrite-cache") {
+      const auto n = parse_rate(v);
+      if (!n) return bad_value(a, "bytes, e.g. 1073741824, 500M or 2G (0: keep none unused)", v);
+      o.rewrite_cache_bytes = *n;
     } else if (a == "--frame-time") {
       const auto d = v == "0" ? std::optional(std::chrono::milliseconds(0)) : parse_duration(v);
       if (!d || *d > std::chrono::seconds(1)) {
@@ -179,6 +183,9 @@ background after the server starts listening; mesh files there (.ply .obj .stl .
                              are open
   --idle-timeout T           close WebSocket sessions idle this long (default 60s)
   --handshake-timeout T      drop connections that do not finish the request (default 10s)
+  --rewrite-cache BYTES      models rewritten for clients that ask for an older format are
+                             kept up to BYTES for later streams (default 1 GiB; suffixes k, M,
+                             G)
   --cache DIR                where built .pm files go (default DIR/.pmcache)
   --spool DIR|off            hold the models' bytes in unlinked files in DIR, for sendfile
                              from the page cache (default: the cache folder if it exists,

@@ -44,6 +44,9 @@ struct ServerOptions {
   // fewer, the copy costs less than sendfile's references to its 4 KiB pages.
   SendfileMode sendfile = SendfileMode::kAuto;
   uint32_t sendfile_sessions = 256;
+  // Bytes of models rewritten for clients of older formats kept for later streams
+  // (ModelStore::Options::rewrite_cache_bytes).
+  uint64_t rewrite_cache_bytes = uint64_t(1) << 30;
   std::chrono::milliseconds handshake_timeout{10000};  // HTTP request, TLS and WS handshakes
   std::chrono::milliseconds idle_timeout{60000};       // WebSocket session with no traffic
   std::chrono::milliseconds shutdown_grace{3000};      // stop(): wait this long for closes

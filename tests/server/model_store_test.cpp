@@ -313,6 +313,53 @@ TEST_F(ModelTest, CorruptCachedBuildIsRebuiltForItsWaiter) {
   EXPECT_EQ((*m)->header.full_faces, 3674u);  // the sample, not the cube of the corrupt file
 }
 
+TEST_F(ModelTest, RewritesForOlderFormatsAreSharedAndDroppedWhenUnusedOverTheBudget) {
+  TempDir dir("store-rewrites");
+  test::write_file(dir.path() / "cube.pm", *bytes_);
+  ModelStore::Options options = store_options(dir.str());
+  options.rewrite_cache_bytes = 0;  // keep no rewrite that no stream holds
+  Result<std::shared_ptr<ModelStore>> opened = ModelStore::open(options);
+  ASSERT_TRUE(opened) << opened.status().message();
+  ModelStore& store = **opened;
+  const auto get = [&store](uint16_t minor) {
+    std::promise<std::shared_ptr<const Model>> got;
+    store.acquire("cube", minor, [&got](Result<std::shared_ptr<const Model>> r) {
+      EXPECT_TRUE(r) << r.status().message();
+      got.set_value(r ? *r : nullptr);
+    });
+    return got.get_future().get();
+  };
+  const std::shared_ptr<const Model> original = store.find("cube");
+  ASSERT_NE(original, nullptr);
+  ASSERT_GE(original->minor_needed, 4);
+  EXPECT_EQ(get(kPmVersionMinor), original);
+  EXPECT_EQ(get(original->minor_needed), original);  // needs nothing newer: the file itself
+
+  std::shared_ptr<const Model> a = get(2);
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->header.version_minor, 2);
+  EXPECT_LE(a->minor_needed, 2);
+  EXPECT_EQ(a->header.finest_checksum, original->header.finest_checksum);
+  EXPECT_EQ(a->header.batch_count, original->header.batch_count);
+  EXPECT_EQ(get(2), a);  // kept while held
+  EXPECT_EQ(store.rewrite_counts().done, 1u);
+  EXPECT_EQ(store.rewrite_counts().bytes_held, a->bytes.size());
+
+  a.reset();  // nobody streams the 1.2 copy any more: the next rewrite drops it
+  std::shared_ptr<const Model> b = get(3);
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(store.rewrite_counts().done, 2u);
+  EXPECT_EQ(store.rewrite_counts().dropped, 1u);
+  EXPECT_EQ(store.rewrite_counts().bytes_held, b->bytes.size());
+  // Asked for again: rewritten again; the held 1.3 copy stays.
+  std::shared_ptr<const Model> c = get(2);
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(store.rewrite_counts().done, 3u);
+  EXPECT_EQ(store.rewrite_counts().dropped, 1u);
+  EXPECT_EQ(store.rewrite_counts().bytes_held, b->bytes.size() + c->bytes.size());
+  EXPECT_EQ(store.rewrite_counts().failed, 0u);
+}
+
 TEST(ModelStoreTest, MissingFolderIsAnError) {
   Result<std::shared_ptr<ModelStore>> s = ModelStore::open(store_options("/nonexistent/pmstream-models"));
   ASSERT_FALSE(s);

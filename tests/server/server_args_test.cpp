@@ -10,7 +10,7 @@ TEST(ServerArgsTest, ParsesEveryOption) {
       {"--models", "m", "--listen", "127.0.0.1:9000", "--threads", "4", "--tls-cert", "c.pem",
        "--tls-key", "k.pem", "--token", "t", "--max-sessions", "50", "--max-sessions-per-ip", "5",
        "--rate-limit", "2M", "--send-buffer", "65536", "--frame-bytes", "64k", "--frame-time", "10ms", "--idle-timeout", "2.5s", "--handshake-timeout", "500ms", "--cache",
-       "cache", "--spool", "off", "--log-level", "warn"});
+       "cache", "--spool", "off", "--log-level", "warn", "--rewrite-cache", "300M"});
   ASSERT_TRUE(o) << o.status().message();
   EXPECT_EQ(o->models_dir, "m");
   EXPECT_EQ(o->host, "127.0.0.1");
@@ -28,6 +28,7 @@ TEST(ServerArgsTest, ParsesEveryOption) {
   EXPECT_EQ(o->handshake_timeout.count(), 500);
   EXPECT_EQ(o->cache_dir, "cache");
   EXPECT_EQ(o->spool_dir, "off");
+  EXPECT_EQ(o->rewrite_cache_bytes, 300000000u);
   EXPECT_EQ(o->log_level, LogLevel::kWarn);
 }
 
@@ -81,6 +82,7 @@ TEST(ServerArgsTest, UsageErrorsNameTheOption) {
       {"--models", "m", "--threads"},
       {"--models", "m", "--rate-limit", "fast"},
       {"--models", "m", "--frame-bytes", "17M"},
+      {"--models", "m", "--rewrite-cache", "lots"},
       {"--models", "m", "--frame-time", "2s"},
       {"--models", "m", "--frame-time", "soon"},
       {"--models", "m", "--sendfile", "yes"},
