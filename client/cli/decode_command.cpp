@@ -110,25 +110,33 @@ int run_decode(const std::vector<std::string>& args) {
   DecodeArgs a;
   if (const int rc = parse(args, &a); rc != 0) return rc < 0 ? kExitOk : rc;
 
-  Result<PmFile> file = read_pm_file(a.input, a.target);
+  // The full mesh is the decoder's own (last_mesh), so the split records need not be kept (a
+  // third of the memory on large meshes), unless the decoder could not track the mesh.
+  const bool all = a.target.kind == LodTarget::Kind::kAll;
+  Result<PmFile> file = read_pm_file(a.input, a.target, /*keep_splits=*/!all);
+  if (file && all && !file->last_mesh) file = read_pm_file(a.input, a.target, true);
   if (!file) return fail(kCommand, file.status());
   const PmFile& f = *file;
   const ProgressiveMesh& pm = f.pm;
+  const size_t received = f.vsplits_received;
   if (!f.complete && !f.stopped) {
     std::fprintf(stderr,
                  "%s %s: warning: %s is a partial stream (%zu of %u vertex splits, no DONE "
                  "chunk); decoding what is there\n",
-                 kProgram, kCommand, a.input.c_str(), pm.vsplits.size(), f.header.vsplit_count);
+                 kProgram, kCommand, a.input.c_str(), received, f.header.vsplit_count);
   }
 
-  const LodChoice choice = choose_lod(pm, a.target);
+  const LodChoice choice = all ? LodChoice{received, true} : choose_lod(pm, a.target);
+  // A batch's error_model_after is its last record's (PROTOCOL.md 3.3).
+  const double error = choice.vsplits < received ? lod_error_model(pm, choice.vsplits)
+                       : f.batches.empty()         ? double(f.header.base_error_model)
+                                                   : double(f.batches.back().error_model_after);
   if (!choice.satisfied) {
     if (a.target.kind == LodTarget::Kind::kMaxError) {
       std::fprintf(stderr,
                    "%s %s: warning: no LOD in %s has error <= %g; writing the finest one there "
                    "is (error %g)\n",
-                   kProgram, kCommand, a.input.c_str(), a.target.error,
-                   lod_error_model(pm, choice.vsplits));
+                   kProgram, kCommand, a.input.c_str(), a.target.error, error);
     } else {
       std::fprintf(stderr,
                    "%s %s: warning: the base mesh of %s already has more than %" PRIu64
@@ -138,7 +146,7 @@ int run_decode(const std::vector<std::string>& args) {
   }
 
   // The decoder already holds the mesh after every split received; other LODs are rebuilt.
-  const bool tracked = choice.vsplits == pm.vsplits.size() && f.last_mesh.has_value();
+  const bool tracked = choice.vsplits == received && f.last_mesh.has_value();
   Result<QuantizedMesh> rebuilt = tracked ? Result<QuantizedMesh>(std::move(*(*file).last_mesh))
                                           : rebuild_lod(pm, choice.vsplits, a.input);
   if (!rebuilt) return fail(kCommand, rebuilt.status());
@@ -156,9 +164,8 @@ int run_decode(const std::vector<std::string>& args) {
   if (Status s = write_lod(std::move(*rebuilt), pm, a.output); !s) return fail(kCommand, s);
   std::printf("%s: %u vertices, %u faces (%zu of %zu vertex splits%s), error %.6g model units%s\n",
               a.output.c_str(), vertices, faces, choice.vsplits,
-              f.stopped ? size_t(f.header.vsplit_count) : pm.vsplits.size(),
-              f.complete || f.stopped ? "" : " received", lod_error_model(pm, choice.vsplits),
-              finest ? ", checksum ok" : "");
+              f.stopped ? size_t(f.header.vsplit_count) : received,
+              f.complete || f.stopped ? "" : " received", error, finest ? ", checksum ok" : "");
   return kExitOk;
 }
 

@@ -39,14 +39,14 @@ void reserve_splits(PmFile& out, uint32_t announced) {
 
 // Moves the decoder's queued events into `out`. `chunks_seen`: how many of decoder.chunks()
 // were passed over while matching each batch event with its VSPL chunk (both in stream order).
-Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen) {
+Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen, bool keep_splits) {
   while (std::optional<PmEvent> event = decoder.next_event()) {
     if (const PmHeader* h = std::get_if<PmHeader>(&*event)) {
       out.header = *h;
       out.pm.quantizer = h->quantizer;
       out.pm.base_error = h->base_error;
       out.pm.base_error_model = h->base_error_model;
-      reserve_splits(out, h->vsplit_count);
+      if (keep_splits) reserve_splits(out, h->vsplit_count);
     } else if (QuantizedMesh* base = std::get_if<QuantizedMesh>(&*event)) {
       out.pm.base = std::move(*base);
     } else if (VsplitBatch* batch = std::get_if<VsplitBatch>(&*event)) {
@@ -65,7 +65,10 @@ Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen) {
       b.error_model_after = batch->error_model_after;
       b.end_offset = c.offset + c.size;
       out.batches.push_back(b);
-      out.pm.vsplits.insert(out.pm.vsplits.end(), batch->vsplits.begin(), batch->vsplits.end());
+      out.vsplits_received += b.count;
+      if (keep_splits) {
+        out.pm.vsplits.insert(out.pm.vsplits.end(), batch->vsplits.begin(), batch->vsplits.end());
+      }
     }
   }
   return Status::ok();
@@ -73,7 +76,7 @@ Status take_events(PmStreamDecoder& decoder, PmFile& out, size_t& chunks_seen) {
 
 }  // namespace
 
-Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at) {
+Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at, bool keep_splits) {
   PM_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes, read_file(path));  // names the path itself
   DecodeOptions options;
   options.stream_bytes = bytes.size();
@@ -88,13 +91,13 @@ Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at) {
   Status status;
   for (size_t at = 0; at < bytes.size() && status && !out.stopped; at += kSlice) {
     status = decoder.feed(bytes.data() + at, std::min(kSlice, bytes.size() - at));
-    if (Status s = take_events(decoder, out, chunks_seen); !s) return s;
+    if (Status s = take_events(decoder, out, chunks_seen, keep_splits); !s) return s;
     out.stopped = !out.batches.empty() && target_reached(stop_at, out.batches.back()) &&
                   at + kSlice < bytes.size();
   }
   if (status && !out.stopped) status = decoder.finish();  // stopped: inside a chunk, no end
   if (!status) return status.with_context(path);
-  if (Status s = take_events(decoder, out, chunks_seen); !s) return s;
+  if (Status s = take_events(decoder, out, chunks_seen, keep_splits); !s) return s;
 
   out.complete = decoder.complete();
   out.chunks = decoder.chunks();

@@ -30,7 +30,8 @@ struct PmFile {
   std::string path;
   uint64_t file_bytes = 0;
   PmHeader header;
-  ProgressiveMesh pm;                 // base mesh plus every vsplit received
+  ProgressiveMesh pm;                 // base mesh plus every vsplit received (if kept)
+  uint32_t vsplits_received = 0;      // kept in pm.vsplits or not
   std::vector<BatchSummary> batches;  // in stream order
   std::vector<ChunkSpan> chunks;      // every complete chunk, in stream order
   uint64_t base_end_offset = 0;       // stream bytes up to the end of the BASE chunk
@@ -47,6 +48,9 @@ struct PmFile {
 // bad counts, unknown version) is an error that names the file, says what and at which byte.
 // With a target other than kAll, reading stops (stopped == true) once a batch has been decoded
 // past which the target's LOD cannot lie: later bytes are neither decoded nor checked.
-Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at = {});
+// Without keep_splits, pm.vsplits stays empty (the records go once applied): for a caller that
+// only wants last_mesh, a third less memory on large meshes.
+Result<PmFile> read_pm_file(const std::string& path, const LodTarget& stop_at = {},
+                            bool keep_splits = true);
 
 }  // namespace pm::cli
