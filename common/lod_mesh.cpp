@@ -512,8 +512,9 @@ void LodMesh::commit_refine_except_run(const VertexSplit& s, const SplitPlan& pl
   const uint32_t s_left = plan.s_left, s_right = plan.s_right;
   // push_back, not range insert: this runs millions of times a second.
   for (int a = 0; a < 3; ++a) positions_.push_back(s.vt_position[a]);
-  const Int3 before{positions_[3 * vs], positions_[3 * vs + 1], positions_[3 * vs + 2]};
-  vs_before_.push_back(before);
+  if (coarsenable_) {
+    vs_before_.push_back({positions_[3 * vs], positions_[3 * vs + 1], positions_[3 * vs + 2]});
+  }
   int32_t* pvs = positions_.data() + 3 * size_t(vs);  // (std::copy of 3 is a call to memmove)
   pvs[0] = s.vs_position[0];
   pvs[1] = s.vs_position[1];
@@ -560,6 +561,7 @@ void LodMesh::commit_refine_except_run(const VertexSplit& s, const SplitPlan& pl
 }
 
 Status LodMesh::coarsen(const VertexSplit& s) {
+  if (!coarsenable_) return Status::invalid_argument("coarsen: this mesh keeps no coarsening log");
   if (splits_applied() == 0) return Status::invalid_argument("coarsen: already at the base mesh");
   const uint32_t vt = vertex_count() - 1;
   const uint32_t faces = s.face_count();
@@ -620,7 +622,7 @@ void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
   // Huge pages for the arrays the fan walks read at random (common/huge_pages.h).
   reserve_huge(positions_, size_t(vertices) * 3);
   reserve_huge(vertex_corner_, vertices);
-  reserve_huge(vs_before_, vertices > base_vertices_ ? vertices - base_vertices_ : 0);
+  if (coarsenable_) reserve_huge(vs_before_, vertices > base_vertices_ ? vertices - base_vertices_ : 0);
   reserve_huge(corners_, size_t(faces) * 3);
   reserve_huge(opposite_next_, size_t(faces) * 3);
 }

@@ -72,6 +72,10 @@ class LodMesh {
   // Undoes the last vertex split applied (the mesh must have been refined at least once).
   // `split` must be the record that was applied last.
   Status coarsen(const VertexSplit& split);
+  // Whether refine() logs what coarsen() needs (vs's position before each split, 12 bytes a
+  // split; on by default). A mesh that only grows (the codec's) turns it off, before reset();
+  // coarsen() then refuses.
+  void set_coarsenable(bool on) { coarsenable_ = on; }
 
   // (vertex_corner_ has one entry per vertex, as positions_ has three: no division by 3.)
   uint32_t vertex_count() const { return uint32_t(vertex_corner_.size()); }
@@ -180,6 +184,7 @@ class LodMesh {
   uint32_t fan_base_ = 0;                 // where last_fan(), fan_ring() begin in fan_, fan_ring_
   uint32_t fan_start_ = 0;                // last_fan_start()
   bool fans_prefetched_ = false;          // set_fans_prefetched()
+  bool coarsenable_ = true;               // set_coarsenable(): vs_before_ is kept
   const uint32_t* last_fan_data() const {
     return last_fan_in_scratch_ ? scratch_.data() : fan_.data() + fan_base_;
   }

@@ -24,6 +24,7 @@ namespace {
 VsplitDecoder::VsplitDecoder() : ctx_(1) {}
 
 Status VsplitDecoder::reset(const QuantizedMesh& base) {
+  mesh_.set_coarsenable(false);  // the codec's mesh only grows
   broken_ = mesh_.reset(base).with_context("base mesh");
   ctx_[0] = VsplitContexts{};
   count_faces(base.indices, base.vertex_count(), faces_);

@@ -37,6 +37,7 @@ VsplitEncoder::VsplitEncoder() : ctx_(std::make_unique<VsplitContexts>()) {}
 VsplitEncoder::~VsplitEncoder() = default;
 
 Status VsplitEncoder::reset(const QuantizedMesh& base, int bits) {
+  mesh_.set_coarsenable(false);  // the codec's mesh only grows
   broken_ = mesh_.reset(base);
   if (bits < 1 || bits > 30) {
     broken_ = Status::invalid_argument("grid of " + std::to_string(bits) + " bits");

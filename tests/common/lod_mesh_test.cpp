@@ -171,3 +171,30 @@ TEST(LodMeshTest, HighValenceFansSplitAlikeOnEveryPath) {
 
 }  // namespace
 }  // namespace pm
+
+namespace pm {
+namespace {
+
+TEST(LodMeshTest, AMeshWithoutCoarseningLogRefinesAlikeAndRefusesToCoarsen) {
+  const ProgressiveMesh pm = build(test::uv_sphere(12, 16));
+  ASSERT_GT(pm.vsplits.size(), 20u);
+  LodMesh logged, unlogged;
+  unlogged.set_coarsenable(false);
+  ASSERT_TRUE(logged.reset(pm.base).is_ok());
+  ASSERT_TRUE(unlogged.reset(pm.base).is_ok());
+  unlogged.reserve(pm.full_vertices(), 4 * pm.full_vertices());
+  for (const VertexSplit& s : pm.vsplits) {
+    ASSERT_TRUE(logged.refine(s).is_ok());
+    ASSERT_TRUE(unlogged.refine(s).is_ok());
+  }
+  EXPECT_EQ(unlogged.positions(), logged.positions());
+  EXPECT_EQ(unlogged.indices(), logged.indices());
+  const Status refused = unlogged.coarsen(pm.vsplits.back());
+  ASSERT_FALSE(refused.is_ok());
+  EXPECT_NE(refused.message().find("no coarsening log"), std::string::npos);
+  EXPECT_EQ(unlogged.positions(), logged.positions());  // unchanged by the refusal
+  EXPECT_TRUE(logged.coarsen(pm.vsplits.back()).is_ok());
+}
+
+}  // namespace
+}  // namespace pm
