@@ -82,6 +82,22 @@ template <class T>
   *u = (g[0] * x[0] + g[1] * x[1] + g[2] * x[2] - s.h) / *den;
 }
 
+// vs(after) = p + y rounded to the nearest grid point (ties up), if it lies in [0, max_value]
+// on every axis; `out` is written only then. Shared by the scalar and the lane predictions, so
+// that both round alike.
+bool round_onto_grid(const int32_t* p, const double* y, int32_t max_value,
+                     std::array<int64_t, 3>* out) {
+  constexpr double kLimit = 1 << 30;  // far beyond any grid; keeps the rounding in range
+  std::array<int64_t, 3> q;
+  for (int a = 0; a < 3; ++a) {
+    if (!(std::fabs(y[a]) < kLimit)) return false;
+    q[size_t(a)] = int64_t(p[a]) + int64_t(std::floor(y[a] + 0.5));
+    if (q[size_t(a)] < 0 || q[size_t(a)] > max_value) return false;
+  }
+  *out = q;
+  return true;
+}
+
 }  // namespace
 
 bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
@@ -129,14 +145,7 @@ bool predict_placement(const int32_t* p, const std::array<int64_t, 3>& d,
     for (int a = 0; a < 3; ++a) y[a] = y[a] - x[a];
   }
   if (!(flatness > kMinFlatness)) return false;
-  constexpr double kLimit = 1 << 30;  // far beyond any grid; keeps the rounding in range
-  for (int a = 0; a < 3; ++a) {
-    if (!(std::fabs(y[a]) < kLimit)) return false;
-    const int64_t q = int64_t(p[a]) + int64_t(std::floor(y[a] + 0.5));
-    if (q < 0 || q > max_value) return false;
-    (*out)[a] = q;
-  }
-  return true;
+  return round_onto_grid(p, y, max_value, out);
 }
 
 namespace {
@@ -275,24 +284,10 @@ bool admissible(const PlacementQuery& q) {
     for (int a = 0; a < 3; ++a) y[a] = y[a] - x[a];
   }
   bad |= ~(flatness > splat(kMinFlatness));
-  constexpr double kLimit = 1 << 30;  // as in predict_placement()
   for (uint32_t l = 0; l < count; ++l) {
     if (lane_query[l] != l || bad[l] != 0) continue;
-    const PlacementQuery& q = queries[l];
-    std::array<int64_t, 3> result;
-    bool fits = true;
-    for (int a = 0; a < 3 && fits; ++a) {
-      const double ya = y[a][l];
-      fits = std::fabs(ya) < kLimit;
-      if (!fits) break;
-      const int64_t v = int64_t(q.p[a]) + int64_t(std::floor(ya + 0.5));
-      fits = v >= 0 && v <= max_value;
-      result[size_t(a)] = v;
-    }
-    if (fits) {
-      ok[l] = true;
-      out[l] = result;
-    }
+    const double lane_y[3] = {y[0][l], y[1][l], y[2][l]};
+    ok[l] = round_onto_grid(queries[l].p, lane_y, max_value, &out[l]);
   }
 }
 
