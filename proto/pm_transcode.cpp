@@ -1,10 +1,8 @@
 #include "proto/pm_transcode.h"
 
 #include <algorithm>
-#include <optional>
 #include <string>
 #include <utility>
-#include <variant>
 
 #include "proto/pm_format.h"
 
@@ -22,31 +20,21 @@ struct DecodedStream {
 Result<DecodedStream> decode_complete(const uint8_t* data, size_t size) {
   DecodeOptions options;
   options.stream_bytes = size;
-  PmStreamDecoder decoder(options);
-  PM_RETURN_IF_ERROR(decoder.feed(data, size));
-  PM_RETURN_IF_ERROR(decoder.finish());
-  if (!decoder.complete()) {
-    return Status::invalid_argument("the stream ends after " +
-                                    std::to_string(decoder.batches_received()) +
+  DecodeInfo info;
+  Result<ProgressiveMesh> pm = decode_pm(data, size, &info, options);
+  if (!pm) return pm.status();
+  if (!info.complete) {
+    return Status::invalid_argument("the stream ends after " + std::to_string(info.batches_received) +
                                     " batches, without DONE: only a complete stream is rewritten");
   }
-  DecodedStream out;
-  while (std::optional<PmEvent> event = decoder.next_event()) {
-    if (const PmHeader* h = std::get_if<PmHeader>(&*event)) {
-      out.header = *h;
-      out.pm.quantizer = h->quantizer;
-      out.pm.base_error = h->base_error;
-      out.pm.base_error_model = h->base_error_model;
-      out.pm.vsplits.reserve(h->vsplit_count);
-    } else if (QuantizedMesh* base = std::get_if<QuantizedMesh>(&*event)) {
-      out.pm.base = std::move(*base);
-    } else if (VsplitBatch* batch = std::get_if<VsplitBatch>(&*event)) {
-      out.batch_sizes.push_back(uint32_t(batch->vsplits.size()));
-      out.pm.vsplits.insert(out.pm.vsplits.end(), batch->vsplits.begin(), batch->vsplits.end());
-    }
-  }
-  for (const ChunkSpan& c : decoder.chunks()) {
+  DecodedStream out{info.header, std::move(*pm), {}, {}};
+  for (const ChunkSpan& c : info.chunks) {
     if (c.type == kChunkBase) out.base = c;
+    if (c.type == kChunkVspl) {  // count: the u32 after first_index (PROTOCOL.md 3.3)
+      const uint8_t* p = data + c.offset + kChunkPrefixSize + 4;
+      out.batch_sizes.push_back(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+                                uint32_t(p[3]) << 24);
+    }
   }
   return out;
 }
