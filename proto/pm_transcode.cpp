@@ -4,6 +4,7 @@
 #include <string>
 #include <utility>
 
+#include "proto/byte_reader.h"
 #include "proto/pm_format.h"
 
 namespace pm {
@@ -31,9 +32,7 @@ Result<DecodedStream> decode_complete(const uint8_t* data, size_t size) {
   for (const ChunkSpan& c : info.chunks) {
     if (c.type == kChunkBase) out.base = c;
     if (c.type == kChunkVspl) {  // count: the u32 after first_index (PROTOCOL.md 3.3)
-      const uint8_t* p = data + c.offset + kChunkPrefixSize + 4;
-      out.batch_sizes.push_back(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
-                                uint32_t(p[3]) << 24);
+      out.batch_sizes.push_back(load_u32_le(data + c.offset + kChunkPrefixSize + 4));
     }
   }
   return out;
@@ -53,16 +52,12 @@ uint16_t minor_needed(const uint8_t* data, const std::vector<ChunkSpan>& chunks)
 }
 
 Result<std::vector<uint8_t>> transcode_pm(const uint8_t* data, size_t size, uint16_t minor) {
-  if (minor > kPmVersionMinor) {
-    return Status::invalid_argument("format " + version_string(kPmVersionMajor, minor) +
-                                    " is newer than this encoder (" +
-                                    version_string(kPmVersionMajor, kPmVersionMinor) + ")");
-  }
-  PM_ASSIGN_OR_RETURN(DecodedStream in, decode_complete(data, size));
+  // The format first (no plan yet, so only it is checked), before the stream is decoded.
   EncodeOptions options;
-  options.format_minor = minor;
+  options.format_minor = minor;  // 1.0 writes raw batches (write_stream)
+  PM_RETURN_IF_ERROR(check_encode_options(options, 0));
+  PM_ASSIGN_OR_RETURN(DecodedStream in, decode_complete(data, size));
   options.batch_sizes = std::move(in.batch_sizes);
-  options.vsplit_encoding = minor == 0 ? VsplitEncoding::kRaw : VsplitEncoding::kCoded;
   PM_RETURN_IF_ERROR(check_encode_options(options, uint32_t(in.pm.vsplits.size())));
 
   // The BASE chunk goes out as it came: a Draco base is written from its own bitstream, which
