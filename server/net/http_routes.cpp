@@ -178,7 +178,7 @@ HttpReply model_list_reply(const ModelStore& store) {
   return r;
 }
 
-std::string model_detail_json(const Model& m) {
+std::string model_detail_json(const Model& m, const std::string& link_query) {
   json j = model_summary(m);
   const PmHeader& h = m.header;
   j["version"] = std::to_string(h.version_major) + "." + std::to_string(h.version_minor);
@@ -203,15 +203,15 @@ std::string model_detail_json(const Model& m) {
                      {"error_quadric", b.error_after}});
   }
   j["rate_distortion"] = std::move(table);
-  j["stream"] = "/v1/stream/" + m.id;
-  j["file"] = "/v1/models/" + m.id + ".pm";
+  j["stream"] = "/v1/stream/" + m.id + link_query;
+  j["file"] = "/v1/models/" + m.id + ".pm" + link_query;
   return j.dump() + "\n";
 }
 
-HttpReply model_detail_reply(const Model& model) {
+HttpReply model_detail_reply(const Model& model, const std::string& link_query) {
   HttpReply r;
   r.content_type = "application/json";
-  r.body = model_detail_json(model);
+  r.body = model_detail_json(model, link_query);
   return r;
 }
 

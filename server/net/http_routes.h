@@ -5,6 +5,7 @@
 //   GET /v1/models             JSON list
 //   GET /v1/models/{id}        JSON detail with the rate-distortion table
 //   GET /v1/models/{id}.pm     the file (Range, ETag / If-None-Match); HEAD too
+//   (both with ?format=1.M: the model as a stream of that format has it, rewritten if need be)
 //   GET /v1/stream/{id}        WebSocket upgrade (ws_session.h)
 #pragma once
 
@@ -71,12 +72,13 @@ HttpReply text_reply(http::status status, std::string text, ErrorKind error = Er
 // The metrics, and a gauge of the models by state (pmstream_models{state="ready"}, ...).
 HttpReply metrics_reply(const Metrics& metrics, const ModelStore& store);
 HttpReply model_list_reply(const ModelStore& store);
-HttpReply model_detail_reply(const Model& model);
+// `link_query` ("?format=1.2" or "") is appended to its stream and file paths.
+HttpReply model_detail_reply(const Model& model, const std::string& link_query = "");
 // The file, or the single range the request asks for (206; 416 outside the file), or 304 when
 // If-None-Match names its ETag.
 HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req);
 
 // The JSON of /v1/models/{id} (also used by tests to check the table).
-std::string model_detail_json(const Model& model);
+std::string model_detail_json(const Model& model, const std::string& link_query = "");
 
 }  // namespace pm

@@ -172,14 +172,23 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     if (route.kind == RouteKind::kModelList) {
       return send_reply(model_list_reply(*ctx_->store), keep_alive, head);
     }
-    // Detail and file: the model may have to be built first.
-    ctx_->store->acquire(route.id, [self = this->shared_from_this(), kind = route.kind,
-                                    keep_alive, head](Result<std::shared_ptr<const Model>> m) {
-      net::post(self->executor_, [self, kind, keep_alive, head, m = std::move(m)]() mutable {
+    // Detail and file: the model may have to be built first, or rewritten for the format asked
+    // for (the detail then describes, and the file is, what a stream of that format sends).
+    const Result<std::optional<uint16_t>> format = parse_format_query(target.query);
+    if (!format) {
+      return send_reply(text_reply(http::status::bad_request, format.status().message(),
+                                   ErrorKind::kBadRequest), keep_alive, head);
+    }
+    const std::string link_query =
+        *format ? "?format=" + version_string(kPmVersionMajor, **format) : "";
+    ctx_->store->acquire(route.id, format->value_or(kPmVersionMinor), [self = this->shared_from_this(), kind = route.kind,
+                                             keep_alive, head, link_query](
+                                                Result<std::shared_ptr<const Model>> m) {
+      net::post(self->executor_, [self, kind, keep_alive, head, link_query, m = std::move(m)]() mutable {
         if (self->stopping_) return;
         if (!m) return self->send_reply(model_error(m.status()), keep_alive, head);
         if (kind == RouteKind::kModelDetail) {
-          return self->send_reply(model_detail_reply(**m), keep_alive, head);
+          return self->send_reply(model_detail_reply(**m, link_query), keep_alive, head);
         }
         self->send_reply(model_file_reply(std::move(*m), self->req_), keep_alive, head);
       });

@@ -40,6 +40,22 @@ std::string model_fields(const Model& m) {
   return buf;
 }
 
+// Runs a load, build or rewrite (each on a thread of its own), turning an exception into its
+// error: running out of memory on one big model must fail that model, not end the server.
+// *out_of_memory tells that case apart.
+template <class Work>
+Result<std::shared_ptr<const Model>> guarded(const char* what, Work&& work,
+                                             bool* out_of_memory = nullptr) {
+  try {
+    return work();
+  } catch (const std::bad_alloc&) {
+    if (out_of_memory) *out_of_memory = true;
+    return Status::internal(std::string("out of memory while ") + what);
+  } catch (const std::exception& e) {
+    return Status::internal(std::string(what) + ": " + e.what());
+  }
+}
+
 }  // namespace
 
 const char* model_state_name(ModelStore::State state) {
@@ -65,6 +81,7 @@ Result<std::shared_ptr<ModelStore>> ModelStore::open(const Options& options) {
                           : options.cache_dir;
   store->verify_checksum_ = options.verify_checksum;
   store->rewrite_cache_bytes_ = options.rewrite_cache_bytes;
+  store->rewrite_retry_after_ = options.rewrite_retry_after;
   store->load_ = options.load;
   if (!store->load_) {
     // The models' bytes go to unlinked files (model_bytes.h), by default in the cache folder if
@@ -160,7 +177,7 @@ void ModelStore::load_queued() {
       path = slots_.at(id).load_path;
     }
     const auto t0 = std::chrono::steady_clock::now();
-    Result<std::shared_ptr<const Model>> m = load_(id, path);
+    Result<std::shared_ptr<const Model>> m = guarded("loading", [&] { return load_(id, path); });
     const double ms = std::chrono::duration<double, std::milli>(
         std::chrono::steady_clock::now() - t0).count();
     char t[32];
@@ -272,6 +289,11 @@ void ModelStore::acquire_variant(std::shared_ptr<const Model> source, uint16_t f
     lock.unlock();
     return done(std::move(m));
   }
+  if (!v.error.empty() && v.retry_from && !v.running &&
+      std::chrono::steady_clock::now() >= *v.retry_from) {
+    v.error.clear();  // out of memory last time: try again
+    v.retry_from.reset();
+  }
   if (!v.error.empty()) {
     const std::string error = v.error;
     lock.unlock();
@@ -326,13 +348,14 @@ void ModelStore::rewrite(std::shared_ptr<const Model> source, uint16_t format_mi
   log_event(LogLevel::kInfo, "rewrite_start", fields + " from=" +
                                                   version_string(kPmVersionMajor, source->minor_needed));
   const auto t0 = std::chrono::steady_clock::now();
-  Result<std::shared_ptr<const Model>> result = [&]() -> Result<std::shared_ptr<const Model>> {
+  bool out_of_memory = false;
+  Result<std::shared_ptr<const Model>> result = guarded("rewriting", [&]() -> Result<std::shared_ptr<const Model>> {
     PM_ASSIGN_OR_RETURN(std::vector<uint8_t> bytes,
                         transcode_pm(source->bytes.data(), source->bytes.size(), format_minor));
     // No stream image: rewrites are for the few old clients, and go out frame by frame.
     return index_model(source->id, source->path + " as format " + format, std::move(bytes),
                        verify_checksum_, std::nullopt, spool_dir_);
-  }();
+  }, &out_of_memory);
   char seconds[32];
   std::snprintf(seconds, sizeof seconds, " seconds=%.2f",
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -354,6 +377,7 @@ void ModelStore::rewrite(std::shared_ptr<const Model> source, uint16_t format_mi
     drop_unused_variants_locked();
   } else {
     v.error = result.status().message();
+    if (out_of_memory) v.retry_from = std::chrono::steady_clock::now() + rewrite_retry_after_;
     ++rewrites_.failed;
   }
   std::vector<Done> waiters = std::move(v.waiters);
@@ -399,7 +423,7 @@ void ModelStore::build(const std::string& id) {
     // Log each stage's start and every quarter of it, not every callback.
     std::string stage_seen;
     int quarter_seen = -1;
-    const Status st = run_precompute(options, &report, [&](const char* stage, double f) {
+    const auto progress = [&](const char* stage, double f) {
       const int quarter = int(f * 4);
       if (stage != stage_seen) {
         stage_seen = stage;
@@ -410,12 +434,11 @@ void ModelStore::build(const std::string& id) {
       char fields[128];
       std::snprintf(fields, sizeof fields, " stage=%s done=%d%%", stage, quarter * 25);
       log_event(LogLevel::kInfo, "build_progress", "model=" + id + fields);
+    };
+    result = guarded("building", [&]() -> Result<std::shared_ptr<const Model>> {
+      PM_RETURN_IF_ERROR(run_precompute(options, &report, progress));
+      return load_(id, out.string());
     });
-    if (st) {
-      result = load_(id, out.string());
-    } else {
-      result = st;
-    }
     if (result) {
       char fields[64];
       std::snprintf(fields, sizeof fields, " seconds=%.2f", report.seconds.total());

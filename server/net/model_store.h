@@ -50,6 +50,9 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     // ends over it, the least recently asked for ones that no stream holds are dropped (and
     // rewritten again if asked for again), so clients cannot fill the memory with rewrites.
     uint64_t rewrite_cache_bytes = uint64_t(1) << 30;
+    // A rewrite that ran out of memory is tried again by a request that comes this long after
+    // it (one that fails otherwise fails the same way every time, and is not).
+    std::chrono::milliseconds rewrite_retry_after{10'000};
   };
 
   enum class State { kReady, kLoading, kNotBuilt, kBuilding, kFailed };
@@ -120,6 +123,8 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
     std::shared_ptr<const Model> source;  // what it was rewritten from
     std::shared_ptr<const Model> model;   // set once ready
     std::string error;                    // set if the rewrite failed
+    // Out of memory: another request may try again from then on (Options::rewrite_retry_after).
+    std::optional<std::chrono::steady_clock::time_point> retry_from;
     bool running = false;
     uint64_t last_asked = 0;  // variant_clock_ when a caller last got it
     std::vector<Done> waiters;
@@ -156,6 +161,7 @@ class ModelStore : public std::enable_shared_from_this<ModelStore> {
   RewriteCounts rewrites_;
   uint64_t variant_clock_ = 0;
   uint64_t rewrite_cache_bytes_ = 0;
+  std::chrono::milliseconds rewrite_retry_after_{0};
   bool variants_accepting_ = true;
   std::mutex rewrite_mutex_;  // one rewrite at a time
 };

@@ -61,6 +61,34 @@ std::optional<uint64_t> parse_decimal_u64(std::string_view s) {
   return v;
 }
 
+namespace {
+
+// The value of format=1.M as a minor of major 1, capped to this server's (PROTOCOL.md 6.1).
+Result<uint16_t> format_minor_of(std::string_view value) {
+  // Only major 1 is a format this server streams (a major bump is a new format).
+  const std::optional<uint16_t> minor = parse_format_version(value);
+  if (!minor) return bad_parameter("format", value, "is not a format version 1.M this server streams");
+  return std::min<uint16_t>(*minor, kPmVersionMinor);
+}
+
+}  // namespace
+
+Result<std::optional<uint16_t>> parse_format_query(std::string_view query) {
+  std::optional<uint16_t> minor;
+  while (!query.empty()) {
+    const size_t amp = query.find('&');
+    const std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    const size_t eq = pair.find('=');
+    if (pair.substr(0, eq) != "format") continue;
+    const std::string_view raw = eq == std::string_view::npos ? std::string_view() : pair.substr(eq + 1);
+    const std::optional<std::string> decoded = percent_decode(raw);
+    if (!decoded) return bad_parameter("format", raw, "has a malformed percent escape");
+    PM_ASSIGN_OR_RETURN(minor, format_minor_of(*decoded));
+  }
+  return minor;
+}
+
 Result<StreamQuery> parse_stream_query(std::string_view query) {
   StreamQuery q;
   while (!query.empty()) {
@@ -98,12 +126,7 @@ Result<StreamQuery> parse_stream_query(std::string_view query) {
     } else if (name == "token") {
       q.token = std::string(value);
     } else if (name == "format") {
-      // "1.M": only major 1 is a format this server streams (a major bump is a new format).
-      const std::optional<uint16_t> minor = parse_format_version(value);
-      if (!minor) {
-        return bad_parameter(name, value, "is not a format version 1.M this server streams");
-      }
-      q.format_minor = std::min<uint16_t>(*minor, kPmVersionMinor);
+      PM_ASSIGN_OR_RETURN(q.format_minor, format_minor_of(value));
     } else if (name == "keep_open") {
       if (value != "0" && value != "1") return bad_parameter(name, value, "is not 0 or 1");
       q.keep_open = value == "1";

@@ -36,6 +36,11 @@ struct StreamQuery {
 // e.g. "bad query parameter max_faces: 'ten' is not a decimal number".
 Result<StreamQuery> parse_stream_query(std::string_view query);
 
+// The `format` parameter alone, for the model detail and file routes (PROTOCOL.md 6.6): the
+// minor it names, capped to this server's; nullopt without one (the model as it is). A value
+// that is not 1.M, or a malformed escape, is kInvalidArgument as in parse_stream_query.
+Result<std::optional<uint16_t>> parse_format_query(std::string_view query);
+
 // Whether a model with this finest checksum and batch count can serve the resume that `q` asks
 // for (from_batch with checksum); a query that is no resume always can. The checksum is
 // checked first: a model that changed cannot be resumed at any batch.

@@ -6,11 +6,15 @@
 #include <condition_variable>
 #include <filesystem>
 #include <future>
+#include <map>
 #include <mutex>
+#include <new>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "alloc_failure.h"
 #include "server/net/model.h"
 #include "server/net/stream_cursor.h"
 #include "server_test_util.h"
@@ -358,6 +362,69 @@ TEST_F(ModelTest, RewritesForOlderFormatsAreSharedAndDroppedWhenUnusedOverTheBud
   EXPECT_EQ(store.rewrite_counts().dropped, 1u);
   EXPECT_EQ(store.rewrite_counts().bytes_held, b->bytes.size() + c->bytes.size());
   EXPECT_EQ(store.rewrite_counts().failed, 0u);
+}
+
+TEST_F(ModelTest, ARewriteOutOfMemoryFailsItsCallersAndIsTriedAgainLater) {
+  TempDir dir("store-rewrite-oom");
+  test::write_file(dir.path() / "cube.pm", *bytes_);
+  ModelStore::Options options = store_options(dir.str());
+  options.rewrite_retry_after = std::chrono::milliseconds(0);
+  Result<std::shared_ptr<ModelStore>> opened = ModelStore::open(options);
+  ASSERT_TRUE(opened) << opened.status().message();
+  ModelStore& store = **opened;
+  const auto get = [&store](uint16_t minor) {
+    std::promise<Result<std::shared_ptr<const Model>>> got;
+    store.acquire("cube", minor, [&got](Result<std::shared_ptr<const Model>> r) { got.set_value(r); });
+    return got.get_future().get();
+  };
+  {
+    // The cube's mesh arrays are larger than this: the rewrite's decode cannot allocate them.
+    test::FailAllocationsOver fail(1024);
+    const Result<std::shared_ptr<const Model>> r = get(2);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.status().message().find("out of memory while rewriting"), std::string::npos)
+        << r.status().message();
+  }
+  EXPECT_EQ(store.rewrite_counts().failed, 1u);
+  // With memory again, the next request rewrites it (the retry delay is 0 here).
+  const Result<std::shared_ptr<const Model>> again = get(2);
+  ASSERT_TRUE(again) << again.status().message();
+  EXPECT_EQ((*again)->header.version_minor, 2);
+  EXPECT_EQ(store.rewrite_counts().done, 1u);
+  EXPECT_EQ(store.find("cube")->header.finest_checksum, (*again)->header.finest_checksum);
+}
+
+TEST_F(ModelTest, ALoadOrBuildThatThrowsFailsThatModelOnly) {
+  TempDir dir("store-throws");
+  for (const char* id : {"big", "odd", "ok"}) {
+    test::write_file(dir.path() / (std::string(id) + ".pm"), *bytes_);
+  }
+  std::filesystem::copy_file(test::sample_path(), dir.path() / "mesh.ply");
+  ModelStore::Options options = store_options(dir.str());
+  options.cache_dir = (dir.path() / "cache").string();
+  options.load = [](const std::string& id, const std::string& path) -> Result<std::shared_ptr<const Model>> {
+    if (id == "big" || id == "mesh") throw std::bad_alloc();
+    if (id == "odd") throw std::runtime_error("something odd");
+    return load_model(id, path);
+  };
+  Result<std::shared_ptr<ModelStore>> opened = ModelStore::open(options);
+  ASSERT_TRUE(opened) << opened.status().message();
+  ModelStore& store = **opened;
+  std::promise<Result<std::shared_ptr<const Model>>> built;
+  store.acquire("mesh", [&built](Result<std::shared_ptr<const Model>> r) { built.set_value(r); });
+  const Result<std::shared_ptr<const Model>> mesh = built.get_future().get();
+  ASSERT_FALSE(mesh);
+  EXPECT_NE(mesh.status().message().find("out of memory while building"), std::string::npos)
+      << mesh.status().message();
+  std::map<std::string, ModelStore::Entry> by_id;
+  for (const ModelStore::Entry& e : store.list()) by_id[e.id] = e;
+  ASSERT_EQ(by_id.size(), 4u);
+  EXPECT_EQ(by_id["ok"].state, ModelStore::State::kReady);
+  EXPECT_EQ(by_id["big"].state, ModelStore::State::kFailed);
+  EXPECT_NE(by_id["big"].error.find("out of memory while loading"), std::string::npos) << by_id["big"].error;
+  EXPECT_EQ(by_id["odd"].state, ModelStore::State::kFailed);
+  EXPECT_NE(by_id["odd"].error.find("something odd"), std::string::npos) << by_id["odd"].error;
+  EXPECT_EQ(by_id["mesh"].state, ModelStore::State::kFailed);
 }
 
 TEST(ModelStoreTest, MissingFolderIsAnError) {

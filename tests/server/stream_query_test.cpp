@@ -103,6 +103,22 @@ TEST(StreamQueryTest, ResumeNeedsTheModelsChecksumAndABatchItHas) {
   EXPECT_EQ(check("from_batch=99&checksum=00000000"), ResumeRefusal::kChecksumMismatch);
 }
 
+TEST(StreamQueryTest, TheFormatAloneForTheFileRoutes) {
+  EXPECT_EQ(*parse_format_query(""), std::nullopt);
+  EXPECT_EQ(*parse_format_query("token=x&xformat=1.2&format_=1.1"), std::nullopt);
+  EXPECT_EQ(*parse_format_query("format=1.2"), std::optional<uint16_t>(2));
+  EXPECT_EQ(*parse_format_query("max_faces=ten&format=1%2e0"), std::optional<uint16_t>(0));
+  EXPECT_EQ(*parse_format_query("format=1.99"), std::optional<uint16_t>(kPmVersionMinor));
+  for (const char* bad : {"format=2.0", "format=1.", "format=%zz", "format"}) {
+    SCOPED_TRACE(bad);
+    const Result<std::optional<uint16_t>> r = parse_format_query(bad);
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(r.status().message().find("bad query parameter format"), std::string::npos)
+        << r.status().message();
+  }
+}
+
 TEST(ByteRangeTest, SingleRanges) {
   ByteRange r = parse_byte_range("bytes=0-99", 1000);
   EXPECT_EQ(r.kind, ByteRange::Kind::kPartial);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -116,6 +117,56 @@ TEST_F(WsFormatTest, FormatsThatAreNotOneDotMAre400) {
     const StreamResult r = test::stream(port(), std::string("/v1/stream/cube?format=") + bad);
     EXPECT_EQ(r.status, 400);
     EXPECT_NE(r.refusal_body.find("format"), std::string::npos) << r.refusal_body;
+  }
+}
+
+TEST_F(WsFormatTest, TheFileAndDetailRoutesServeTheFormatAskedFor) {
+  // GET /v1/models/{id}.pm?format=1.M is what a stream of that format sends (PROTOCOL.md 6.6).
+  const test::TestModel& m = model("bunny");
+  Result<std::vector<uint8_t>> expected = transcode_pm(m.bytes.data(), m.bytes.size(), 3);
+  ASSERT_TRUE(expected.is_ok());
+  const auto file = test::http_request(port(), "/v1/models/bunny.pm?format=1.3");
+  ASSERT_EQ(file.result_int(), 200) << file.body();
+  EXPECT_EQ(std::vector<uint8_t>(file.body().begin(), file.body().end()), *expected);
+  const auto plain = test::http_request(port(), "/v1/models/bunny.pm");
+  ASSERT_EQ(plain.result_int(), 200);
+  EXPECT_EQ(std::vector<uint8_t>(plain.body().begin(), plain.body().end()), m.bytes);
+  EXPECT_NE(file[boost::beast::http::field::etag], plain[boost::beast::http::field::etag]);
+  // A range of the rewritten file, and its ETag for If-None-Match.
+  const auto part = test::http_request(port(), "/v1/models/bunny.pm?format=1.3",
+                                       {{boost::beast::http::field::range, "bytes=10-99"}});
+  ASSERT_EQ(part.result_int(), 206);
+  EXPECT_EQ(std::vector<uint8_t>(part.body().begin(), part.body().end()),
+            std::vector<uint8_t>(expected->begin() + 10, expected->begin() + 100));
+  const std::string etag(file[boost::beast::http::field::etag]);
+  EXPECT_EQ(test::http_request(port(), "/v1/models/bunny.pm?format=1.3",
+                               {{boost::beast::http::field::if_none_match, etag}})
+                .result_int(),
+            304);
+
+  const auto detail = test::http_request(port(), "/v1/models/bunny?format=1.3");
+  ASSERT_EQ(detail.result_int(), 200) << detail.body();
+  const nlohmann::json j = nlohmann::json::parse(detail.body());
+  EXPECT_EQ(j["version"], "1.3");
+  EXPECT_EQ(j["bytes"], expected->size());
+  DecodeInfo info;
+  ASSERT_TRUE(decode_pm(expected->data(), expected->size(), &info).is_ok());
+  EXPECT_EQ(j["rate_distortion"].back()["bytes"], info.chunks.back().offset);  // up to DONE
+  EXPECT_EQ(j["file"], "/v1/models/bunny.pm?format=1.3");
+  EXPECT_EQ(j["stream"], "/v1/stream/bunny?format=1.3");
+  EXPECT_EQ(j["finest_checksum"], checksum_hex(m));
+
+  // The model's own format and newer ones: the file itself.
+  const auto own = test::http_request(port(), "/v1/models/bunny.pm?format=1.9");
+  ASSERT_EQ(own.result_int(), 200);
+  EXPECT_EQ(std::vector<uint8_t>(own.body().begin(), own.body().end()), m.bytes);
+  for (const char* bad : {"2.0", "1.x", "%zz"}) {
+    SCOPED_TRACE(bad);
+    for (const std::string route : {"/v1/models/bunny.pm", "/v1/models/bunny"}) {
+      const auto r = test::http_request(port(), route + "?format=" + bad);
+      EXPECT_EQ(r.result_int(), 400);
+      EXPECT_NE(r.body().find("format"), std::string::npos) << r.body();
+    }
   }
 }
 
