@@ -9,7 +9,7 @@ import urllib.parse
 
 from pm_decode import decode_stream, finish, verify_checksum
 from pm_format import FormatError, f32_from_bits
-from pm_session import base_end, chunk_ends
+from pm_session import ENCODING_MINOR, base_end, chunk_ends
 
 
 # HTTP delivery (6.6)
@@ -69,7 +69,10 @@ def cmd_http(args):
     model = u.path.rstrip("/").rsplit("/", 1)[-1]
     if u.scheme != "http" or not u.path.startswith("/v1/models/"):
         raise FormatError("expected http://HOST:PORT/v1/models/ID")
-    pm_path = "/v1/models/%s.pm" % model
+    # With --format 1.M, both routes describe the stream a client of 1.M gets (6.6).
+    query = "?format=%s" % args.format if args.format else ""
+    pm_path = "/v1/models/%s.pm%s" % (model, query)
+    detail_path = u.path + query
     status, headers, data = http_get(u.netloc, pm_path)
     if status != 200:
         raise FormatError("GET %s: HTTP %d" % (pm_path, status))
@@ -80,21 +83,32 @@ def cmd_http(args):
     out = decode_stream(data)
     if not out.complete or not verify_checksum(out):
         raise FormatError("GET %s: not a complete stream" % pm_path)
-    listing = http_json(u.netloc, "/v1/models")
-    entries = [m for m in listing.get("models", []) if m.get("id") == model]
-    if len(entries) != 1:
-        raise FormatError("/v1/models lists %s %d times" % (model, len(entries)))
-    check_model_entry(entries[0], out, data, etag, "/v1/models")
-    detail = http_json(u.netloc, u.path)
-    check_model_entry(detail, out, data, etag, u.path)
+    if args.format:
+        minor = int(args.format.split(".")[1])
+        newer = [b["encoding"] for b in out.batches if ENCODING_MINOR.get(b["encoding"], 99) > minor]
+        if newer:
+            raise FormatError("GET %s: VSPL encoding %d is newer than %s" % (pm_path, newer[0],
+                                                                          args.format))
+    else:  # the list describes the model as it is
+        listing = http_json(u.netloc, "/v1/models")
+        entries = [m for m in listing.get("models", []) if m.get("id") == model]
+        if len(entries) != 1:
+            raise FormatError("/v1/models lists %s %d times" % (model, len(entries)))
+        check_model_entry(entries[0], out, data, etag, "/v1/models")
+    detail = http_json(u.netloc, detail_path)
+    check_model_entry(detail, out, data, etag, detail_path)
     if detail.get("version") != "%d.%d" % (out.head["version_major"], out.head["version_minor"]):
-        raise FormatError("%s: version %r" % (u.path, detail.get("version")))
+        raise FormatError("%s: version %r" % (detail_path, detail.get("version")))
+    if detail.get("file") != pm_path or detail.get("stream") != "/v1/stream/%s%s" % (model, query):
+        raise FormatError("%s: file %r, stream %r" % (detail_path, detail.get("file"),
+                                                     detail.get("stream")))
     table, expected = detail.get("rate_distortion"), rate_distortion(out, data)
     if table != expected:
         raise FormatError("%s: rate_distortion differs from the file\nserver %r\nfile   %r"
-                          % (u.path, table, expected))
-    print("http: %s and %s agree with %s (%d rows)" % ("/v1/models", u.path, pm_path,
-                                                      len(table)))
+                          % (detail_path, table, expected))
+    print("http: %s agrees with %s (%d rows)" % (detail_path if args.format else
+                                                "/v1/models and " + detail_path, pm_path,
+                                                len(table)))
     status, headers, body = http_get(u.netloc, pm_path, {"If-None-Match": etag})
     if status != 304 or body:
         raise FormatError("If-None-Match %s: HTTP %d, %d bytes" % (etag, status, len(body)))

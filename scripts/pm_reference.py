@@ -34,7 +34,7 @@ Sub-commands:
       --idle S waits S seconds after every stream of a keep_open=1 connection, answering
       pings (--no-pong: not answering them); --expect-close CODE|drop expects the server to
       close the connection (6.5: 1001 on shutdown, a silent peer dropped).
-  http http://HOST:PORT/v1/models/ID [--batches K]
+  http http://HOST:PORT/v1/models/ID [--batches K] [--format 1.M]
       The HTTP endpoints of 6.6: the model list and detail against the file they describe
       (its rate-distortion table against the decoded batches), If-None-Match, and a Range
       that ends on the boundary of batch K, decoded as a partial stream.
@@ -108,6 +108,9 @@ def main(argv=None):
                          "close code of 6.5")
     ht = sub.add_parser("http", help="check the HTTP endpoints of a model (6.6)")
     ht.add_argument("url", help="http://HOST:PORT/v1/models/ID")
+    ht.add_argument("--format", metavar="1.M",
+                    help="ask both routes for format 1.M (6.6) and check that nothing newer "
+                         "arrives")
     ht.add_argument("--batches", type=int, metavar="K",
                     help="Range request to the end of batch K (default: half the batches)")
     ht.add_argument("--json", action="store_true", help="also print a JSON line")

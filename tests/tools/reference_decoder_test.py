@@ -695,7 +695,8 @@ def controls_shutdown(url, port, proc, size):
 
 def controls_http(port, base_faces, faces):
     """6.6: /v1/models, /v1/models/{id} (its rate-distortion table against the decoded file),
-    the .pm with If-None-Match and with a Range ending on a batch boundary."""
+    the .pm with If-None-Match and with a Range ending on a batch boundary, also in older
+    formats."""
     for k in (4, 0):
         r = reference("http", "http://127.0.0.1:%d/v1/models/sample" % port,
                       "--batches", str(k))
@@ -706,6 +707,13 @@ def controls_http(port, base_faces, faces):
         if k:
             print("ok  %s" % lines[0])
         print("ok  %s" % lines[1])
+    # Both routes in older formats (the model rewritten): the same checks, nothing newer.
+    for fmt in ("1.0", "1.3"):
+        r = reference("http", "http://127.0.0.1:%d/v1/models/sample" % port, "--format", fmt)
+        lines = r.stdout.decode().splitlines()
+        if "?format=%s" % fmt not in lines[0] or "If-None-Match 304" not in lines[1]:
+            raise Failure("http --format %s: %s" % (fmt, lines))
+        print("ok  %s" % lines[0])
     r = reference("http", "http://127.0.0.1:%d/v1/models/nosuchmodel" % port, expect=1)
     if b"404" not in r.stderr:
         raise Failure("unknown model over HTTP not a 404: %s" % r.stderr)
