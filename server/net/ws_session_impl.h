@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <type_traits>
 #include <nlohmann/json.hpp>
@@ -457,6 +458,8 @@ class WsSession : public Stoppable, public std::enable_shared_from_this<WsSessio
       if (std::string_view(name) == "rate") {
         out->rate = v;
       } else {
+        // Not cut to 32 bits: 2^32 + 1 would otherwise resume at batch 1.
+        if (v > std::numeric_limits<uint32_t>::max()) return "from_batch beyond the model's batches";
         out->from_batch = uint32_t(v);
       }
     }

@@ -202,6 +202,10 @@ TEST_F(WsReuseTest, BadStreamMessagesCloseWith1008) {
                                 good_sum + "\"}")
                 .close_code,
             1008);
+  // A from_batch past 32 bits is beyond the batches too (2^32 + 1 is not batch 1).
+  EXPECT_EQ(after_end(open, R"({"type":"stream","from_batch":4294967297,"checksum":")" + good_sum + "\"}")
+                .close_code,
+            1008);
 
   // A stream message on a connection opened without keep_open, while it streams: 1008.
   WsClient c(port());
