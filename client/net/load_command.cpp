@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -79,9 +80,12 @@ class LoadRunner {
       timer->async_wait([this, slot](boost::system::error_code) { next_stream(slot); });
     }
     std::vector<std::thread> threads;
-    for (size_t i = 1; i < iocs_.size(); ++i) threads.emplace_back([this, i] { iocs_[i]->run(); });
-    iocs_[0]->run();
+    for (size_t i = 1; i < iocs_.size(); ++i) threads.emplace_back([this, i] { run_loop(i); });
+    run_loop(0);
     for (std::thread& t : threads) t.join();
+    // A handler that threw (out of memory with thousands of sessions) stopped the run: report
+    // it as the command's error instead of ending the process from a worker thread.
+    if (failure_) std::rethrow_exception(failure_);
 
     rusage after{};
     getrusage(RUSAGE_SELF, &after);
@@ -98,6 +102,19 @@ class LoadRunner {
   }
 
  private:
+  // Runs io_context i; the first exception a handler throws stops every loop and is kept.
+  void run_loop(size_t i) {
+    try {
+      iocs_[i]->run();
+    } catch (...) {
+      {
+        std::lock_guard lock(failure_mutex_);
+        if (!failure_) failure_ = std::current_exception();
+      }
+      for (const auto& ioc : iocs_) ioc->stop();
+    }
+  }
+
   // Claims the index of one more stream; false once the run is over.
   bool claim_stream(uint64_t* index) {
     if (args_.duration > 0) {
@@ -146,6 +163,8 @@ class LoadRunner {
   const net::LoadArgs& args_;
   boost::asio::ssl::context* tls_;
   std::vector<std::unique_ptr<boost::asio::io_context>> iocs_;  // one per thread
+  std::mutex failure_mutex_;
+  std::exception_ptr failure_;  // the first handler exception, rethrown by run()
   std::vector<std::unique_ptr<boost::asio::steady_timer>> timers_;
   std::atomic<uint64_t> started_{0};
   Clock::time_point t0_, deadline_;

@@ -4,13 +4,16 @@
 // Input: byte 0 is a control byte, the rest is the .pm stream.
 //   bits 0-1: how the stream is fed (FeedMode); bit 2: a small chunk cap (early refusals);
 //   bit 3: rewrite every chunk's CRC first, so that mutated payloads get past the CRC check and
-//          reach the semantic checks (the CRC check itself is fuzzed when the bit is clear).
+//          reach the semantic checks (the CRC check itself is fuzzed when the bit is clear);
+//   bits 4-7: the older format a complete stream is rewritten to (value % kPmVersionMinor).
 // Any Status error is fine. Findings are crashes, sanitizer reports, leaks, timeouts, and
 // broken cross-checks (abort with a message):
 //   - feeding in slices gives the same outcome as decode_pm in one shot;
 //   - LodMesh::validate() holds after every successful step (small meshes only);
 //   - coarsening k splits and refining them again gives back the same mesh;
-//   - a PM that decode_pm accepts passes validate_pm, and encode_pm/decode_pm round-trips it.
+//   - a PM that decode_pm accepts passes validate_pm, and encode_pm/decode_pm round-trips it;
+//   - a complete stream that decode_pm accepts can be rewritten for an older format (what the
+//     server does for an older client, transcode_pm), and decodes to the same PM and header.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -27,6 +30,7 @@
 #include "common/pm.h"
 #include "proto/pm_file.h"
 #include "proto/pm_format.h"
+#include "proto/pm_transcode.h"
 
 namespace pm {
 namespace {
@@ -182,6 +186,24 @@ void check_round_trip(const ProgressiveMesh& pm, const DecodeOptions& options) {
   if (!same_pm(*again, *from_raw)) fail("coded and raw encodings of one PM decode differently");
 }
 
+// A complete stream that decodes must rewrite for any older format into the same PM.
+void check_transcode(const uint8_t* data, size_t size, const ProgressiveMesh& pm,
+                     const DecodeInfo& info, uint16_t minor) {
+  Result<std::vector<uint8_t>> older = transcode_pm(data, size, minor);
+  if (!older.is_ok()) fail("a complete valid stream could not be rewritten:", older.status());
+  DecodeOptions big;
+  big.max_chunk_payload = kMaxChunkPayload;
+  DecodeInfo again_info;
+  Result<ProgressiveMesh> again = decode_pm(older->data(), older->size(), &again_info, big);
+  if (!again.is_ok()) fail("a rewritten stream does not decode:", again.status());
+  if (!again_info.complete || !same_pm(pm, *again) ||
+      again_info.header.version_minor != minor ||
+      again_info.header.finest_checksum != info.header.finest_checksum ||
+      again_info.header.batch_count != info.header.batch_count) {
+    fail("a rewritten stream decodes differently");
+  }
+}
+
 // Walks the chunks by their length fields and stores the right CRC into each complete one.
 void fix_crcs(std::vector<uint8_t>& s) {
   size_t pos = kPmSignature.size();
@@ -236,6 +258,7 @@ void run(const uint8_t* data, size_t size, uint8_t control) {
     fail("decode_pm and the sliced feed decoded different streams");
   }
   check_round_trip(*pm, options);
+  if (info.complete) check_transcode(data, size, *pm, info, uint16_t((control >> 4) % kPmVersionMinor));
 
   // Every split applied: the reconstruction checksum must agree with finest_lod_checksum.
   if (applier.ok() && applier.applied() == pm->vsplits.size()) {
