@@ -19,7 +19,7 @@ esac
 jobs=${PM_JOBS:-2}
 build=$root/build-fuzz
 work=$build/fuzz-work
-fuzzers=(pm_decode mesh_read)
+fuzzers=(pm_decode mesh_read ws_frames)
 start=$(date +%s)
 elapsed() { echo "$(( $(date +%s) - start ))s"; }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Writes the fuzzers' seed corpora: OUT_DIR/pm_decode/ (.pm streams built from small meshes and
-# data/bunny-lowres.ply, plus partial, truncated and padded variants) and OUT_DIR/mesh_read/
-# (small OBJ, PLY, STL, glTF and GLB files). Seeds are generated, never committed.
+# data/bunny-lowres.ply, plus partial, truncated and padded variants), OUT_DIR/mesh_read/
+# (small OBJ, PLY, STL, glTF and GLB files) and OUT_DIR/ws_frames/ (WebSocket server byte
+# streams). Seeds are generated, never committed.
 # Usage: scripts/make_fuzz_seeds.sh OUT_DIR [BUILD_DIR]
 #   BUILD_DIR is a PM_BUILD_FUZZERS build folder (default build-fuzz); its pm_fuzz_seeds target
 #   is built if needed. OUT_DIR is emptied first.

@@ -28,6 +28,10 @@ endfunction()
 
 pm_add_fuzzer(pm_decode_fuzzer pm_decode_fuzzer.cpp pm_proto pm_common)
 pm_add_fuzzer(mesh_read_fuzzer mesh_read_fuzzer.cpp pm_proto pm_common)
+# The frame parser alone (it needs nothing of the network client's other parts).
+pm_add_fuzzer(ws_frames_fuzzer ws_frames_fuzzer.cpp pm_common)
+target_sources(ws_frames_fuzzer PRIVATE ${PROJECT_SOURCE_DIR}/client/net/ws_frame_reader.cpp)
+target_include_directories(ws_frames_fuzzer PRIVATE ${PROJECT_SOURCE_DIR})
 
 # Writes the seed corpora (scripts/make_fuzz_seeds.sh runs it); an ordinary executable.
 # Draco encodes the KHR_draco_mesh_compression seed; test_meshes.cpp has the named tiny meshes.

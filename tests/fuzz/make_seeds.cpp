@@ -1,10 +1,12 @@
 // Writes the seed corpora of the fuzzers: real .pm streams built from small meshes and the
 // bundled sample (with partial, truncated and padded variants) for pm_decode_fuzzer, and small
-// mesh files in every supported format for mesh_read_fuzzer. Each seed starts with the
+// mesh files in every supported format for mesh_read_fuzzer, and WebSocket server byte streams
+// for ws_frames_fuzzer. Each seed starts with the
 // fuzzer's control byte (see the fuzzers' header comments).
 //
 // Usage: pm_fuzz_seeds OUT_DIR SAMPLE_PLY
-//   writes OUT_DIR/pm_decode/* and OUT_DIR/mesh_read/* (every seed is under 100 KB).
+//   writes OUT_DIR/pm_decode/*, OUT_DIR/mesh_read/* and OUT_DIR/ws_frames/* (every seed is
+//   under 100 KB).
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -528,6 +530,44 @@ void write_mesh_seeds(const fs::path& dir, const std::string& bunny_bytes) {
   write_seed(dir, "sphere-draco-sequential.glb", kGlb | kBits14, draco_glb(sphere, 10));
 }
 
+// A server's frame (unmasked), with the shortest length encoding unless `len_bytes` asks for 2
+// or 8 extended length bytes.
+std::string ws_frame(uint8_t first, std::string_view payload, int len_bytes = 0) {
+  std::string f(1, char(first));
+  const uint64_t n = payload.size();
+  if (len_bytes == 8 || (len_bytes == 0 && n > 0xffff)) {
+    f += char(127);
+    for (int i = 7; i >= 0; --i) f += char((n >> (8 * i)) & 0xff);
+  } else if (len_bytes == 2 || n > 125) {
+    f += char(126);
+    f += char((n >> 8) & 0xff);
+    f += char(n & 0xff);
+  } else {
+    f += char(n);
+  }
+  return f + std::string(payload);
+}
+
+// Server byte streams for ws_frames_fuzzer: a stream's hello, chunks and end, pings, a
+// fragmented message, the three length encodings and a close. Control bytes: one slice
+// pattern each, and a handler stop every 3 calls in some.
+void write_ws_seeds(const fs::path& dir) {
+  const std::string hello = R"({"type":"hello","model":"bunny","version":"1.5","bytes":300,"batches":2})";
+  const std::string end = R"({"type":"end","reason":"complete","bytes_sent":300,"next_batch":2})";
+  const std::string chunk(200, '\x5a'), big(70000, '\x01');
+  const std::string close = ws_frame(0x88, std::string("\x03\xe8", 2));
+  write_seed(dir, "stream", 0x1c, ws_frame(0x81, hello) + ws_frame(0x82, chunk) +
+                                      ws_frame(0x82, "HEAD") + ws_frame(0x81, end) + close);
+  write_seed(dir, "stream-bytewise", 0x1d, ws_frame(0x81, hello) + ws_frame(0x82, chunk) + close);
+  write_seed(dir, "ping-between", 0x0a, ws_frame(0x82, chunk) + ws_frame(0x89, "abc") +
+                                            ws_frame(0x82, "") + ws_frame(0x8a, "") + close);
+  write_seed(dir, "fragmented", 0x0b, ws_frame(0x02, "first ") + ws_frame(0x89, "p") +
+                                          ws_frame(0x00, "middle ") + ws_frame(0x80, "last") + close);
+  write_seed(dir, "lengths", 0x1e, ws_frame(0x82, "short", 2) + ws_frame(0x82, "long", 8) +
+                                       ws_frame(0x82, big) + close);
+  write_seed(dir, "close-reason", 0x1c, ws_frame(0x88, std::string("\x03\xf0going away", 12)));
+}
+
 }  // namespace
 }  // namespace pm
 
@@ -540,6 +580,7 @@ int main(int argc, char** argv) {
   const fs::path out = argv[1];
   fs::create_directories(out / "pm_decode");
   fs::create_directories(out / "mesh_read");
+  fs::create_directories(out / "ws_frames");
   pm::Result<std::string> bunny_bytes = pm::mesh_io::read_file(argv[2]);
   pm::Result<pm::Mesh> bunny = pm::read_mesh(argv[2]);
   if (!bunny_bytes.is_ok() || !bunny.is_ok()) {
@@ -548,6 +589,7 @@ int main(int argc, char** argv) {
   }
   pm::write_pm_seeds(out / "pm_decode", *bunny);
   pm::write_mesh_seeds(out / "mesh_read", *bunny_bytes);
+  pm::write_ws_seeds(out / "ws_frames");
   std::printf("pm_fuzz_seeds: wrote %d seeds to %s\n", pm::g_written, out.c_str());
   return 0;
 }
