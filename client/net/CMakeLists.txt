@@ -1,10 +1,12 @@
-# pm_client_net: the network client (WebSocket over TCP or TLS, proto/PROTOCOL.md section 6)
+# pm_client_net: the network client (WebSocket over TCP or TLS, proto/PROTOCOL.md section 6;
+# .pm files by HTTP GET, 6.6)
 # and the pmstream-client subcommands built on it (fetch, load). Decoder side only.
 add_library(pm_client_net STATIC
   byte_rate.cpp
   chunk_counter.cpp
   fetch_args.cpp
   fetch_command.cpp
+  http_fetch.cpp
   latency_stats.cpp
   load_args.cpp
   load_command.cpp

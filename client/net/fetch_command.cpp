@@ -16,6 +16,7 @@
 #include "client/cli/lod_writer.h"
 #include "client/net/byte_rate.h"
 #include "client/net/fetch_args.h"
+#include "client/net/http_fetch.h"
 #include "client/net/stream_session.h"
 
 namespace pm::cli {
@@ -127,7 +128,8 @@ void print_summary(const FetchArgs& a, const net::StreamResult& r, const FetchOb
               net::format_bytes(double(r.bytes)).c_str(),
               net::format_bytes(double(r.hello.bytes)).c_str(), r.batches, r.hello.version.c_str(),
               r.hello.rate ? (net::format_bytes(double(r.hello.rate)) + "/s").c_str() : "none");
-  std::printf("  hello       %8.1f ms\n", ms(r.t_hello));
+  // A file download has no hello: its time is the response header's.
+  std::printf("  %-11s %8.1f ms\n", net::is_file_url(a.request.url) ? "response" : "hello", ms(r.t_hello));
   std::printf("  first byte  %8.1f ms\n", ms(r.t_first_byte));
   std::printf("  base mesh   %8.1f ms\n", ms(r.t_base));
   for (const SnapshotDone& s : obs.snapshots()) {
@@ -201,6 +203,12 @@ int run_fetch(const std::vector<std::string>& args) {
     return kExitOk;
   }
 
+  // A URL that names a .pm file is downloaded by GET (PROTOCOL.md 6.6), not streamed.
+  const bool file = net::is_file_url(a.request.url);
+  if (file && a.request.rate > 0) {
+    return usage_error(kCommand, "--rate needs a stream URL (ws://HOST/v1/stream/ID): a .pm file "
+                                 "is downloaded by HTTP GET, which the server does not pace");
+  }
   std::shared_ptr<boost::asio::ssl::context> tls;
   if (a.request.url.tls) {
     Result<std::shared_ptr<boost::asio::ssl::context>> ctx = net::make_tls_context(a.insecure, a.ca_file);
@@ -217,7 +225,8 @@ int run_fetch(const std::vector<std::string>& args) {
   std::optional<OutputDone> output;
 
   boost::asio::io_context ioc(1);
-  net::start_stream_session(
+  const auto start = file ? net::start_http_fetch : net::start_stream_session;
+  start(
       ioc, tls.get(), a.request, options, &observer,
       [&](const net::StreamResult& r, const net::StreamReceiver* rx) {
         result = r;

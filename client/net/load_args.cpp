@@ -3,6 +3,7 @@
 #include "client/cli/cli_common.h"
 #include "client/net/byte_rate.h"
 #include "client/net/fetch_args.h"
+#include "client/net/http_fetch.h"
 
 namespace pm::net {
 
@@ -109,6 +110,11 @@ Result<LoadArgs> parse_load_args(const std::vector<std::string>& args) {
   }
   if (!have_streams && out.duration == 0) out.streams = out.clients;
   PM_ASSIGN_OR_RETURN(out.request.url, parse_stream_url(url_text));
+  if (is_file_url(out.request.url)) {
+    return Status::invalid_argument("load streams over WebSocket (ws://HOST:PORT/v1/stream/MODEL), not '" +
+                                    url_text + "': to load-test plain HTTP delivery of .pm files, use an HTTP "
+                                    "benchmark such as wrk");
+  }
   return out;
 }
 

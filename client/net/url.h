@@ -1,6 +1,6 @@
 // Stream URLs for the network client: ws://HOST[:PORT]/PATH/{id}[?query] and wss://...
 // (http:// and https:// are accepted as aliases of ws:// and wss://, since the server serves
-// both on one port).
+// both on one port; a path that names a .pm file is downloaded by GET instead, http_fetch.h).
 #pragma once
 
 #include <cstdint>

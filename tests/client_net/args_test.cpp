@@ -142,6 +142,7 @@ TEST(LoadArgsTest, RejectsBadCommandLines) {
       {{kUrl, "--clients", "2", "--streams", "0"}, "--streams must be at least 1"},
       {{kUrl, "--clients", "2", "--duration", "0"}, "--duration must be > 0"},
       {{kUrl, "--clients", "2", "--frobnicate"}, "unknown option"},
+      {{"http://127.0.0.1:8080/v1/models/bunny.pm", "--clients", "2"}, "use an HTTP benchmark"},
   };
   for (const auto& [args, what] : cases) {
     Result<LoadArgs> a = parse_load_args(args);

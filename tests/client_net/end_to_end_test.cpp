@@ -9,7 +9,12 @@
 #include <nlohmann/json.hpp>
 
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/read_until.hpp>
+#include <boost/asio/streambuf.hpp>
+#include <boost/asio/write.hpp>
 
+#include "client/net/http_fetch.h"
 #include "client/net/stream_session.h"
 #include "common/checksum.h"
 #include "common/lod_mesh.h"
@@ -108,6 +113,36 @@ class EndToEndTest : public ::testing::Test {
                            out.result = r;
                            if (rx != nullptr && rx->has_base()) out.mesh = rx->lod().to_mesh();
                          });
+    ioc.run();
+    return out;
+  }
+
+  // The .pm file's URL on the server's HTTP route (PROTOCOL.md 6.6).
+  static std::string file_url(const std::string& model, Server* server = server_,
+                              const char* scheme = "http") {
+    return std::string(scheme) + "://127.0.0.1:" + std::to_string(server->port()) +
+           "/v1/models/" + model + ".pm";
+  }
+
+  // Downloads one .pm file by GET (start_http_fetch), to its end.
+  static Fetched fetch_file(const std::string& text, StreamRequest request = {},
+                            boost::asio::ssl::context* tls = nullptr,
+                            SessionOptions options = {}) {
+    Result<StreamUrl> u = parse_stream_url(text);
+    EXPECT_TRUE(u) << u.status().message();
+    request.url = *u;
+    EXPECT_TRUE(is_file_url(request.url)) << text;
+    Fetched out;
+    boost::asio::io_context ioc;
+    options.keep_vsplits = true;
+    start_http_fetch(ioc, tls, request, options, nullptr,
+                     [&out](const StreamResult& r, const StreamReceiver* rx) {
+                       out.result = r;
+                       if (rx != nullptr && rx->has_base()) {
+                         out.mesh = rx->lod().to_mesh();
+                         out.vsplits = rx->pm().vsplits;
+                       }
+                     });
     ioc.run();
     return out;
   }
@@ -294,6 +329,152 @@ TEST_F(EndToEndTest, WssRefusesAnUntrustedCertificate) {
   EXPECT_TRUE(fetch(url("sphere", tls_server_, "wss"), {}, {}, insecure->get()).result.complete);
 }
 
+TEST_F(EndToEndTest, APmFileOverHttpRefinesToTheExactMesh) {
+  // The file route by GET: the same bytes, decoded as they arrive, to the same mesh.
+  const Fetched f = fetch_file(file_url("bunny"));
+  ASSERT_TRUE(f.result.status) << f.result.status.message();
+  EXPECT_TRUE(f.result.complete);
+  EXPECT_EQ(f.result.end_reason, "complete");
+  EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
+  EXPECT_EQ(f.result.hello.bytes, bunny_->bytes.size());
+  EXPECT_EQ(f.result.hello.model, "bunny");
+  EXPECT_EQ(f.result.hello.finest_checksum, bunny_->checksum);
+  EXPECT_EQ(f.result.connections, 1u);
+  EXPECT_EQ(f.result.vsplits, bunny_->pm.vsplits.size());
+  EXPECT_LE(0, f.result.t_hello);
+  EXPECT_LE(f.result.t_hello, f.result.t_base);
+  EXPECT_LE(f.result.t_base, f.result.t_end);
+  EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+
+  // Limits are the client's: max_faces stops after the first batch that reaches it (not
+  // before batch 1), max_bytes at the byte, with the complete chunks decoded.
+  StreamRequest faces;
+  faces.max_faces = 1500;
+  const Fetched some = fetch_file(file_url("bunny"), faces);
+  ASSERT_TRUE(some.result.status) << some.result.status.message();
+  EXPECT_FALSE(some.result.complete);
+  EXPECT_EQ(some.result.end_reason, "limit");
+  EXPECT_GE(some.mesh.face_count(), 1500u);
+  EXPECT_GT(some.result.batches, 0u);
+  EXPECT_LT(some.result.bytes, bunny_->bytes.size());
+  // What arrived is a prefix of the model's splits.
+  ASSERT_LE(some.vsplits.size(), bunny_->pm.vsplits.size());
+  for (size_t i = 0; i < some.vsplits.size(); i += 97) {
+    EXPECT_EQ(some.vsplits[i].vs, bunny_->pm.vsplits[i].vs) << i;
+  }
+  StreamRequest bytes;
+  bytes.max_bytes = 6000;
+  const Fetched head = fetch_file(file_url("bunny"), bytes);
+  ASSERT_TRUE(head.result.status) << head.result.status.message();
+  EXPECT_EQ(head.result.bytes, 6000u);
+  EXPECT_EQ(head.result.end_reason, "limit");
+  EXPECT_GT(head.mesh.face_count(), 0u);
+  StreamRequest tiny;
+  tiny.max_bytes = 50;  // before the base mesh ends: no mesh, a clear error
+  const Fetched none = fetch_file(file_url("bunny"), tiny);
+  ASSERT_FALSE(none.result.status);
+  EXPECT_NE(none.result.status.message().find("no complete base mesh"), std::string::npos)
+      << none.result.status.message();
+
+  // An older format: the server rewrites the file; the same meshes.
+  StreamRequest old;
+  old.format_minor = 0;
+  const Fetched raw = fetch_file(file_url("bunny"), old);
+  ASSERT_TRUE(raw.result.status) << raw.result.status.message();
+  EXPECT_EQ(raw.result.hello.version, "1.0");
+  EXPECT_GT(raw.result.bytes, bunny_->bytes.size());
+  EXPECT_EQ(mesh_checksum(raw.mesh), bunny_->checksum);
+}
+
+TEST_F(EndToEndTest, APmFileOverHttpReportsRefusalsAndDamage) {
+  const Fetched missing = fetch_file(file_url("nope"));
+  ASSERT_FALSE(missing.result.status);
+  EXPECT_EQ(missing.result.error_kind, "http_404");
+  EXPECT_EQ(missing.result.http_status, 404);
+  const Fetched no_token = fetch_file(file_url("sphere", token_server_));
+  EXPECT_EQ(no_token.result.error_kind, "http_401");
+  StreamRequest with_token;
+  with_token.token = kToken;
+  EXPECT_TRUE(fetch_file(file_url("sphere", token_server_), with_token).result.complete);
+  // The server refuses to serve a file that failed validation at all (404, not bytes).
+  EXPECT_EQ(fetch_file(file_url("damaged")).result.error_kind, "http_404");
+  // Over TLS with the server's certificate, and refused without it.
+  ASSERT_NE(tls_server_, nullptr);
+  Result<std::shared_ptr<boost::asio::ssl::context>> ctx = make_tls_context(false, cert_path());
+  ASSERT_TRUE(ctx) << ctx.status().message();
+  const Fetched tls = fetch_file(file_url("bunny", tls_server_, "https"), {}, ctx->get());
+  ASSERT_TRUE(tls.result.status) << tls.result.status.message();
+  EXPECT_EQ(mesh_checksum(tls.mesh), bunny_->checksum);
+  Result<std::shared_ptr<boost::asio::ssl::context>> system = make_tls_context(false, "");
+  ASSERT_TRUE(system);
+  EXPECT_EQ(fetch_file(file_url("bunny", tls_server_, "https"), {}, system->get()).result.error_kind, "tls");
+  // Nothing listening.
+  const Fetched refused = fetch_file("http://127.0.0.1:1/v1/models/bunny.pm");
+  ASSERT_FALSE(refused.result.status);
+  EXPECT_NE(refused.result.status.message().find("cannot connect"), std::string::npos)
+      << refused.result.status.message();
+}
+
+// A web server that sends half of the file, then hangs up: with its Content-Length (the
+// download is cut) and without one (the body "ends" early). Never a mesh taken as complete.
+TEST_F(EndToEndTest, APmFileCutShortIsAnErrorNotAMesh) {
+  for (const bool with_length : {true, false}) {
+    SCOPED_TRACE(with_length ? "Content-Length" : "no Content-Length");
+    boost::asio::io_context ioc;
+    boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
+    const uint16_t port = acceptor.local_endpoint().port();
+    std::thread web([&] {
+      boost::asio::ip::tcp::socket s(ioc);
+      acceptor.accept(s);
+      boost::asio::streambuf request;
+      boost::system::error_code ec;
+      boost::asio::read_until(s, request, "\r\n\r\n", ec);
+      std::string reply = "HTTP/1.1 200 OK\r\nContent-Type: application/octet-stream\r\n";
+      if (with_length) reply += "Content-Length: " + std::to_string(bunny_->bytes.size()) + "\r\n";
+      reply += "Connection: close\r\n\r\n";
+      reply.append(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size() / 2);
+      boost::asio::write(s, boost::asio::buffer(reply), ec);
+      s.shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+    });
+    const Fetched f = fetch_file("http://127.0.0.1:" + std::to_string(port) + "/files/bunny.pm");
+    web.join();
+    ASSERT_FALSE(f.result.status);
+    EXPECT_FALSE(f.result.complete);
+    EXPECT_EQ(f.result.error_kind, with_length ? "dropped" : "truncated") << f.result.status.message();
+    EXPECT_GT(f.result.batches, 0u);  // what came was decoded, and it is said to be partial
+    EXPECT_LT(f.result.vsplits, bunny_->pm.vsplits.size());
+  }
+}
+
+// A web server that stops sending in the middle of the body: the download times out.
+TEST_F(EndToEndTest, AStalledPmFileDownloadTimesOut) {
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
+  const uint16_t port = acceptor.local_endpoint().port();
+  std::thread web([&] {
+    boost::asio::ip::tcp::socket s(ioc);
+    acceptor.accept(s);
+    boost::asio::streambuf request;
+    boost::system::error_code ec;
+    boost::asio::read_until(s, request, "\r\n\r\n", ec);
+    std::string reply = "HTTP/1.1 200 OK\r\nContent-Length: " + std::to_string(bunny_->bytes.size()) + "\r\n\r\n";
+    reply.append(reinterpret_cast<const char*>(bunny_->bytes.data()), 3000);
+    boost::asio::write(s, boost::asio::buffer(reply), ec);
+    char byte;
+    s.read_some(boost::asio::buffer(&byte, 1), ec);  // until the client gives up and closes
+  });
+  SessionOptions options;
+  options.idle_timeout = std::chrono::milliseconds(300);
+  const auto t0 = std::chrono::steady_clock::now();
+  const Fetched f = fetch_file("http://127.0.0.1:" + std::to_string(port) + "/bunny.pm", {}, nullptr, options);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  web.join();
+  ASSERT_FALSE(f.result.status);
+  EXPECT_EQ(f.result.error_kind, "timeout") << f.result.status.message();
+  EXPECT_EQ(f.result.bytes, 3000u);
+  EXPECT_LT(seconds, 5.0);
+}
+
 // --- the pmstream-client executable --------------------------------------------------------
 
 TEST_F(EndToEndTest, FetchFacesIsByteIdenticalToDecodeFaces) {
@@ -310,6 +491,36 @@ TEST_F(EndToEndTest, FetchFacesIsByteIdenticalToDecodeFaces) {
     ASSERT_FALSE(da.empty());
     EXPECT_EQ(da, fb) << "--faces " << faces;
   }
+}
+
+TEST_F(EndToEndTest, FetchOfAPmFileIsByteIdenticalToDecode) {
+  // fetch of the file's URL downloads it by GET; the outputs are decode's.
+  const std::string pm = dir_->file("models/bunny.pm");
+  for (const char* faces : {"", "700"}) {
+    SCOPED_TRACE(faces);
+    const std::string a = dir_->file(std::string("decode-http") + faces + ".ply");
+    const std::string b = dir_->file(std::string("fetch-http") + faces + ".ply");
+    std::vector<std::string> decode = {"decode", pm, "-o", a};
+    std::vector<std::string> fetch = {"fetch", file_url("bunny"), "-o", b, "--json"};
+    if (*faces) {
+      for (auto* v : {&decode, &fetch}) v->insert(v->end(), {"--faces", faces});
+    }
+    ASSERT_EQ(client(decode).exit_code, 0);
+    const test::RunResult f = client(fetch);
+    ASSERT_EQ(f.exit_code, 0) << f.err;
+    const nlohmann::json j = nlohmann::json::parse(f.out);
+    EXPECT_EQ(j["checksum_ok"], !*faces) << f.out;
+    EXPECT_EQ(j["connections"], 1) << f.out;
+    EXPECT_EQ(j["end_reason"], *faces ? "limit" : "complete") << f.out;
+    EXPECT_EQ(test::read_bytes(a), test::read_bytes(b));
+  }
+  // No pacing for a file download: --rate is a usage error there.
+  const test::RunResult rate = client({"fetch", file_url("bunny"), "--rate", "10k"});
+  EXPECT_EQ(rate.exit_code, 2);
+  EXPECT_NE(rate.err.find("--rate needs a stream URL"), std::string::npos) << rate.err;
+  const test::RunResult missing = client({"fetch", file_url("nope")});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("HTTP 404"), std::string::npos) << missing.err;
 }
 
 TEST_F(EndToEndTest, AnOlderClientsFormatGetsTheSameMeshes) {

@@ -1,0 +1,301 @@
+#include "client/net/http_fetch.h"
+
+#include <openssl/ssl.h>
+
+#include <algorithm>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
+
+#include "proto/pm_format.h"
+
+namespace pm::net {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace ssl = asio::ssl;
+using tcp = asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+// Body bytes a read hands to the receiver at most: a few chunks of a small model, so that the
+// mesh refines in steps even over loopback.
+constexpr size_t kReadBytes = 64 * 1024;
+
+const char* status_meaning(int status) {
+  switch (status) {
+    case 401: return "missing or wrong token (give --token)";
+    case 403: return "forbidden";
+    case 404: return "no such file";
+    case 416: return "range not satisfiable";
+    default: return "not a .pm file";
+  }
+}
+
+template <bool kTls>
+class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
+  using Tcp = beast::tcp_stream;
+  using Stream = std::conditional_t<kTls, beast::ssl_stream<Tcp>, Tcp>;
+
+ public:
+  HttpFetch(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
+            const SessionOptions& options, StreamObserver* observer, StreamDone done)
+      : strand_(asio::make_strand(ioc)),
+        tls_(tls),
+        request_(request),
+        options_(options),
+        observer_(observer),
+        done_(std::move(done)),
+        resolver_(strand_),
+        receiver_(options.keep_vsplits),
+        body_(kReadBytes) {}
+
+  void start() {
+    t0_ = Clock::now();
+    asio::dispatch(strand_, beast::bind_front_handler(&HttpFetch::do_connect, this->shared_from_this()));
+  }
+
+ private:
+  double since_start() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
+  Tcp& tcp_layer() { return beast::get_lowest_layer(*stream_); }
+
+  void do_connect() {
+    result_.connections = 1;
+    result_.hello.model = request_.url.model;
+    if (is_file_url(request_.url)) result_.hello.model.resize(result_.hello.model.size() - 3);  // less ".pm"
+    if constexpr (kTls) {
+      stream_.emplace(strand_, *tls_);
+    } else {
+      stream_.emplace(strand_);
+    }
+    // The connection, the TLS handshake, the request and the response header.
+    tcp_layer().expires_after(options_.handshake_timeout);
+    beast::error_code ec;
+    const asio::ip::address address = asio::ip::make_address(request_.url.host, ec);
+    if (!ec) {
+      tcp_layer().async_connect(tcp::endpoint(address, request_.url.port),
+                                beast::bind_front_handler(&HttpFetch::on_connect, this->shared_from_this()));
+      return;
+    }
+    resolver_.async_resolve(request_.url.host, std::to_string(request_.url.port),
+                            beast::bind_front_handler(&HttpFetch::on_resolve, this->shared_from_this()));
+  }
+
+  void on_resolve(beast::error_code ec, tcp::resolver::results_type results) {
+    if (ec) return fail("resolve", "cannot resolve host '" + request_.url.host + "': " + ec.message());
+    tcp_layer().async_connect(results, [self = this->shared_from_this()](beast::error_code e, const tcp::endpoint&) {
+      self->on_connect(e);
+    });
+  }
+
+  void on_connect(beast::error_code ec) {
+    if (ec) return fail(kind_of(ec, "connect"), "cannot connect to " + request_.url.host_header + ": " + ec.message());
+    if constexpr (kTls) {
+      // SNI, and the name the certificate must carry.
+      if (!SSL_set_tlsext_host_name(stream_->native_handle(), request_.url.host.c_str())) {
+        return fail("tls", "cannot set the TLS server name");
+      }
+      stream_->set_verify_callback(ssl::host_name_verification(request_.url.host));
+      stream_->async_handshake(ssl::stream_base::client, [self = this->shared_from_this()](beast::error_code e) {
+        if (e) return self->fail("tls", "TLS handshake with " + self->request_.url.host_header + " failed: " + e.message());
+        self->do_request();
+      });
+    } else {
+      do_request();
+    }
+  }
+
+  void do_request() {
+    // format=1.M as on a stream: pmstream-server then sends nothing newer (6.1); other servers
+    // ignore it.
+    request_line_ = {http::verb::get,
+                     request_target(request_.url, "format=" + version_string(kPmVersionMajor, request_.format_minor)),
+                     11};
+    request_line_.set(http::field::host, request_.url.host_header);
+    request_line_.set(http::field::user_agent, "pmstream-client");
+    request_line_.set(http::field::accept_encoding, "identity");
+    if (!request_.token.empty()) request_line_.set(http::field::authorization, "Bearer " + request_.token);
+    // The first max_bytes bytes only (a server that ignores the range is cut short below).
+    if (request_.max_bytes) {
+      request_line_.set(http::field::range, "bytes=0-" + std::to_string(std::max<uint64_t>(*request_.max_bytes, 1) - 1));
+    }
+    http::async_write(*stream_, request_line_, [self = this->shared_from_this()](beast::error_code ec, size_t) {
+      if (ec) return self->fail(kind_of(ec, "dropped"), "sending the request failed: " + ec.message());
+      self->parser_.emplace();
+      self->parser_->body_limit(std::numeric_limits<uint64_t>::max());  // the decoder bounds chunks
+      http::async_read_header(*self->stream_, self->buffer_, *self->parser_,
+                              beast::bind_front_handler(&HttpFetch::on_header, self));
+    });
+  }
+
+  void on_header(beast::error_code ec, size_t) {
+    if (ec) return fail(kind_of(ec, "dropped"), "no HTTP response from " + request_.url.host_header + ": " + ec.message());
+    const auto& response = parser_->get();
+    const int status = response.result_int();
+    result_.t_hello = since_start();
+    if (status != 200 && !(status == 206 && request_.max_bytes)) {
+      result_.http_status = status;
+      return fail("http_" + std::to_string(status),
+                  "GET " + request_.url.path + ": HTTP " + std::to_string(status) + " (" +
+                      status_meaning(status) + ")");
+    }
+    if (parser_->content_length()) result_.hello.bytes = *parser_->content_length();
+    if (observer_) observer_->on_hello(result_.hello);
+    read_body();
+  }
+
+  void read_body() {
+    tcp_layer().expires_after(options_.idle_timeout);
+    parser_->get().body().data = body_.data();
+    parser_->get().body().size = body_.size();
+    http::async_read_some(*stream_, buffer_, *parser_,
+                          beast::bind_front_handler(&HttpFetch::on_body, this->shared_from_this()));
+  }
+
+  void on_body(beast::error_code ec, size_t) {
+    if (ec == http::error::need_buffer) ec = {};  // the body buffer is full: hand it on
+    const size_t n = body_.size() - parser_->get().body().size;
+    if (n > 0 && !take(body_.data(), n)) return;
+    if (finished_) return;
+    if (ec) {
+      return fail(kind_of(ec, "dropped"), "the download of " + request_.url.path + " stopped after " +
+                                              std::to_string(result_.bytes) + " bytes: " + ec.message());
+    }
+    if (!parser_->is_done()) return read_body();
+    if (receiver_.complete()) return finish("complete");
+    if (request_.max_bytes) return finish("limit");  // the range asked for
+    fail("truncated", "the file " + request_.url.path + " ended after " + std::to_string(receiver_.batches()) +
+                          " batches, without its DONE chunk");
+  }
+
+  // Feeds n body bytes; false once the download is over (finished or failed).
+  bool take(const uint8_t* data, size_t n) {
+    if (request_.max_bytes) n = size_t(std::min<uint64_t>(n, *request_.max_bytes - result_.bytes));
+    if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
+    result_.bytes += n;
+    const bool had_header = receiver_.header().has_value();
+    Result<PayloadEffect> fed = receiver_.feed(data, n);
+    if (!fed) {
+      fail(fed.status().code() == StatusCode::kUnsupported ? "version" : "corrupt",
+           "file " + request_.url.path + ": " + fed.status().message());
+      return false;
+    }
+    if (!had_header && receiver_.header()) {
+      const PmHeader& h = *receiver_.header();
+      result_.hello.version = version_string(h.version_major, h.version_minor);
+      result_.hello.batches = h.batch_count;
+      result_.hello.finest_checksum = h.finest_checksum;
+    }
+    if (fed->base && result_.t_base < 0) result_.t_base = since_start();
+    if (observer_) observer_->on_payload(&receiver_, *fed, result_.bytes);
+    if (receiver_.complete()) {
+      finish("complete");
+      return false;
+    }
+    if (limit_reached()) {
+      finish("limit");
+      return false;
+    }
+    return true;
+  }
+
+  // As the server stops a stream (PROTOCOL.md 6.1): after the first batch that meets a limit,
+  // never before batch 1; max_bytes at the byte.
+  bool limit_reached() const {
+    if (request_.max_bytes && result_.bytes >= *request_.max_bytes) return true;
+    if (!receiver_.has_base() || receiver_.batches() == 0) return false;
+    if (request_.max_faces && receiver_.lod().face_count() >= *request_.max_faces) return true;
+    return request_.max_error && receiver_.error_model() <= *request_.max_error;
+  }
+
+  static std::string kind_of(const beast::error_code& ec, const char* otherwise) {
+    return ec == beast::error::timeout ? "timeout" : otherwise;
+  }
+
+  void finish(const char* reason) {
+    if (finished_) return;
+    if (!receiver_.has_base()) {
+      return fail("limit", "the first " + std::to_string(result_.bytes) + " bytes of " + request_.url.path +
+                               " hold no complete base mesh");
+    }
+    finished_ = true;
+    result_.end_reason = reason;
+    result_.complete = receiver_.complete();
+    result_.t_end = since_start();
+    fill_counts();
+    close();
+    done_(result_, &receiver_);
+  }
+
+  void fail(const std::string& kind, const std::string& message) {
+    if (finished_) return;
+    finished_ = true;
+    result_.status = kind == "version" ? Status::unsupported(message)
+                     : kind == "corrupt" ? Status::corrupt(message)
+                                         : Status::io_error(message);
+    result_.error_kind = kind;
+    result_.complete = false;
+    fill_counts();
+    close();
+    done_(result_, &receiver_);
+  }
+
+  void fill_counts() {
+    result_.batches = receiver_.batches();
+    result_.vsplits = receiver_.vsplits();
+    if (receiver_.header()) result_.vsplit_count = receiver_.header()->vsplit_count;
+  }
+
+  void close() {
+    if (!stream_) return;
+    beast::error_code ignored;
+    tcp_layer().socket().close(ignored);
+  }
+
+  asio::strand<asio::io_context::executor_type> strand_;
+  ssl::context* tls_;
+  const StreamRequest request_;
+  const SessionOptions options_;
+  StreamObserver* observer_;
+  StreamDone done_;
+  tcp::resolver resolver_;
+  std::optional<Stream> stream_;
+  http::request<http::empty_body> request_line_;
+  beast::flat_buffer buffer_;
+  std::optional<http::response_parser<http::buffer_body>> parser_;
+  StreamReceiver receiver_;
+  std::vector<uint8_t> body_;
+  StreamResult result_;
+  Clock::time_point t0_;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+bool is_file_url(const StreamUrl& url) {
+  constexpr std::string_view kExt = ".pm";
+  return url.path.size() > kExt.size() && url.path.compare(url.path.size() - kExt.size(), kExt.size(), kExt) == 0;
+}
+
+void start_http_fetch(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
+                      const SessionOptions& options, StreamObserver* observer, StreamDone done) {
+  if (request.url.tls) {
+    std::make_shared<HttpFetch<true>>(ioc, tls, request, options, observer, std::move(done))->start();
+  } else {
+    std::make_shared<HttpFetch<false>>(ioc, tls, request, options, observer, std::move(done))->start();
+  }
+}
+
+}  // namespace pm::net

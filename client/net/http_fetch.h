@@ -1,0 +1,30 @@
+// Fetching a .pm file by plain HTTP(S) GET instead of a WebSocket stream: the file route of
+// pmstream-server (PROTOCOL.md 6.6, /v1/models/{id}.pm) or any web server or CDN that serves
+// the files. The body goes to a StreamReceiver as it arrives, so the mesh refines as over a
+// stream and a partial download is a partial stream (PROTOCOL.md 2.4). The request's limits
+// are applied by the client: the read stops at the first batch that meets max_faces or
+// max_error (as the server stops a stream), and max_bytes asks for the first bytes only
+// (Range). There is no rate cap and no resume; the result's connections is 1.
+#pragma once
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ssl/context.hpp>
+
+#include "client/net/stream_session.h"
+#include "client/net/url.h"
+
+namespace pm::net {
+
+// True for a URL whose path names a .pm file (it ends in ".pm"): `fetch` gets it by GET.
+bool is_file_url(const StreamUrl& url);
+
+// Starts one download on `ioc` (request.rate must be 0; options.decode must be true). `tls`
+// must be set for an https:// URL and outlive the download; the observer (may be null) too.
+// `done` is called once with the result and the receiver (valid only during the call). The
+// result's hello is filled from the response and the file's HEAD: model, version, bytes (the
+// Content-Length) and batches; t_hello is when the response header arrived.
+void start_http_fetch(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
+                      const StreamRequest& request, const SessionOptions& options,
+                      StreamObserver* observer, StreamDone done);
+
+}  // namespace pm::net
