@@ -13,6 +13,7 @@
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/ssl.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -59,6 +60,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
         observer_(observer),
         done_(std::move(done)),
         resolver_(strand_),
+        timer_(strand_),
         receiver_(options.keep_vsplits),
         body_(kReadBytes) {}
 
@@ -72,7 +74,10 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   Tcp& tcp_layer() { return beast::get_lowest_layer(*stream_); }
 
   void do_connect() {
-    result_.connections = 1;
+    ++result_.connections;
+    connection_start_ = result_.bytes;
+    parser_.reset();
+    buffer_.clear();
     result_.hello.model = request_.url.model;
     if (is_file_url(request_.url)) result_.hello.model.resize(result_.hello.model.size() - 3);  // less ".pm"
     if constexpr (kTls) {
@@ -101,7 +106,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   }
 
   void on_connect(beast::error_code ec) {
-    if (ec) return fail(kind_of(ec, "connect"), "cannot connect to " + request_.url.host_header + ": " + ec.message());
+    if (ec) return lost(kind_of(ec, "connect"), "cannot connect to " + request_.url.host_header + ": " + ec.message());
     if constexpr (kTls) {
       // SNI, and the name the certificate must carry.
       if (!SSL_set_tlsext_host_name(stream_->native_handle(), request_.url.host.c_str())) {
@@ -127,12 +132,16 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     request_line_.set(http::field::user_agent, "pmstream-client");
     request_line_.set(http::field::accept_encoding, "identity");
     if (!request_.token.empty()) request_line_.set(http::field::authorization, "Bearer " + request_.token);
-    // The first max_bytes bytes only (a server that ignores the range is cut short below).
-    if (request_.max_bytes) {
-      request_line_.set(http::field::range, "bytes=0-" + std::to_string(std::max<uint64_t>(*request_.max_bytes, 1) - 1));
+    // The first max_bytes bytes only (a server that ignores the range is cut short below); a
+    // resume asks for the rest of the same file (If-Range: else the server sends it all, 200).
+    const uint64_t from = result_.bytes;
+    if (request_.max_bytes || from > 0) {
+      const std::string last = request_.max_bytes ? std::to_string(std::max<uint64_t>(*request_.max_bytes, 1) - 1) : "";
+      request_line_.set(http::field::range, "bytes=" + std::to_string(from) + "-" + last);
     }
+    if (from > 0) request_line_.set(http::field::if_range, etag_);
     http::async_write(*stream_, request_line_, [self = this->shared_from_this()](beast::error_code ec, size_t) {
-      if (ec) return self->fail(kind_of(ec, "dropped"), "sending the request failed: " + ec.message());
+      if (ec) return self->lost(kind_of(ec, "dropped"), "sending the request failed: " + ec.message());
       self->parser_.emplace();
       self->parser_->body_limit(std::numeric_limits<uint64_t>::max());  // the decoder bounds chunks
       http::async_read_header(*self->stream_, self->buffer_, *self->parser_,
@@ -141,9 +150,25 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   }
 
   void on_header(beast::error_code ec, size_t) {
-    if (ec) return fail(kind_of(ec, "dropped"), "no HTTP response from " + request_.url.host_header + ": " + ec.message());
+    if (ec) return lost(kind_of(ec, "dropped"), "no HTTP response from " + request_.url.host_header + ": " + ec.message());
     const auto& response = parser_->get();
     const int status = response.result_int();
+    const uint64_t from = result_.bytes;
+    if (from > 0) {
+      // A resume: the rest of the same file, from the byte asked for.
+      const std::string expected = "bytes " + std::to_string(from) + "-";
+      const auto range = response.find(http::field::content_range);
+      if (status == 200) {
+        return fail("changed", "GET " + request_.url.path + ": the file changed on the server after " +
+                                   std::to_string(from) + " bytes (its ETag is not " + etag_ + "): start over");
+      }
+      if (status != 206 || range == response.end() ||
+          std::string_view(range->value().data(), range->value().size()).substr(0, expected.size()) != expected) {
+        return fail("protocol", "GET " + request_.url.path + " from byte " + std::to_string(from) +
+                                    ": HTTP " + std::to_string(status) + " without the range asked for");
+      }
+      return read_body();
+    }
     result_.t_hello = since_start();
     if (status != 200 && !(status == 206 && request_.max_bytes)) {
       result_.http_status = status;
@@ -151,6 +176,8 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
                   "GET " + request_.url.path + ": HTTP " + std::to_string(status) + " (" +
                       status_meaning(status) + ")");
     }
+    const auto etag = response.find(http::field::etag);
+    if (etag != response.end()) etag_ = std::string(etag->value().data(), etag->value().size());
     if (parser_->content_length()) result_.hello.bytes = *parser_->content_length();
     if (observer_) observer_->on_hello(result_.hello);
     read_body();
@@ -170,7 +197,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     if (n > 0 && !take(body_.data(), n)) return;
     if (finished_) return;
     if (ec) {
-      return fail(kind_of(ec, "dropped"), "the download of " + request_.url.path + " stopped after " +
+      return lost(kind_of(ec, "dropped"), "the download of " + request_.url.path + " stopped after " +
                                               std::to_string(result_.bytes) + " bytes: " + ec.message());
     }
     if (!parser_->is_done()) return read_body();
@@ -218,6 +245,38 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     if (!receiver_.has_base() || receiver_.batches() == 0) return false;
     if (request_.max_faces && receiver_.lod().face_count() >= *request_.max_faces) return true;
     return request_.max_error && receiver_.error_model() <= *request_.max_error;
+  }
+
+  // A connection that ended before the file did: ask a new one for the rest (Range and
+  // If-Range with the file's ETag; the decoder keeps its state, so any byte is a place to go
+  // on from), or give up after max_reconnects tries in a row that bring nothing.
+  void lost(const std::string& kind, const std::string& message) {
+    if (finished_) return;
+    if (result_.bytes > connection_start_) reconnects_in_row_ = 0;
+    close();
+    if (result_.bytes == 0 || etag_.empty()) {
+      // Nothing to continue (or no validator to continue the same file with).
+      if (result_.bytes == 0 && reconnects_in_row_ < options_.max_reconnects && kind != "connect" &&
+          kind != "resolve") {
+        ++reconnects_in_row_;
+        return reconnect();
+      }
+      return fail(kind, message + (result_.bytes > 0 ? " (no ETag to resume the same file with)" : ""));
+    }
+    if (++reconnects_in_row_ > options_.max_reconnects) {
+      return fail(kind, message + " (gave up after " + std::to_string(options_.max_reconnects) +
+                            " reconnections without progress)");
+    }
+    ++result_.resumes;
+    reconnect();
+  }
+
+  void reconnect() {
+    timer_.expires_after(std::chrono::milliseconds(50 * reconnects_in_row_));
+    timer_.async_wait([self = this->shared_from_this()](beast::error_code) {
+      self->stream_.reset();
+      self->do_connect();
+    });
   }
 
   static std::string kind_of(const beast::error_code& ec, const char* otherwise) {
@@ -271,6 +330,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   StreamObserver* observer_;
   StreamDone done_;
   tcp::resolver resolver_;
+  asio::steady_timer timer_;
   std::optional<Stream> stream_;
   http::request<http::empty_body> request_line_;
   beast::flat_buffer buffer_;
@@ -279,6 +339,9 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   std::vector<uint8_t> body_;
   StreamResult result_;
   Clock::time_point t0_;
+  std::string etag_;              // of the first response: a resume must get the same file
+  uint64_t connection_start_ = 0;  // result_.bytes when this connection opened
+  uint32_t reconnects_in_row_ = 0;
   bool finished_ = false;
 };
 

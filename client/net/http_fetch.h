@@ -4,7 +4,9 @@
 // stream and a partial download is a partial stream (PROTOCOL.md 2.4). The request's limits
 // are applied by the client: the read stops at the first batch that meets max_faces or
 // max_error (as the server stops a stream), and max_bytes asks for the first bytes only
-// (Range). There is no rate cap and no resume; the result's connections is 1.
+// (Range). A dropped connection resumes at the next byte on a new one (Range and If-Range
+// with the file's ETag; a file that changed meanwhile is an error, "changed"). There is no
+// rate cap.
 #pragma once
 
 #include <boost/asio/io_context.hpp>

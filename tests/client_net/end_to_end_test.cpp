@@ -446,6 +446,62 @@ TEST_F(EndToEndTest, APmFileCutShortIsAnErrorNotAMesh) {
   }
 }
 
+// A web server that drops the connection half-way: the download resumes at the next byte
+// on a new connection (Range + If-Range), or, if the file changed meanwhile, stops with an
+// error instead of mixing two files.
+TEST_F(EndToEndTest, ADroppedPmFileDownloadResumesWithARange) {
+  for (const bool changed : {false, true}) {
+    SCOPED_TRACE(changed ? "file changed" : "same file");
+    boost::asio::io_context ioc;
+    boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
+    const uint16_t port = acceptor.local_endpoint().port();
+    const std::string bytes(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
+    const size_t half = bytes.size() / 2 + 7;  // inside a chunk
+    std::string second_request;
+    std::thread web([&] {
+      boost::system::error_code ec;
+      for (int connection = 0; connection < 2; ++connection) {
+        boost::asio::ip::tcp::socket s(ioc);
+        acceptor.accept(s);
+        boost::asio::streambuf request;
+        boost::asio::read_until(s, request, "\r\n\r\n", ec);
+        std::string reply;
+        if (connection == 0) {
+          reply = "HTTP/1.1 200 OK\r\nETag: \"v1\"\r\nContent-Length: " + std::to_string(bytes.size()) +
+                  "\r\n\r\n" + bytes.substr(0, half);
+        } else {
+          second_request.assign(boost::asio::buffers_begin(request.data()), boost::asio::buffers_end(request.data()));
+          reply = changed ? "HTTP/1.1 200 OK\r\nETag: \"v2\"\r\nContent-Length: " + std::to_string(bytes.size()) +
+                                "\r\n\r\n" + bytes
+                          : "HTTP/1.1 206 Partial Content\r\nETag: \"v1\"\r\nContent-Range: bytes " +
+                                std::to_string(half) + "-" + std::to_string(bytes.size() - 1) + "/" +
+                                std::to_string(bytes.size()) + "\r\nContent-Length: " +
+                                std::to_string(bytes.size() - half) + "\r\n\r\n" + bytes.substr(half);
+        }
+        boost::asio::write(s, boost::asio::buffer(reply), ec);
+        s.shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+      }
+    });
+    const Fetched f = fetch_file("http://127.0.0.1:" + std::to_string(port) + "/bunny.pm");
+    web.join();
+    EXPECT_NE(second_request.find("Range: bytes=" + std::to_string(half) + "-\r\n"), std::string::npos)
+        << second_request;
+    EXPECT_NE(second_request.find("If-Range: \"v1\""), std::string::npos) << second_request;
+    EXPECT_EQ(f.result.connections, 2u);
+    EXPECT_EQ(f.result.resumes, 1u);
+    if (changed) {
+      ASSERT_FALSE(f.result.status);
+      EXPECT_EQ(f.result.error_kind, "changed") << f.result.status.message();
+      EXPECT_FALSE(f.result.complete);
+    } else {
+      ASSERT_TRUE(f.result.status) << f.result.status.message();
+      EXPECT_TRUE(f.result.complete);
+      EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
+      EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+    }
+  }
+}
+
 // A web server that stops sending in the middle of the body: the download times out.
 TEST_F(EndToEndTest, AStalledPmFileDownloadTimesOut) {
   boost::asio::io_context ioc;
