@@ -159,8 +159,15 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
       const std::string expected = "bytes " + std::to_string(from) + "-";
       const auto range = response.find(http::field::content_range);
       if (status == 200) {
-        return fail("changed", "GET " + request_.url.path + ": the file changed on the server after " +
-                                   std::to_string(from) + " bytes (its ETag is not " + etag_ + "): start over");
+        // The whole file again: the same one from a server that ignores ranges (its bytes
+        // before `from` are skipped), or another one.
+        const auto etag = response.find(http::field::etag);
+        if (etag == response.end() || std::string_view(etag->value().data(), etag->value().size()) != etag_) {
+          return fail("changed", "GET " + request_.url.path + ": the file changed on the server after " +
+                                     std::to_string(from) + " bytes (its ETag is no longer " + etag_ + "): start over");
+        }
+        skip_ = from;
+        return read_body();
       }
       if (status != 206 || range == response.end() ||
           std::string_view(range->value().data(), range->value().size()).substr(0, expected.size()) != expected) {
@@ -209,6 +216,11 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
 
   // Feeds n body bytes; false once the download is over (finished or failed).
   bool take(const uint8_t* data, size_t n) {
+    const size_t skipped = size_t(std::min<uint64_t>(skip_, n));
+    skip_ -= skipped;
+    data += skipped;
+    n -= skipped;
+    if (n == 0) return true;
     if (request_.max_bytes) n = size_t(std::min<uint64_t>(n, *request_.max_bytes - result_.bytes));
     if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
     result_.bytes += n;
@@ -342,6 +354,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   std::string etag_;              // of the first response: a resume must get the same file
   uint64_t connection_start_ = 0;  // result_.bytes when this connection opened
   uint32_t reconnects_in_row_ = 0;
+  uint64_t skip_ = 0;  // body bytes of this response already fed (a resume the server sent whole)
   bool finished_ = false;
 };
 

@@ -5,8 +5,8 @@
 // are applied by the client: the read stops at the first batch that meets max_faces or
 // max_error (as the server stops a stream), and max_bytes asks for the first bytes only
 // (Range). A dropped connection resumes at the next byte on a new one (Range and If-Range
-// with the file's ETag; a file that changed meanwhile is an error, "changed"). There is no
-// rate cap.
+// with the file's ETag; from a server that ignores ranges, the same file again, its first
+// bytes skipped; a file that changed meanwhile is an error, "changed"). There is no rate cap.
 #pragma once
 
 #include <boost/asio/io_context.hpp>

@@ -450,8 +450,12 @@ TEST_F(EndToEndTest, APmFileCutShortIsAnErrorNotAMesh) {
 // on a new connection (Range + If-Range), or, if the file changed meanwhile, stops with an
 // error instead of mixing two files.
 TEST_F(EndToEndTest, ADroppedPmFileDownloadResumesWithARange) {
-  for (const bool changed : {false, true}) {
-    SCOPED_TRACE(changed ? "file changed" : "same file");
+  // The second answer: the rest (206), the same file whole (a server without ranges), or
+  // another file.
+  enum class Second { kRange, kWhole, kChanged };
+  for (const Second second : {Second::kRange, Second::kWhole, Second::kChanged}) {
+    const bool changed = second == Second::kChanged;
+    SCOPED_TRACE(int(second));
     boost::asio::io_context ioc;
     boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
     const uint16_t port = acceptor.local_endpoint().port();
@@ -471,8 +475,9 @@ TEST_F(EndToEndTest, ADroppedPmFileDownloadResumesWithARange) {
                   "\r\n\r\n" + bytes.substr(0, half);
         } else {
           second_request.assign(boost::asio::buffers_begin(request.data()), boost::asio::buffers_end(request.data()));
-          reply = changed ? "HTTP/1.1 200 OK\r\nETag: \"v2\"\r\nContent-Length: " + std::to_string(bytes.size()) +
-                                "\r\n\r\n" + bytes
+          reply = second != Second::kRange
+                      ? "HTTP/1.1 200 OK\r\nETag: \"" + std::string(changed ? "v2" : "v1") +
+                            "\"\r\nContent-Length: " + std::to_string(bytes.size()) + "\r\n\r\n" + bytes
                           : "HTTP/1.1 206 Partial Content\r\nETag: \"v1\"\r\nContent-Range: bytes " +
                                 std::to_string(half) + "-" + std::to_string(bytes.size() - 1) + "/" +
                                 std::to_string(bytes.size()) + "\r\nContent-Length: " +
