@@ -14,6 +14,8 @@ endfunction()
 
 pm_add_test_suite(common_tests common pm_common)
 pm_add_test_suite(proto_tests proto pm_proto pm_common)
+# alloc_hooks.cpp replaces operator new in the suites that inspect or fail allocations.
+target_sources(proto_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/alloc_hooks.cpp)
 
 # --- tools (pmstream-build, pmstream-client) -------------------------------------------------
 # tools_tests runs the real executables (paths below) and unit-tests their in-process parts.
@@ -44,6 +46,7 @@ target_compile_definitions(server_tests PRIVATE
   PM_SERVER_EXE="$<TARGET_FILE:pmstream-server>"
   PM_DOCKER_DIR="${PROJECT_SOURCE_DIR}/docker")
 add_dependencies(server_tests pmstream-server)
+target_sources(server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/alloc_hooks.cpp)
 
 # --- reference decoder (scripts/pm_reference.py): PROTOCOL.md conformance -------------------
 # An independent Python implementation of proto/PROTOCOL.md, written from the document alone,

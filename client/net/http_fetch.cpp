@@ -1,7 +1,5 @@
 #include "client/net/http_fetch.h"
 
-#include <openssl/ssl.h>
-
 #include <algorithm>
 #include <limits>
 #include <memory>
@@ -19,6 +17,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
 
+#include "client/net/connect.h"
 #include "proto/pm_format.h"
 
 namespace pm::net {
@@ -87,32 +86,20 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     }
     // The connection, the TLS handshake, the request and the response header.
     tcp_layer().expires_after(options_.handshake_timeout);
-    beast::error_code ec;
-    const asio::ip::address address = asio::ip::make_address(request_.url.host, ec);
-    if (!ec) {
-      tcp_layer().async_connect(tcp::endpoint(address, request_.url.port),
-                                beast::bind_front_handler(&HttpFetch::on_connect, this->shared_from_this()));
-      return;
-    }
-    resolver_.async_resolve(request_.url.host, std::to_string(request_.url.port),
-                            beast::bind_front_handler(&HttpFetch::on_resolve, this->shared_from_this()));
-  }
-
-  void on_resolve(beast::error_code ec, tcp::resolver::results_type results) {
-    if (ec) return fail("resolve", "cannot resolve host '" + request_.url.host + "': " + ec.message());
-    tcp_layer().async_connect(results, [self = this->shared_from_this()](beast::error_code e, const tcp::endpoint&) {
-      self->on_connect(e);
-    });
+    async_connect_to(request_.url, resolver_, tcp_layer(),
+                     [self = this->shared_from_this()](beast::error_code ec, bool resolved) {
+                       if (!resolved) {
+                         return self->fail("resolve", "cannot resolve host '" + self->request_.url.host +
+                                                          "': " + ec.message());
+                       }
+                       self->on_connect(ec);
+                     });
   }
 
   void on_connect(beast::error_code ec) {
     if (ec) return lost(kind_of(ec, "connect"), "cannot connect to " + request_.url.host_header + ": " + ec.message());
     if constexpr (kTls) {
-      // SNI, and the name the certificate must carry.
-      if (!SSL_set_tlsext_host_name(stream_->native_handle(), request_.url.host.c_str())) {
-        return fail("tls", "cannot set the TLS server name");
-      }
-      stream_->set_verify_callback(ssl::host_name_verification(request_.url.host));
+      if (!prepare_tls_client(*stream_, request_.url.host)) return fail("tls", "cannot set the TLS server name");
       stream_->async_handshake(ssl::stream_base::client, [self = this->shared_from_this()](beast::error_code e) {
         if (e) return self->fail("tls", "TLS handshake with " + self->request_.url.host_header + " failed: " + e.message());
         self->do_request();

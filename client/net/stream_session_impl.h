@@ -31,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client/net/chunk_counter.h"
+#include "client/net/connect.h"
 #include "client/net/ws_frame_reader.h"
 #include "proto/pm_format.h"
 
@@ -149,25 +150,14 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     ws_->binary(true);
     ws_->read_message_max(kMaxMessageBytes);
     beast::get_lowest_layer(*ws_).expires_after(options_.handshake_timeout);
-    // A numeric address needs no resolver (and a resolver costs a thread per io_context).
-    beast::error_code ec;
-    const asio::ip::address address = asio::ip::make_address(request_.url.host, ec);
-    if (!ec) {
-      beast::get_lowest_layer(*ws_).async_connect(
-          tcp::endpoint(address, request_.url.port),
-          beast::bind_front_handler(&Session::on_connect, this->shared_from_this()));
-      return;
-    }
-    resolver_.async_resolve(request_.url.host, std::to_string(request_.url.port),
-                            beast::bind_front_handler(&Session::on_resolve, this->shared_from_this()));
-  }
-
-  void on_resolve(beast::error_code ec, tcp::resolver::results_type results) {
-    if (ec) return fail("resolve", "cannot resolve host '" + request_.url.host + "': " + ec.message());
-    beast::get_lowest_layer(*ws_).async_connect(
-        results, [self = this->shared_from_this()](beast::error_code e, const tcp::endpoint&) {
-          self->on_connect(e);
-        });
+    async_connect_to(request_.url, resolver_, beast::get_lowest_layer(*ws_),
+                     [self = this->shared_from_this()](beast::error_code ec, bool resolved) {
+                       if (!resolved) {
+                         return self->fail("resolve", "cannot resolve host '" + self->request_.url.host +
+                                                          "': " + ec.message());
+                       }
+                       self->on_connect(ec);
+                     });
   }
 
   void on_connect(beast::error_code ec) {
@@ -176,12 +166,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     beast::error_code ignored;
     beast::get_lowest_layer(*ws_).socket().set_option(tcp::no_delay(true), ignored);
     if constexpr (kTls) {
-      SSL* ssl_handle = ws_->next_layer().native_handle();
-      // SNI, and the name the certificate must carry.
-      if (!SSL_set_tlsext_host_name(ssl_handle, request_.url.host.c_str())) {
+      if (!prepare_tls_client(ws_->next_layer(), request_.url.host)) {
         return fail("tls", "cannot set the TLS server name");
       }
-      ws_->next_layer().set_verify_callback(ssl::host_name_verification(request_.url.host));
       ws_->next_layer().async_handshake(
           ssl::stream_base::client,
           beast::bind_front_handler(&Session::on_tls_handshake, this->shared_from_this()));

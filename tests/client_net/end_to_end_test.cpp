@@ -5,6 +5,9 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
 #include <thread>
 #include <nlohmann/json.hpp>
 
@@ -415,29 +418,62 @@ TEST_F(EndToEndTest, APmFileOverHttpReportsRefusalsAndDamage) {
       << refused.result.status.message();
 }
 
+// A web server for the download tests, on a thread and an ephemeral loopback port: each of
+// `connections` connections in turn gets its request read and reply(i, request) written, then
+// is shut down, or with `hold` kept until the client closes it.
+class ScriptedWebServer {
+ public:
+  using Reply = std::function<std::string(int connection, const std::string& request)>;
+  ScriptedWebServer(int connections, Reply reply, bool hold = false)
+      : acceptor_(ioc_, {boost::asio::ip::make_address("127.0.0.1"), 0}) {
+    thread_ = std::thread([this, connections, reply = std::move(reply), hold] {
+      for (int i = 0; i < connections; ++i) {
+        boost::asio::ip::tcp::socket s(ioc_);
+        boost::system::error_code ec;
+        acceptor_.accept(s, ec);
+        if (ec) return;
+        boost::asio::streambuf request;
+        boost::asio::read_until(s, request, "\r\n\r\n", ec);
+        requests_.emplace_back(boost::asio::buffers_begin(request.data()), boost::asio::buffers_end(request.data()));
+        boost::asio::write(s, boost::asio::buffer(reply(i, requests_.back())), ec);
+        char byte;
+        if (hold) s.read_some(boost::asio::buffer(&byte, 1), ec);  // until the client closes
+        s.shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+      }
+    });
+  }
+  ~ScriptedWebServer() { join(); }
+  void join() {
+    if (thread_.joinable()) thread_.join();
+  }
+  std::string url(const std::string& path) const {
+    return "http://127.0.0.1:" + std::to_string(acceptor_.local_endpoint().port()) + path;
+  }
+  const std::vector<std::string>& requests() const { return requests_; }  // after join()
+
+ private:
+  boost::asio::io_context ioc_;
+  boost::asio::ip::tcp::acceptor acceptor_;
+  std::vector<std::string> requests_;
+  std::thread thread_;
+};
+
+std::string http_reply(const std::string& status_and_headers, const std::string& body) {
+  return "HTTP/1.1 " + status_and_headers + "\r\n\r\n" + body;
+}
+
 // A web server that sends half of the file, then hangs up: with its Content-Length (the
 // download is cut) and without one (the body "ends" early). Never a mesh taken as complete.
 TEST_F(EndToEndTest, APmFileCutShortIsAnErrorNotAMesh) {
+  const std::string file(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
   for (const bool with_length : {true, false}) {
     SCOPED_TRACE(with_length ? "Content-Length" : "no Content-Length");
-    boost::asio::io_context ioc;
-    boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
-    const uint16_t port = acceptor.local_endpoint().port();
-    std::thread web([&] {
-      boost::asio::ip::tcp::socket s(ioc);
-      acceptor.accept(s);
-      boost::asio::streambuf request;
-      boost::system::error_code ec;
-      boost::asio::read_until(s, request, "\r\n\r\n", ec);
-      std::string reply = "HTTP/1.1 200 OK\r\nContent-Type: application/octet-stream\r\n";
-      if (with_length) reply += "Content-Length: " + std::to_string(bunny_->bytes.size()) + "\r\n";
-      reply += "Connection: close\r\n\r\n";
-      reply.append(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size() / 2);
-      boost::asio::write(s, boost::asio::buffer(reply), ec);
-      s.shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+    ScriptedWebServer web(1, [&](int, const std::string&) {
+      return http_reply("200 OK\r\nConnection: close" +
+                            (with_length ? "\r\nContent-Length: " + std::to_string(file.size()) : ""),
+                        file.substr(0, file.size() / 2));
     });
-    const Fetched f = fetch_file("http://127.0.0.1:" + std::to_string(port) + "/files/bunny.pm");
-    web.join();
+    const Fetched f = fetch_file(web.url("/files/bunny.pm"));
     ASSERT_FALSE(f.result.status);
     EXPECT_FALSE(f.result.complete);
     EXPECT_EQ(f.result.error_kind, with_length ? "dropped" : "truncated") << f.result.status.message();
@@ -450,51 +486,36 @@ TEST_F(EndToEndTest, APmFileCutShortIsAnErrorNotAMesh) {
 // on a new connection (Range + If-Range), or, if the file changed meanwhile, stops with an
 // error instead of mixing two files.
 TEST_F(EndToEndTest, ADroppedPmFileDownloadResumesWithARange) {
+  const std::string file(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
+  const size_t half = file.size() / 2 + 7;  // inside a chunk
+  const std::string length = "\r\nContent-Length: ";
   // The second answer: the rest (206), the same file whole (a server without ranges), or
   // another file.
   enum class Second { kRange, kWhole, kChanged };
   for (const Second second : {Second::kRange, Second::kWhole, Second::kChanged}) {
-    const bool changed = second == Second::kChanged;
     SCOPED_TRACE(int(second));
-    boost::asio::io_context ioc;
-    boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
-    const uint16_t port = acceptor.local_endpoint().port();
-    const std::string bytes(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
-    const size_t half = bytes.size() / 2 + 7;  // inside a chunk
-    std::string second_request;
-    std::thread web([&] {
-      boost::system::error_code ec;
-      for (int connection = 0; connection < 2; ++connection) {
-        boost::asio::ip::tcp::socket s(ioc);
-        acceptor.accept(s);
-        boost::asio::streambuf request;
-        boost::asio::read_until(s, request, "\r\n\r\n", ec);
-        std::string reply;
-        if (connection == 0) {
-          reply = "HTTP/1.1 200 OK\r\nETag: \"v1\"\r\nContent-Length: " + std::to_string(bytes.size()) +
-                  "\r\n\r\n" + bytes.substr(0, half);
-        } else {
-          second_request.assign(boost::asio::buffers_begin(request.data()), boost::asio::buffers_end(request.data()));
-          reply = second != Second::kRange
-                      ? "HTTP/1.1 200 OK\r\nETag: \"" + std::string(changed ? "v2" : "v1") +
-                            "\"\r\nContent-Length: " + std::to_string(bytes.size()) + "\r\n\r\n" + bytes
-                          : "HTTP/1.1 206 Partial Content\r\nETag: \"v1\"\r\nContent-Range: bytes " +
-                                std::to_string(half) + "-" + std::to_string(bytes.size() - 1) + "/" +
-                                std::to_string(bytes.size()) + "\r\nContent-Length: " +
-                                std::to_string(bytes.size() - half) + "\r\n\r\n" + bytes.substr(half);
-        }
-        boost::asio::write(s, boost::asio::buffer(reply), ec);
-        s.shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+    ScriptedWebServer web(2, [&](int connection, const std::string&) {
+      if (connection == 0) {
+        return http_reply("200 OK\r\nETag: \"v1\"" + length + std::to_string(file.size()), file.substr(0, half));
       }
+      if (second == Second::kRange) {
+        return http_reply("206 Partial Content\r\nETag: \"v1\"\r\nContent-Range: bytes " +
+                              std::to_string(half) + "-" + std::to_string(file.size() - 1) + "/" +
+                              std::to_string(file.size()) + length + std::to_string(file.size() - half),
+                          file.substr(half));
+      }
+      const std::string etag = second == Second::kChanged ? "\"v2\"" : "\"v1\"";
+      return http_reply("200 OK\r\nETag: " + etag + length + std::to_string(file.size()), file);
     });
-    const Fetched f = fetch_file("http://127.0.0.1:" + std::to_string(port) + "/bunny.pm");
+    const Fetched f = fetch_file(web.url("/bunny.pm"));
     web.join();
-    EXPECT_NE(second_request.find("Range: bytes=" + std::to_string(half) + "-\r\n"), std::string::npos)
-        << second_request;
-    EXPECT_NE(second_request.find("If-Range: \"v1\""), std::string::npos) << second_request;
+    ASSERT_EQ(web.requests().size(), 2u);
+    EXPECT_NE(web.requests()[1].find("Range: bytes=" + std::to_string(half) + "-\r\n"), std::string::npos)
+        << web.requests()[1];
+    EXPECT_NE(web.requests()[1].find("If-Range: \"v1\""), std::string::npos) << web.requests()[1];
     EXPECT_EQ(f.result.connections, 2u);
     EXPECT_EQ(f.result.resumes, 1u);
-    if (changed) {
+    if (second == Second::kChanged) {
       ASSERT_FALSE(f.result.status);
       EXPECT_EQ(f.result.error_kind, "changed") << f.result.status.message();
       EXPECT_FALSE(f.result.complete);
@@ -509,27 +530,18 @@ TEST_F(EndToEndTest, ADroppedPmFileDownloadResumesWithARange) {
 
 // A web server that stops sending in the middle of the body: the download times out.
 TEST_F(EndToEndTest, AStalledPmFileDownloadTimesOut) {
-  boost::asio::io_context ioc;
-  boost::asio::ip::tcp::acceptor acceptor(ioc, {boost::asio::ip::make_address("127.0.0.1"), 0});
-  const uint16_t port = acceptor.local_endpoint().port();
-  std::thread web([&] {
-    boost::asio::ip::tcp::socket s(ioc);
-    acceptor.accept(s);
-    boost::asio::streambuf request;
-    boost::system::error_code ec;
-    boost::asio::read_until(s, request, "\r\n\r\n", ec);
-    std::string reply = "HTTP/1.1 200 OK\r\nContent-Length: " + std::to_string(bunny_->bytes.size()) + "\r\n\r\n";
-    reply.append(reinterpret_cast<const char*>(bunny_->bytes.data()), 3000);
-    boost::asio::write(s, boost::asio::buffer(reply), ec);
-    char byte;
-    s.read_some(boost::asio::buffer(&byte, 1), ec);  // until the client gives up and closes
-  });
+  const std::string file(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
+  ScriptedWebServer web(
+      1,
+      [&](int, const std::string&) {
+        return http_reply("200 OK\r\nContent-Length: " + std::to_string(file.size()), file.substr(0, 3000));
+      },
+      /*hold=*/true);
   SessionOptions options;
   options.idle_timeout = std::chrono::milliseconds(300);
   const auto t0 = std::chrono::steady_clock::now();
-  const Fetched f = fetch_file("http://127.0.0.1:" + std::to_string(port) + "/bunny.pm", {}, nullptr, options);
+  const Fetched f = fetch_file(web.url("/bunny.pm"), {}, nullptr, options);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  web.join();
   ASSERT_FALSE(f.result.status);
   EXPECT_EQ(f.result.error_kind, "timeout") << f.result.status.message();
   EXPECT_EQ(f.result.bytes, 3000u);

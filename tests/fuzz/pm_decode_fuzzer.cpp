@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "common/checksum.h"
+#include "fuzz/fuzz_slices.h"
 #include "common/crc32c.h"
 #include "common/lod_mesh.h"
 #include "common/pm.h"
@@ -42,45 +43,19 @@ constexpr uint32_t kSmallChunkPayload = 256;  // exercises the early "chunk too 
 constexpr uint32_t kMaxValidateFaces = 2000;  // validate() is O(mesh): only on small meshes
 constexpr uint32_t kCoarsenSteps = 8;
 
-enum class FeedMode { kOneShot, kBytewise, kRandomSlices, kTinySlices };
-
 [[noreturn]] void fail(const char* what, const Status& status = Status::ok()) {
   std::fprintf(stderr, "pm_decode_fuzzer: %s %s\n", what, status.message().c_str());
   std::abort();
 }
 
-// A small deterministic generator: slice sizes depend only on the input.
-struct XorShift {
-  uint32_t state;
-  uint32_t next() {
-    state ^= state << 13;
-    state ^= state >> 17;
-    state ^= state << 5;
-    return state;
-  }
-};
+using fuzz::FeedMode;
 
 Status feed_all(PmStreamDecoder& decoder, const uint8_t* data, size_t size, FeedMode mode,
                 uint32_t seed) {
-  XorShift rng{seed | 1};
+  fuzz::XorShift rng{seed | 1};
   size_t pos = 0;
   while (pos < size) {
-    size_t n = size - pos;
-    switch (mode) {
-      case FeedMode::kOneShot:
-        break;
-      case FeedMode::kBytewise:
-        n = 1;
-        break;
-      case FeedMode::kRandomSlices:
-        // Log-uniform sizes up to 64 KiB: most slices split a chunk somewhere.
-        n = 1 + rng.next() % (size_t(1) << (rng.next() % 17));
-        break;
-      case FeedMode::kTinySlices:
-        n = 1 + rng.next() % 13;
-        break;
-    }
-    n = std::min(n, size - pos);
+    const size_t n = fuzz::next_slice(mode, rng, size - pos);
     // feed() must accept an empty slice anywhere.
     if (rng.next() % 8 == 0) PM_RETURN_IF_ERROR(decoder.feed(data + pos, 0));
     PM_RETURN_IF_ERROR(decoder.feed(data + pos, n));

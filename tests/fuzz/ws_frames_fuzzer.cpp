@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "client/net/ws_frame_reader.h"
+#include "fuzz/fuzz_slices.h"
 
 namespace pm::net {
 namespace {
@@ -27,16 +28,6 @@ constexpr size_t kMaxInputSize = 1 << 20;
   std::fprintf(stderr, "ws_frames_fuzzer: %s\n", what);
   std::abort();
 }
-
-struct XorShift {
-  uint32_t state;
-  uint32_t next() {
-    state ^= state << 13;
-    state ^= state >> 17;
-    state ^= state << 5;
-    return state;
-  }
-};
 
 // What the reader reported: each data message whole (its slices joined), each control frame.
 struct Events : WsFrameReader::Handler {
@@ -73,19 +64,15 @@ struct Outcome {
   bool at_boundary = false;
 };
 
-Outcome run(const uint8_t* data, size_t size, int mode, uint32_t stop_every, uint32_t seed) {
+Outcome run(const uint8_t* data, size_t size, fuzz::FeedMode mode, uint32_t stop_every, uint32_t seed) {
   WsFrameReader reader;
   Events events;
   events.stop_every = stop_every;
-  XorShift rng{seed | 1};
+  fuzz::XorShift rng{seed | 1};
   Outcome out;
   size_t pos = 0;
   while (pos < size) {
-    size_t n = size - pos;
-    if (mode == 1) n = 1;
-    if (mode == 2) n = 1 + rng.next() % (size_t(1) << (rng.next() % 17));
-    if (mode == 3) n = 1 + rng.next() % 13;
-    n = std::min(n, size - pos);
+    const size_t n = fuzz::next_slice(mode, rng, size - pos);
     // Fed again from where it stopped until the slice is consumed (a handler stop consumes
     // less), as the load client's reader does.
     size_t done = 0;
@@ -117,11 +104,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1 || size > pm::net::kMaxInputSize) return -1;
   // Own copy of exactly the stream bytes, so ASan catches any read past the end.
   const std::vector<uint8_t> stream(data + 1, data + size);
-  const int mode = data[0] & 3;
+  const auto mode = pm::fuzz::FeedMode(data[0] & 3);
   const uint32_t k = (data[0] >> 2) & 7;
   const uint32_t stop_every = k == 7 ? 0 : k + 1;
   const uint32_t seed = uint32_t(size) * 2654435761u ^ data[0];
-  const pm::net::Outcome whole = pm::net::run(stream.data(), stream.size(), 0, 0, seed);
+  const pm::net::Outcome whole =
+      pm::net::run(stream.data(), stream.size(), pm::fuzz::FeedMode::kOneShot, 0, seed);
   const pm::net::Outcome sliced = pm::net::run(stream.data(), stream.size(), mode, stop_every, seed);
   if (whole.failed != sliced.failed) pm::net::fail("slices change whether the stream fails");
   if (whole.log != sliced.log) pm::net::fail("slices change the messages reported");

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "alloc_tracker.h"
+#include "alloc_hooks.h"
 #include "common/checksum.h"
 #include "common/lod_mesh.h"
 #include "common/mesh_clean.h"

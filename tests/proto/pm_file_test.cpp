@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "alloc_tracker.h"
+#include "alloc_hooks.h"
 #include "common/checksum.h"
 #include "common/lod_mesh.h"
 #include "pm_test_helpers.h"

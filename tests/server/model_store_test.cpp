@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "alloc_failure.h"
+#include "alloc_hooks.h"
 #include "server/net/model.h"
 #include "server/net/stream_cursor.h"
 #include "server_test_util.h"
