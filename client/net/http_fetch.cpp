@@ -4,6 +4,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <random>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -61,7 +62,8 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
         resolver_(strand_),
         timer_(strand_),
         receiver_(options.keep_vsplits),
-        body_(kReadBytes) {}
+        body_(kReadBytes),
+        rng_(options.seed) {}
 
   void start() {
     t0_ = Clock::now();
@@ -173,6 +175,11 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     const auto etag = response.find(http::field::etag);
     if (etag != response.end()) etag_ = std::string(etag->value().data(), etag->value().size());
     if (parser_->content_length()) result_.hello.bytes = *parser_->content_length();
+    // A forced drop (load --drop) at a random byte of the body, resumed like a real one.
+    if (options_.drop_probability > 0 && result_.hello.bytes > 1 &&
+        std::uniform_real_distribution<double>(0, 1)(rng_) < options_.drop_probability) {
+      drop_at_ = std::uniform_int_distribution<uint64_t>(1, result_.hello.bytes - 1)(rng_);
+    }
     if (observer_) observer_->on_hello(result_.hello);
     read_body();
   }
@@ -209,6 +216,8 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     n -= skipped;
     if (n == 0) return true;
     if (request_.max_bytes) n = size_t(std::min<uint64_t>(n, *request_.max_bytes - result_.bytes));
+    const bool drop = drop_at_ && result_.bytes + n >= *drop_at_;
+    if (drop) n = size_t(*drop_at_ - result_.bytes);
     if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
     result_.bytes += n;
     const bool had_header = receiver_.header().has_value();
@@ -232,6 +241,12 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     }
     if (limit_reached()) {
       finish("limit");
+      return false;
+    }
+    if (drop) {
+      drop_at_.reset();
+      ++result_.forced_drops;
+      lost("dropped", "forced drop");
       return false;
     }
     return true;
@@ -342,6 +357,8 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   uint64_t connection_start_ = 0;  // result_.bytes when this connection opened
   uint32_t reconnects_in_row_ = 0;
   uint64_t skip_ = 0;  // body bytes of this response already fed (a resume the server sent whole)
+  std::mt19937_64 rng_;
+  std::optional<uint64_t> drop_at_;  // a forced drop once this many body bytes are fed
   bool finished_ = false;
 };
 

@@ -6,7 +6,8 @@
 // max_error (as the server stops a stream), and max_bytes asks for the first bytes only
 // (Range). A dropped connection resumes at the next byte on a new one (Range and If-Range
 // with the file's ETag; from a server that ignores ranges, the same file again, its first
-// bytes skipped; a file that changed meanwhile is an error, "changed"). There is no rate cap.
+// bytes skipped; a file that changed meanwhile is an error, "changed"); options.drop_probability
+// forces one such drop at a random byte, as on a stream. There is no rate cap.
 #pragma once
 
 #include <boost/asio/io_context.hpp>

@@ -389,6 +389,24 @@ TEST_F(EndToEndTest, APmFileOverHttpRefinesToTheExactMesh) {
   EXPECT_EQ(mesh_checksum(raw.mesh), bunny_->checksum);
 }
 
+TEST_F(EndToEndTest, AForcedDropOfAPmFileDownloadResumesOnTheRealServer) {
+  // The server's file route answers the resume's Range and If-Range (its ETag) with a 206.
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    SCOPED_TRACE(seed);
+    SessionOptions options;
+    options.drop_probability = 1;
+    options.seed = seed;
+    const Fetched f = fetch_file(file_url("bunny"), {}, nullptr, options);
+    ASSERT_TRUE(f.result.status) << f.result.status.message();
+    EXPECT_TRUE(f.result.complete);
+    EXPECT_EQ(f.result.forced_drops, 1u);
+    EXPECT_EQ(f.result.resumes, 1u);
+    EXPECT_EQ(f.result.connections, 2u);
+    EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
+    EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+  }
+}
+
 TEST_F(EndToEndTest, APmFileOverHttpReportsRefusalsAndDamage) {
   const Fetched missing = fetch_file(file_url("nope"));
   ASSERT_FALSE(missing.result.status);
