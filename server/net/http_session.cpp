@@ -181,9 +181,8 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     }
     const std::string link_query =
         *format ? "?format=" + version_string(kPmVersionMajor, **format) : "";
-    ctx_->store->acquire(route.id, format->value_or(kPmVersionMinor), [self = this->shared_from_this(), kind = route.kind,
-                                             keep_alive, head, link_query](
-                                                Result<std::shared_ptr<const Model>> m) {
+    auto reply = [self = this->shared_from_this(), kind = route.kind, keep_alive, head,
+                  link_query](Result<std::shared_ptr<const Model>> m) {
       net::post(self->executor_, [self, kind, keep_alive, head, link_query, m = std::move(m)]() mutable {
         if (self->stopping_) return;
         if (!m) return self->send_reply(model_error(m.status()), keep_alive, head);
@@ -192,7 +191,8 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
         }
         self->send_reply(model_file_reply(std::move(*m), self->req_), keep_alive, head);
       });
-    });
+    };
+    ctx_->store->acquire(route.id, format->value_or(kPmVersionMinor), std::move(reply));
   }
 
   static HttpReply unauthorized() {

@@ -71,26 +71,10 @@ Result<uint16_t> format_minor_of(std::string_view value) {
   return std::min<uint16_t>(*minor, kPmVersionMinor);
 }
 
-}  // namespace
-
-Result<std::optional<uint16_t>> parse_format_query(std::string_view query) {
-  std::optional<uint16_t> minor;
-  while (!query.empty()) {
-    const size_t amp = query.find('&');
-    const std::string_view pair = query.substr(0, amp);
-    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
-    const size_t eq = pair.find('=');
-    if (pair.substr(0, eq) != "format") continue;
-    const std::string_view raw = eq == std::string_view::npos ? std::string_view() : pair.substr(eq + 1);
-    const std::optional<std::string> decoded = percent_decode(raw);
-    if (!decoded) return bad_parameter("format", raw, "has a malformed percent escape");
-    PM_ASSIGN_OR_RETURN(minor, format_minor_of(*decoded));
-  }
-  return minor;
-}
-
-Result<StreamQuery> parse_stream_query(std::string_view query) {
-  StreamQuery q;
+// Calls visit(name, value) for each name=value pair of the query string, the value
+// percent-decoded; stops at the first error (a malformed escape, or the visitor's).
+template <class Visit>
+Status for_each_parameter(std::string_view query, Visit&& visit) {
   while (!query.empty()) {
     const size_t amp = query.find('&');
     const std::string_view pair = query.substr(0, amp);
@@ -101,8 +85,26 @@ Result<StreamQuery> parse_stream_query(std::string_view query) {
     const std::string_view raw = eq == std::string_view::npos ? std::string_view() : pair.substr(eq + 1);
     const std::optional<std::string> decoded = percent_decode(raw);
     if (!decoded) return bad_parameter(name, raw, "has a malformed percent escape");
-    const std::string_view value = *decoded;
+    PM_RETURN_IF_ERROR(visit(name, std::string_view(*decoded)));
+  }
+  return Status::ok();
+}
 
+}  // namespace
+
+Result<std::optional<uint16_t>> parse_format_query(std::string_view query) {
+  std::optional<uint16_t> minor;
+  PM_RETURN_IF_ERROR(for_each_parameter(query, [&](std::string_view name, std::string_view value) -> Status {
+    if (name != "format") return Status::ok();
+    PM_ASSIGN_OR_RETURN(minor, format_minor_of(value));
+    return Status::ok();
+  }));
+  return minor;
+}
+
+Result<StreamQuery> parse_stream_query(std::string_view query) {
+  StreamQuery q;
+  PM_RETURN_IF_ERROR(for_each_parameter(query, [&q](std::string_view name, std::string_view value) -> Status {
     if (name == "max_faces" || name == "max_bytes" || name == "rate") {
       const std::optional<uint64_t> v = parse_decimal_u64(value);
       if (!v) return bad_parameter(name, value, "is not a decimal number");
@@ -131,7 +133,8 @@ Result<StreamQuery> parse_stream_query(std::string_view query) {
       if (value != "0" && value != "1") return bad_parameter(name, value, "is not 0 or 1");
       q.keep_open = value == "1";
     }
-  }
+    return Status::ok();
+  }));
   if (q.from_batch && !q.checksum) {
     return Status::invalid_argument("bad query parameter from_batch: a resume needs checksum");
   }
