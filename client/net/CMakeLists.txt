@@ -11,6 +11,7 @@ add_library(pm_client_net STATIC
   load_args.cpp
   load_command.cpp
   load_report.cpp
+  payload_sink.cpp
   server_messages.cpp
   stream_receiver.cpp
   stream_session.cpp

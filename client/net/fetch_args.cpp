@@ -20,7 +20,7 @@ const char* const kFetchUsage =
     ".pm file (http://127.0.0.1:8080/v1/models/bunny.pm, or any web server or CDN; https://\n"
     "for TLS) is downloaded by HTTP GET and refined in the same way as its bytes arrive; the\n"
     "limits are then the client's own, a dropped connection resumes with a Range request,\n"
-    "and there is no --rate.\n"
+    "redirects are followed (at most 5), and there is no --rate.\n"
     "\n"
     "  --faces N        ask the server to stop once N faces are reached, and write the finest\n"
     "                   LOD with at most N faces (as 'decode --faces N')\n"

@@ -141,9 +141,11 @@ void print_summary(const FetchArgs& a, const net::StreamResult& r, const FetchOb
   }
   std::printf("  end         %8.1f ms (%s)\n", ms(r.t_end),
               r.end_reason.empty() ? "no end message" : r.end_reason.c_str());
-  std::printf("received %" PRIu64 " bytes in %.3f s (%s/s), %u connection%s, %u resume%s\n",
+  std::printf("received %" PRIu64 " bytes in %.3f s (%s/s), %u connection%s, %u resume%s",
               r.bytes, seconds, net::format_bytes(seconds > 0 ? double(r.bytes) / seconds : 0).c_str(),
               r.connections, r.connections == 1 ? "" : "s", r.resumes, r.resumes == 1 ? "" : "s");
+  if (r.redirects > 0) std::printf(", %u redirect%s", r.redirects, r.redirects == 1 ? "" : "s");
+  std::printf("\n");
   if (r.complete) {
     std::printf("checksum ok (%u splits)\n", r.vsplits);
   } else {
@@ -175,6 +177,7 @@ void print_json(const FetchArgs& a, const net::StreamResult& r, const FetchObser
             {"end_reason", r.end_reason},
             {"connections", r.connections},
             {"resumes", r.resumes},
+            {"redirects", r.redirects},
             {"hello_ms", ms(r.t_hello)},
             {"first_byte_ms", ms(r.t_first_byte)},
             {"base_ms", ms(r.t_base)},
@@ -210,10 +213,12 @@ int run_fetch(const std::vector<std::string>& args) {
                                  "is downloaded by HTTP GET, which the server does not pace");
   }
   std::shared_ptr<boost::asio::ssl::context> tls;
-  if (a.request.url.tls) {
+  if (a.request.url.tls || file) {
+    // An http:// download may be redirected to https:// (a CDN): TLS set up for it too, and
+    // if that fails, only such a redirect fails.
     Result<std::shared_ptr<boost::asio::ssl::context>> ctx = net::make_tls_context(a.insecure, a.ca_file);
-    if (!ctx) return fail(kCommand, ctx.status());
-    tls = *ctx;
+    if (!ctx && a.request.url.tls) return fail(kCommand, ctx.status());
+    if (ctx) tls = *ctx;
   }
 
   net::SessionOptions options;

@@ -19,6 +19,7 @@
 #include <boost/beast/ssl.hpp>
 
 #include "client/net/connect.h"
+#include "client/net/payload_sink.h"
 #include "proto/pm_format.h"
 
 namespace pm::net {
@@ -34,6 +35,25 @@ using Clock = std::chrono::steady_clock;
 // Body bytes a read hands to the receiver at most: a few chunks of a small model, so that the
 // mesh refines in steps even over loopback.
 constexpr size_t kReadBytes = 64 * 1024;
+
+// Redirects followed at most, as browsers and curl do (RFC 9110 15.4 leaves it to the client).
+constexpr uint32_t kMaxRedirects = 5;
+
+bool is_redirect(int status) {
+  return status == 301 || status == 302 || status == 303 || status == 307 || status == 308;
+}
+
+// What a download carries over to the one that follows a redirect.
+struct Carried {
+  std::chrono::steady_clock::time_point t0;
+  uint32_t redirects = 0;
+  uint32_t connections = 0;
+  std::string model;  // the first URL's
+};
+
+void start_download(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
+                    const SessionOptions& options, StreamObserver* observer, StreamDone done,
+                    const std::optional<Carried>& carried);
 
 const char* status_meaning(int status) {
   switch (status) {
@@ -52,8 +72,10 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
 
  public:
   HttpFetch(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
-            const SessionOptions& options, StreamObserver* observer, StreamDone done)
-      : strand_(asio::make_strand(ioc)),
+            const SessionOptions& options, StreamObserver* observer, StreamDone done,
+            const std::optional<Carried>& carried)
+      : ioc_(ioc),
+        strand_(asio::make_strand(ioc)),
         tls_(tls),
         request_(request),
         options_(options),
@@ -61,12 +83,23 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
         done_(std::move(done)),
         resolver_(strand_),
         timer_(strand_),
-        receiver_(options.keep_vsplits),
-        body_(kReadBytes),
-        rng_(options.seed) {}
+        sink_(options.decode, options.keep_vsplits),
+        body_(options.decode ? kReadBytes : std::max<size_t>(options.discard_read_bytes, 4096)),
+        rng_(options.seed) {
+    if (carried) {
+      t0_ = carried->t0;
+      redirects_ = carried->redirects;
+      result_.connections = carried->connections;
+      model_ = carried->model;
+    } else {
+      t0_ = Clock::now();
+      model_ = request.url.model;
+      if (is_file_url(request.url)) model_.resize(model_.size() - 3);  // less ".pm"
+    }
+    result_.redirects = redirects_;
+  }
 
   void start() {
-    t0_ = Clock::now();
     asio::dispatch(strand_, beast::bind_front_handler(&HttpFetch::do_connect, this->shared_from_this()));
   }
 
@@ -79,8 +112,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     connection_start_ = result_.bytes;
     parser_.reset();
     buffer_.clear();
-    result_.hello.model = request_.url.model;
-    if (is_file_url(request_.url)) result_.hello.model.resize(result_.hello.model.size() - 3);  // less ".pm"
+    result_.hello.model = model_;
     if constexpr (kTls) {
       stream_.emplace(strand_, *tls_);
     } else {
@@ -112,6 +144,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   }
 
   void do_request() {
+    tcp_layer().expires_after(options_.handshake_timeout);  // the request and the response header
     // format=1.M as on a stream: pmstream-server then sends nothing newer (6.1); other servers
     // ignore it.
     request_line_ = {http::verb::get,
@@ -165,6 +198,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
       }
       return read_body();
     }
+    if (is_redirect(status)) return follow_redirect(status);
     result_.t_hello = since_start();
     if (status != 200 && !(status == 206 && request_.max_bytes)) {
       result_.http_status = status;
@@ -182,6 +216,31 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     }
     if (observer_) observer_->on_hello(result_.hello);
     read_body();
+  }
+
+  // The first response sent the file elsewhere: a new download of the Location, on a new
+  // connection (a CDN's node, https), keeping this one's start and counts. The token goes only
+  // to the same origin, as browsers and curl send credentials.
+  void follow_redirect(int status) {
+    const auto& response = parser_->get();
+    const std::string what = "GET " + request_.url.path + ": HTTP " + std::to_string(status);
+    const auto location = response.find(http::field::location);
+    if (location == response.end()) return fail("redirect", what + " without a Location");
+    const std::string target(location->value().data(), location->value().size());
+    if (redirects_ >= kMaxRedirects) {
+      return fail("redirect", what + " to " + target + ": more than " + std::to_string(kMaxRedirects) +
+                                  " redirects");
+    }
+    Result<StreamUrl> next = resolve_redirect(request_.url, target);
+    if (!next) return fail("redirect", what + " to an unusable Location: " + next.status().message());
+    if (next->tls && tls_ == nullptr) return fail("redirect", what + " to " + target + ", an https URL, without TLS set up");
+    StreamRequest request = request_;
+    request.url = *next;
+    if (next->tls != request_.url.tls || next->host_header != request_.url.host_header) request.token.clear();
+    finished_ = true;  // this download hands over: its done_ goes to the next one
+    close();
+    start_download(ioc_, tls_, request, options_, observer_, std::move(done_),
+                   Carried{t0_, redirects_ + 1, result_.connections, model_});
   }
 
   void read_body() {
@@ -202,9 +261,9 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
                                               std::to_string(result_.bytes) + " bytes: " + ec.message());
     }
     if (!parser_->is_done()) return read_body();
-    if (receiver_.complete()) return finish("complete");
+    if (sink_.complete()) return finish("complete");
     if (request_.max_bytes) return finish("limit");  // the range asked for
-    fail("truncated", "the file " + request_.url.path + " ended after " + std::to_string(receiver_.batches()) +
+    fail("truncated", "the file " + request_.url.path + " ended after " + std::to_string(sink_.batches()) +
                           " batches, without its DONE chunk");
   }
 
@@ -220,22 +279,23 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     if (drop) n = size_t(*drop_at_ - result_.bytes);
     if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
     result_.bytes += n;
-    const bool had_header = receiver_.header().has_value();
-    Result<PayloadEffect> fed = receiver_.feed(data, n);
+    const StreamReceiver* rx = sink_.receiver();
+    const bool had_header = rx && rx->header();
+    std::string kind;
+    Result<PayloadEffect> fed = sink_.feed(data, n, &kind);
     if (!fed) {
-      fail(fed.status().code() == StatusCode::kUnsupported ? "version" : "corrupt",
-           "file " + request_.url.path + ": " + fed.status().message());
+      fail(kind, "file " + request_.url.path + ": " + fed.status().message());
       return false;
     }
-    if (!had_header && receiver_.header()) {
-      const PmHeader& h = *receiver_.header();
+    if (!had_header && rx && rx->header()) {
+      const PmHeader& h = *rx->header();
       result_.hello.version = version_string(h.version_major, h.version_minor);
       result_.hello.batches = h.batch_count;
       result_.hello.finest_checksum = h.finest_checksum;
     }
     if (fed->base && result_.t_base < 0) result_.t_base = since_start();
-    if (observer_) observer_->on_payload(&receiver_, *fed, result_.bytes);
-    if (receiver_.complete()) {
+    if (observer_) observer_->on_payload(rx, *fed, result_.bytes);
+    if (sink_.complete()) {
       finish("complete");
       return false;
     }
@@ -256,9 +316,10 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   // never before batch 1; max_bytes at the byte.
   bool limit_reached() const {
     if (request_.max_bytes && result_.bytes >= *request_.max_bytes) return true;
-    if (!receiver_.has_base() || receiver_.batches() == 0) return false;
-    if (request_.max_faces && receiver_.lod().face_count() >= *request_.max_faces) return true;
-    return request_.max_error && receiver_.error_model() <= *request_.max_error;
+    const StreamReceiver* rx = sink_.receiver();
+    if (!rx || !rx->has_base() || rx->batches() == 0) return false;
+    if (request_.max_faces && rx->lod().face_count() >= *request_.max_faces) return true;
+    return request_.max_error && rx->error_model() <= *request_.max_error;
   }
 
   // A connection that ended before the file did: ask a new one for the rest (Range and
@@ -299,17 +360,37 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
 
   void finish(const char* reason) {
     if (finished_) return;
-    if (!receiver_.has_base()) {
+    if (!sink_.has_base()) {
       return fail("limit", "the first " + std::to_string(result_.bytes) + " bytes of " + request_.url.path +
                                " hold no complete base mesh");
     }
     finished_ = true;
     result_.end_reason = reason;
-    result_.complete = receiver_.complete();
+    result_.complete = sink_.complete();
     result_.t_end = since_start();
-    fill_counts();
-    close();
-    done_(result_, &receiver_);
+    sink_.fill_counts(&result_);
+    // Every byte of the response read and the connection kept alive: it can carry the next
+    // download (load --reuse-connection), as a browser or wrk reuses connections.
+    result_.reusable = options_.again && parser_ && parser_->is_done() && parser_->keep_alive();
+    if (!result_.reusable) close();
+    done_(result_, sink_.receiver());
+    if (result_.reusable) again();
+  }
+
+  // The next download on the same connection, if the caller wants one; else the close.
+  void again() {
+    if (!options_.again()) return close();
+    t0_ = Clock::now();
+    result_ = StreamResult();
+    result_.hello.model = model_;
+    sink_.reset();
+    etag_.clear();
+    connection_start_ = 0;
+    reconnects_in_row_ = 0;
+    skip_ = 0;
+    drop_at_.reset();
+    finished_ = false;
+    do_request();
   }
 
   void fail(const std::string& kind, const std::string& message) {
@@ -320,15 +401,9 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
                                          : Status::io_error(message);
     result_.error_kind = kind;
     result_.complete = false;
-    fill_counts();
+    sink_.fill_counts(&result_);
     close();
-    done_(result_, &receiver_);
-  }
-
-  void fill_counts() {
-    result_.batches = receiver_.batches();
-    result_.vsplits = receiver_.vsplits();
-    if (receiver_.header()) result_.vsplit_count = receiver_.header()->vsplit_count;
+    done_(result_, sink_.receiver());
   }
 
   void close() {
@@ -337,6 +412,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     tcp_layer().socket().close(ignored);
   }
 
+  asio::io_context& ioc_;
   asio::strand<asio::io_context::executor_type> strand_;
   ssl::context* tls_;
   const StreamRequest request_;
@@ -349,7 +425,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   http::request<http::empty_body> request_line_;
   beast::flat_buffer buffer_;
   std::optional<http::response_parser<http::buffer_body>> parser_;
-  StreamReceiver receiver_;
+  PayloadSink sink_;
   std::vector<uint8_t> body_;
   StreamResult result_;
   Clock::time_point t0_;
@@ -359,8 +435,20 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   uint64_t skip_ = 0;  // body bytes of this response already fed (a resume the server sent whole)
   std::mt19937_64 rng_;
   std::optional<uint64_t> drop_at_;  // a forced drop once this many body bytes are fed
+  std::string model_;         // the first URL's file name, less ".pm" (hello.model)
+  uint32_t redirects_ = 0;    // followed before this download
   bool finished_ = false;
 };
+
+void start_download(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
+                    const SessionOptions& options, StreamObserver* observer, StreamDone done,
+                    const std::optional<Carried>& carried) {
+  if (request.url.tls) {
+    std::make_shared<HttpFetch<true>>(ioc, tls, request, options, observer, std::move(done), carried)->start();
+  } else {
+    std::make_shared<HttpFetch<false>>(ioc, tls, request, options, observer, std::move(done), carried)->start();
+  }
+}
 
 }  // namespace
 
@@ -371,11 +459,7 @@ bool is_file_url(const StreamUrl& url) {
 
 void start_http_fetch(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
                       const SessionOptions& options, StreamObserver* observer, StreamDone done) {
-  if (request.url.tls) {
-    std::make_shared<HttpFetch<true>>(ioc, tls, request, options, observer, std::move(done))->start();
-  } else {
-    std::make_shared<HttpFetch<false>>(ioc, tls, request, options, observer, std::move(done))->start();
-  }
+  start_download(ioc, tls, request, options, observer, std::move(done), std::nullopt);
 }
 
 }  // namespace pm::net

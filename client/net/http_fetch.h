@@ -7,7 +7,11 @@
 // (Range). A dropped connection resumes at the next byte on a new one (Range and If-Range
 // with the file's ETag; from a server that ignores ranges, the same file again, its first
 // bytes skipped; a file that changed meanwhile is an error, "changed"); options.drop_probability
-// forces one such drop at a random byte, as on a stream. There is no rate cap.
+// forces one such drop at a random byte, as on a stream. There is no rate cap. Redirects of
+// the first response (301, 302, 303, 307, 308) are followed, at most 5, on new connections;
+// the token goes only to the URL's own origin. Without options.decode the body only goes
+// through a ChunkCounter (load --discard). With options.again, a connection that the server
+// keeps alive after a whole response carries the next download (load --reuse-connection).
 #pragma once
 
 #include <boost/asio/io_context.hpp>
@@ -21,10 +25,10 @@ namespace pm::net {
 // True for a URL whose path names a .pm file (it ends in ".pm"): `fetch` gets it by GET.
 bool is_file_url(const StreamUrl& url);
 
-// Starts one download on `ioc` (request.rate must be 0; options.decode must be true). `tls`
-// must be set for an https:// URL and outlive the download; the observer (may be null) too.
-// `done` is called once with the result and the receiver (valid only during the call). The
-// result's hello is filled from the response and the file's HEAD: model, version, bytes (the
+// Starts one download on `ioc` (request.rate must be 0). `tls` must be set for an https://
+// URL and outlive the download (null: a redirect to https fails); the observer (may be null)
+// too. `done` is called once per download with the result and the receiver (null without
+// decode; valid only during the call). The result's hello is filled from the response and the file's HEAD: model, version, bytes (the
 // Content-Length) and batches; t_hello is when the response header arrived.
 void start_http_fetch(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
                       const StreamRequest& request, const SessionOptions& options,

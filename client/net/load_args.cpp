@@ -14,7 +14,9 @@ const char* const kLoadUsage =
     "                            [--token T] [--format 1.M] [--seed X] [--insecure]\n"
     "                            [--ca FILE]\n"
     "\n"
-    "Load test: N concurrent sessions on one event loop stream the model at URL.\n"
+    "Load test: N concurrent sessions on one event loop stream the model at URL. A URL that\n"
+    "names a .pm file (http://HOST:PORT/v1/models/MODEL.pm, or the file on any web server or\n"
+    "CDN) is downloaded by HTTP GET instead, each download decoded and verified as a stream.\n"
     "\n"
     "  --clients N    concurrent sessions (required)\n"
     "  --duration S   each session streams again and again until S seconds have passed\n"
@@ -22,19 +24,19 @@ const char* const kLoadUsage =
     "  --ramp S       spread the session starts over S seconds\n"
     "  --rate R       ask the server to cap each stream at R bytes/s (suffixes k, M)\n"
     "  --drop P       with probability P per stream, close the connection at a random byte\n"
-    "                 and resume on a new one (from_batch)\n"
+    "                 and resume on a new one (from_batch; a .pm file: a Range request)\n"
     "  --discard      only receive the bytes (no decoding, no checksum)\n"
     "  --reuse-connection\n"
     "                 run each session's streams one after another on one WebSocket\n"
     "                 (keep_open=1 and a stream message after each end) instead of a new\n"
-    "                 connection per stream\n"
+    "                 connection per stream (a .pm file: HTTP keep-alive)\n"
     "  --threads T    event loop threads (default 2)\n"
     "  --json         print the report as one JSON object\n"
     "  --token T      bearer token, if the server wants one\n"
     "  --format 1.M   ask for streams in format 1.M or older, as clients of that version do\n"
     "  --seed X       seed of the drop choices (default 1)\n"
-    "  --insecure     wss: do not verify the server's certificate\n"
-    "  --ca FILE      wss: trust the CA certificates in FILE\n"
+    "  --insecure     wss, https: do not verify the server's certificate\n"
+    "  --ca FILE      wss, https: trust the CA certificates in FILE\n"
     "  -h, --help     this text\n"
     "\n"
     "Reports sessions ok and failed, time to first byte, base mesh and full mesh (p50, p90,\n"
@@ -110,10 +112,9 @@ Result<LoadArgs> parse_load_args(const std::vector<std::string>& args) {
   }
   if (!have_streams && out.duration == 0) out.streams = out.clients;
   PM_ASSIGN_OR_RETURN(out.request.url, parse_stream_url(url_text));
-  if (is_file_url(out.request.url)) {
-    return Status::invalid_argument("load streams over WebSocket (ws://HOST:PORT/v1/stream/MODEL), not '" +
-                                    url_text + "': to load-test plain HTTP delivery of .pm files, use an HTTP "
-                                    "benchmark such as wrk");
+  if (is_file_url(out.request.url) && out.request.rate > 0) {
+    return Status::invalid_argument("--rate needs a stream URL (ws://HOST/v1/stream/MODEL): '" + url_text +
+                                    "' names a .pm file, downloaded by HTTP GET, which the server does not pace");
   }
   return out;
 }

@@ -21,6 +21,7 @@
 
 #include "client/cli/cli_common.h"
 #include "client/cli/commands.h"
+#include "client/net/http_fetch.h"
 #include "client/net/load_args.h"
 #include "client/net/load_report.h"
 #include "client/net/stream_session.h"
@@ -149,15 +150,17 @@ class LoadRunner {
         return claim_stream(&ignored);
       };
     }
-    net::start_stream_session(ioc_of(slot), tls_, args_.request, options, nullptr,
-                              [this, slot](const net::StreamResult& r, const net::StreamReceiver*) {
-                                {
-                                  std::lock_guard<std::mutex> lock(mu_);
-                                  totals_.add(r);
-                                  last_end_ = Clock::now();
-                                }
-                                if (!r.reusable) next_stream(slot);
-                              });
+    // A URL that names a .pm file: HTTP downloads of it (a web server's or CDN's delivery).
+    const auto start = net::is_file_url(args_.request.url) ? net::start_http_fetch : net::start_stream_session;
+    start(ioc_of(slot), tls_, args_.request, options, nullptr,
+          [this, slot](const net::StreamResult& r, const net::StreamReceiver*) {
+            {
+              std::lock_guard<std::mutex> lock(mu_);
+              totals_.add(r);
+              last_end_ = Clock::now();
+            }
+            if (!r.reusable) next_stream(slot);
+          });
   }
 
   const net::LoadArgs& args_;
@@ -191,10 +194,12 @@ int run_load(const std::vector<std::string>& args) {
                  kProgram, kCommand, static_cast<unsigned long long>(fd_limit), a.clients);
   }
   std::shared_ptr<boost::asio::ssl::context> tls;
-  if (a.request.url.tls) {
+  const bool file = net::is_file_url(a.request.url);
+  if (a.request.url.tls || file) {
+    // A download may be redirected to https: TLS set up for it too (see fetch_command.cpp).
     Result<std::shared_ptr<boost::asio::ssl::context>> ctx = net::make_tls_context(a.insecure, a.ca_file);
-    if (!ctx) return fail(kCommand, ctx.status());
-    tls = *ctx;
+    if (!ctx && a.request.url.tls) return fail(kCommand, ctx.status());
+    if (ctx) tls = *ctx;
   }
 
   LoadRunner runner(a, tls.get());

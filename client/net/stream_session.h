@@ -79,6 +79,7 @@ struct StreamResult {
   bool reusable = false;
   uint32_t resumes = 0;       // new connections that continued the stream (from_batch)
   uint32_t forced_drops = 0;  // connections closed on purpose (drop_probability)
+  uint32_t redirects = 0;     // HTTP redirects followed (a .pm download)
   uint32_t batches = 0;       // VSPL chunks received
   uint32_t vsplits = 0;       // splits applied (decode mode)
   uint32_t vsplit_count = 0;  // in the header (decode mode)

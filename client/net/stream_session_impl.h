@@ -30,8 +30,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "client/net/chunk_counter.h"
 #include "client/net/connect.h"
+#include "client/net/payload_sink.h"
 #include "client/net/ws_frame_reader.h"
 #include "proto/pm_format.h"
 
@@ -107,10 +107,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
         resolver_(strand_),
         timer_(strand_),
         idle_timer_(strand_),
-        rng_(options.seed) {
-    if (options_.decode) {
-      receiver_.emplace(options_.keep_vsplits);
-    } else {
+        rng_(options.seed),
+        sink_(options.decode, options.keep_vsplits) {
+    if (!options_.decode) {
       discard_size_ = std::max<size_t>(options_.discard_read_bytes, 4096);
       discard_buffer_.reset(new uint8_t[discard_size_]);  // not zeroed: the kernel fills it
     }
@@ -369,8 +368,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     // A fresh stream: new decoder or counter, new result, times from now.
     t0_ = Clock::now();
     result_ = StreamResult();
-    if (receiver_) receiver_.emplace(options_.keep_vsplits);
-    counter_ = ChunkCounter();
+    sink_.reset();
     connection_bytes_ = 0;
     drop_at_ = 0;
     drop_chosen_ = false;
@@ -419,8 +417,8 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
                      [self = this->shared_from_this()](beast::error_code) { self->close_quietly(); });
   }
 
-  uint64_t stream_bytes() const { return receiver_ ? receiver_->bytes() : counter_.bytes(); }
-  bool stream_complete() const { return receiver_ ? receiver_->complete() : counter_.done(); }
+  uint64_t stream_bytes() const { return sink_.bytes(); }
+  bool stream_complete() const { return sink_.complete(); }
 
   bool on_binary(const uint8_t* data, size_t size) {
     if (!hello_seen_) {
@@ -439,30 +437,16 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
     result_.bytes += size;
     connection_bytes_ += size;
-    PayloadEffect effect;
-    if (receiver_) {
-      Result<PayloadEffect> fed = receiver_->feed(data, size);
-      if (!fed) {
-        const StatusCode code = fed.status().code();
-        fail(code == StatusCode::kUnsupported ? "version" : "corrupt",
-             "stream of '" + request_.url.model + "': " + fed.status().message());
-        return false;
-      }
-      effect = *fed;
-    } else {
-      const bool had_base = counter_.has_base();
-      const uint32_t had_batches = counter_.batches();
-      if (Status s = counter_.feed(data, size); !s) {
-        fail("corrupt", "stream of '" + request_.url.model + "': " + s.message());
-        return false;
-      }
-      effect.base = !had_base && counter_.has_base();
-      effect.batches = counter_.batches() - had_batches;
-      effect.done = counter_.done();
+    std::string kind;
+    Result<PayloadEffect> fed = sink_.feed(data, size, &kind);
+    if (!fed) {
+      fail(kind, "stream of '" + request_.url.model + "': " + fed.status().message());
+      return false;
     }
+    const PayloadEffect& effect = *fed;
     if (effect.base && result_.t_base < 0) result_.t_base = since_start();
     if (effect.done && result_.t_end < 0) result_.t_end = since_start();
-    if (observer_) observer_->on_payload(receiver_ ? &*receiver_ : nullptr, effect, result_.bytes);
+    if (observer_) observer_->on_payload(sink_.receiver(), effect, result_.bytes);
     return true;
   }
 
@@ -620,9 +604,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
       return fail(kind, message + " (gave up after " + std::to_string(options_.max_reconnects) +
                             " reconnections without progress)");
     }
-    const bool has_base = receiver_ ? receiver_->has_base() : counter_.has_base();
-    const bool boundary = receiver_ ? receiver_->at_chunk_boundary() : counter_.at_chunk_boundary();
-    const uint32_t batches = receiver_ ? receiver_->batches() : counter_.batches();
+    const bool has_base = sink_.has_base();
+    const bool boundary = sink_.at_chunk_boundary();
+    const uint32_t batches = sink_.batches();
     // from_batch=0 would be a valid resume too, but pmstream-server (stream_cursor.cpp) takes
     // it for a fresh stream and sends the signature again; before the first batch, starting
     // over costs only the base mesh.
@@ -634,8 +618,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     } else {
       // Nothing resumable yet: start over with a fresh decoder.
       resuming_ = false;
-      if (receiver_) receiver_.emplace(options_.keep_vsplits);
-      counter_ = ChunkCounter();
+      sink_.reset();
     }
     if (request_.max_bytes && stream_bytes() >= *request_.max_bytes) return finish();
     // Deliberate drops reconnect at once; real failures back off a little.
@@ -657,9 +640,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
       result_.reusable = false;
     }
     if (result_.t_end < 0) result_.t_end = since_start();
-    fill_counts();
+    sink_.fill_counts(&result_);
     if (!result_.reusable) close_quietly();
-    done_(result_, receiver_ ? &*receiver_ : nullptr);
+    done_(result_, sink_.receiver());
   }
 
   void fail(const std::string& kind, const std::string& message) {
@@ -670,17 +653,9 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
                                          : Status::io_error(message);
     result_.error_kind = kind;
     result_.complete = false;
-    fill_counts();
+    sink_.fill_counts(&result_);
     close_quietly();
-    done_(result_, receiver_ ? &*receiver_ : nullptr);
-  }
-
-  void fill_counts() {
-    result_.batches = receiver_ ? receiver_->batches() : counter_.batches();
-    if (receiver_) {
-      result_.vsplits = receiver_->vsplits();
-      if (receiver_->header()) result_.vsplit_count = receiver_->header()->vsplit_count;
-    }
+    done_(result_, sink_.receiver());
   }
 
   void close_quietly() {
@@ -705,8 +680,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   std::unique_ptr<uint8_t[]> discard_buffer_;  // discard mode: slices of messages
   size_t discard_size_ = 0;
   std::string text_;
-  std::optional<StreamReceiver> receiver_;  // decode mode
-  ChunkCounter counter_;                    // discard mode
+  PayloadSink sink_;
   StreamResult result_;
   Clock::time_point t0_;
   uint64_t connection_bytes_ = 0;

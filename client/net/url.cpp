@@ -1,7 +1,9 @@
 #include "client/net/url.h"
 
 #include <cctype>
+#include <algorithm>
 #include <charconv>
+#include <vector>
 
 namespace pm::net {
 namespace {
@@ -29,7 +31,10 @@ bool is_valid_model_id(const std::string& id) {
   return true;
 }
 
-Result<StreamUrl> parse_stream_url(const std::string& text) {
+namespace {
+
+// parse_stream_url; with need_model false, any last path segment (a redirect's target).
+Result<StreamUrl> parse_url(const std::string& text, bool need_model) {
   StreamUrl url;
   const size_t scheme_end = text.find("://");
   if (scheme_end == std::string::npos) {
@@ -109,6 +114,10 @@ Result<StreamUrl> parse_stream_url(const std::string& text) {
   }
   const size_t slash = url.path.find_last_of('/');
   url.model = slash == std::string::npos ? std::string() : url.path.substr(slash + 1);
+  if (!need_model) {
+    if (url.path.empty()) url.path = "/";
+    return url;
+  }
   if (url.model.empty()) {
     return url_error(text, "no model id in the path (expected .../v1/stream/MODEL)");
   }
@@ -117,6 +126,54 @@ Result<StreamUrl> parse_stream_url(const std::string& text) {
                                "' is not a model id (1-64 of A-Z a-z 0-9 _ - and inner dots)");
   }
   return url;
+}
+
+// RFC 3986 5.2.4: "." and ".." segments removed ("/a/b/../c" is "/a/c"; never above the root).
+std::string remove_dot_segments(const std::string& path) {
+  std::vector<std::string> kept;
+  size_t at = 1;  // path starts with '/'
+  bool ends_in_dir = false;
+  while (at <= path.size()) {
+    const size_t end = std::min(path.find('/', at), path.size());
+    const std::string segment = path.substr(at, end - at);
+    ends_in_dir = segment == "." || segment == "..";
+    if (segment == "..") {
+      if (!kept.empty()) kept.pop_back();
+    } else if (segment != ".") {
+      kept.push_back(segment);
+    }
+    at = end + 1;
+  }
+  std::string out;
+  for (const std::string& segment : kept) out += "/" + segment;
+  if (ends_in_dir || out.empty()) out += "/";
+  return out;
+}
+
+}  // namespace
+
+Result<StreamUrl> parse_stream_url(const std::string& text) { return parse_url(text, true); }
+
+Result<StreamUrl> resolve_redirect(const StreamUrl& base, const std::string& location) {
+  // A fragment is for the client's eyes only (RFC 9110 10.2.2): dropped.
+  const std::string reference = location.substr(0, location.find('#'));
+  if (reference.empty()) return url_error(location, "an empty Location");
+  const std::string scheme = base.tls ? "https:" : "http:";
+  if (reference.find("://") != std::string::npos && reference.find("://") < reference.find_first_of("/?")) {
+    return parse_url(reference, false);  // absolute
+  }
+  if (reference.rfind("//", 0) == 0) return parse_url(scheme + reference, false);  // network-path
+  std::string path = reference, query;
+  if (const size_t q = reference.find('?'); q != std::string::npos) {
+    path = reference.substr(0, q);
+    query = reference.substr(q);
+  }
+  if (path.empty()) {
+    path = base.path;  // "?x": the same path, another query
+  } else if (path[0] != '/') {
+    path = base.path.substr(0, base.path.find_last_of('/') + 1) + path;  // relative to the directory
+  }
+  return parse_url(scheme + "//" + base.host_header + remove_dot_segments(path) + query, false);
 }
 
 std::string request_target(const StreamUrl& url, const std::string& extra) {

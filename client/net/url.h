@@ -25,6 +25,12 @@ struct StreamUrl {
 // supported), or a last path segment that is not a valid model id.
 Result<StreamUrl> parse_stream_url(const std::string& text);
 
+// The URL an HTTP redirect's Location names, from the URL that was redirected: absolute
+// ("https://cdn.example/m/bunny.pm"), network-path ("//cdn.example/..."), absolute-path
+// ("/files/bunny.pm") or relative to the base's directory ("../v2/bunny.pm", "?sig=..."), dot
+// segments removed and any fragment dropped. The last path segment need not be a model id.
+Result<StreamUrl> resolve_redirect(const StreamUrl& base, const std::string& location);
+
 // True if `id` is a model id of PROTOCOL.md section 6.1: 1 to 64 characters from A-Z a-z 0-9
 // _ -, and '.' except first, last or twice in a row.
 bool is_valid_model_id(const std::string& id);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "client/net/http_fetch.h"
 #include "client/net/load_args.h"
 #include "client/net/stream_session.h"
 
@@ -130,6 +131,16 @@ TEST(LoadArgsTest, StreamsDefaultToOnePerClient) {
   EXPECT_EQ(b->streams, 10u);
 }
 
+TEST(LoadArgsTest, APmFileUrlIsLoadedByHttp) {
+  Result<LoadArgs> a = parse_load_args({"https://cdn.example/m/bunny.pm", "--clients", "3", "--discard",
+                                        "--reuse-connection", "--drop", "0.5"});
+  ASSERT_TRUE(a) << a.status().message();
+  EXPECT_TRUE(is_file_url(a->request.url));
+  EXPECT_TRUE(a->request.url.tls);
+  EXPECT_TRUE(a->discard);
+  EXPECT_TRUE(a->reuse_connection);
+}
+
 TEST(LoadArgsTest, RejectsBadCommandLines) {
   const std::pair<std::vector<std::string>, const char*> cases[] = {
       {{"--clients", "2"}, "no URL"},
@@ -142,7 +153,7 @@ TEST(LoadArgsTest, RejectsBadCommandLines) {
       {{kUrl, "--clients", "2", "--streams", "0"}, "--streams must be at least 1"},
       {{kUrl, "--clients", "2", "--duration", "0"}, "--duration must be > 0"},
       {{kUrl, "--clients", "2", "--frobnicate"}, "unknown option"},
-      {{"http://127.0.0.1:8080/v1/models/bunny.pm", "--clients", "2"}, "use an HTTP benchmark"},
+      {{"http://127.0.0.1:8080/v1/models/bunny.pm", "--clients", "2", "--rate", "10k"}, "does not pace"},
   };
   for (const auto& [args, what] : cases) {
     Result<LoadArgs> a = parse_load_args(args);

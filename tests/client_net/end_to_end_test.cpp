@@ -566,6 +566,70 @@ TEST_F(EndToEndTest, AStalledPmFileDownloadTimesOut) {
   EXPECT_LT(seconds, 5.0);
 }
 
+// A web server that sends the file elsewhere: the download follows the Location (relative here,
+// then to another origin, the real server's file route) on a new connection, sends the token
+// only to the same origin, and gives up on a loop or a redirect without a Location.
+TEST_F(EndToEndTest, APmFileDownloadFollowsRedirects) {
+  const std::string file(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
+  const std::string no_body = "\r\nContent-Length: 0";
+  {
+    ScriptedWebServer web(2, [&](int connection, const std::string&) {
+      if (connection == 0) return http_reply("302 Found\r\nLocation: ../files/./bunny.pm" + no_body, "");
+      return http_reply("200 OK\r\nETag: \"v1\"\r\nContent-Length: " + std::to_string(file.size()), file);
+    });
+    StreamRequest request;
+    request.token = kToken;
+    const Fetched f = fetch_file(web.url("/cdn/bunny.pm"), request);
+    web.join();
+    ASSERT_TRUE(f.result.status) << f.result.status.message();
+    EXPECT_TRUE(f.result.complete);
+    EXPECT_EQ(f.result.redirects, 1u);
+    EXPECT_EQ(f.result.connections, 2u);
+    EXPECT_EQ(f.result.hello.model, "bunny");
+    EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+    ASSERT_EQ(web.requests().size(), 2u);
+    EXPECT_EQ(web.requests()[1].rfind("GET /files/bunny.pm?format=", 0), 0u) << web.requests()[1];
+    EXPECT_NE(web.requests()[1].find("Authorization: Bearer sesame"), std::string::npos) << web.requests()[1];
+  }
+  for (Server* target : {server_, token_server_}) {
+    // 301 and 307 to an absolute URL on another port: the token is not sent there, so the
+    // server that wants it refuses.
+    ScriptedWebServer web(1, [&](int, const std::string&) {
+      return http_reply(std::string(target == server_ ? "301 Moved Permanently" : "307 Temporary Redirect") +
+                            "\r\nLocation: " + file_url("bunny", target) + no_body,
+                        "");
+    });
+    StreamRequest request;
+    request.token = kToken;
+    const Fetched f = fetch_file(web.url("/bunny.pm"), request);
+    EXPECT_EQ(f.result.redirects, 1u);
+    if (target == server_) {
+      ASSERT_TRUE(f.result.status) << f.result.status.message();
+      EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+    } else {
+      EXPECT_EQ(f.result.error_kind, "http_401") << f.result.status.message();
+    }
+  }
+  {
+    ScriptedWebServer web(6, [&](int, const std::string&) {
+      return http_reply("302 Found\r\nLocation: /loop/bunny.pm" + no_body, "");
+    });
+    const Fetched f = fetch_file(web.url("/bunny.pm"));
+    web.join();
+    ASSERT_FALSE(f.result.status);
+    EXPECT_EQ(f.result.error_kind, "redirect");
+    EXPECT_NE(f.result.status.message().find("more than 5 redirects"), std::string::npos) << f.result.status.message();
+    EXPECT_EQ(f.result.connections, 6u);
+  }
+  {
+    ScriptedWebServer web(1, [&](int, const std::string&) { return http_reply("302 Found" + no_body, ""); });
+    const Fetched f = fetch_file(web.url("/bunny.pm"));
+    ASSERT_FALSE(f.result.status);
+    EXPECT_EQ(f.result.error_kind, "redirect");
+    EXPECT_NE(f.result.status.message().find("without a Location"), std::string::npos) << f.result.status.message();
+  }
+}
+
 // --- the pmstream-client executable --------------------------------------------------------
 
 TEST_F(EndToEndTest, FetchFacesIsByteIdenticalToDecodeFaces) {
@@ -760,6 +824,48 @@ TEST_F(EndToEndTest, ReusedConnectionStreamsTheExactMeshEachTime) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_EQ(server_->metrics().sessions_active.load(), 0);
+}
+
+// load of a .pm file URL: HTTP downloads from the server's file route, decoded and verified,
+// resumed with Range requests at the exact byte, and with --reuse-connection on kept-alive
+// connections.
+TEST_F(EndToEndTest, LoadDownloadsAPmFileOverHttp) {
+  const uint64_t size = bunny_->bytes.size();
+  test::RunResult r = client({"load", file_url("bunny"), "--clients", "40", "--drop", "0.5", "--json",
+                              "--seed", "3"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 40);
+  EXPECT_EQ(j["sessions_complete"], 40);  // decoded, checksum verified
+  const uint64_t drops = j["forced_drops"];
+  EXPECT_GT(drops, 5u);  // about 20 of 40
+  EXPECT_LT(drops, 35u);
+  EXPECT_EQ(j["resumes"], drops);  // any byte is a place to resume a download from
+  EXPECT_EQ(j["connections"], 40 + drops);
+  EXPECT_EQ(j["bytes"], 40 * size);  // nothing received twice
+  EXPECT_EQ(j["latency_ms"]["base"]["count"], 40);
+
+  r = client({"load", file_url("bunny"), "--clients", "3", "--streams", "12", "--reuse-connection",
+              "--discard", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_ok"], 12);
+  EXPECT_EQ(j["sessions_complete"], 12);  // the DONE chunk counted
+  EXPECT_EQ(j["connections"], 3);
+  EXPECT_EQ(j["bytes"], 12 * size);
+  // Every download drops its connection once and goes on on a new one, which later
+  // downloads reuse.
+  r = client({"load", file_url("bunny"), "--clients", "3", "--streams", "12", "--reuse-connection",
+              "--drop", "1", "--json", "--seed", "9"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sessions_complete"], 12);
+  EXPECT_EQ(j["forced_drops"], 12);
+  EXPECT_EQ(j["connections"], 3 + 12);
+  EXPECT_EQ(j["bytes"], 12 * size);
+  // A file that is not there: every download fails, by kind.
+  r = client({"load", file_url("nope"), "--clients", "2", "--json"});
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
 }
 
 TEST_F(EndToEndTest, LoadReusesConnectionsAndResumesOnNewOnes) {

@@ -89,5 +89,34 @@ TEST(UrlTest, RequestTargetJoinsQueries) {
   EXPECT_EQ(request_target(u, "from_batch=2"), "/v1/stream/x?token=t&from_batch=2");
 }
 
+TEST(UrlTest, RedirectLocationsResolveAgainstTheRedirectedUrl) {
+  const StreamUrl base = *parse_stream_url("http://h:8080/v1/models/bunny.pm?format=1.5");
+  const std::pair<const char*, const char*> cases[] = {
+      // Location -> host_header + path + ?query of the URL to follow
+      {"https://cdn.example/m/bunny.pm", "https cdn.example:443 /m/bunny.pm"},
+      {"//cdn.example:81/m/x.pm?sig=a%2Fb", "http cdn.example:81 /m/x.pm?sig=a%2Fb"},
+      {"/files/bunny.pm", "http h:8080 /files/bunny.pm"},
+      {"other.pm", "http h:8080 /v1/models/other.pm"},
+      {"../v2/bunny.pm#frag", "http h:8080 /v1/v2/bunny.pm"},
+      {"./../../../../x.pm", "http h:8080 /x.pm"},
+      {"?sig=1", "http h:8080 /v1/models/bunny.pm?sig=1"},
+      {"/blob/0a1b2c%2B", "http h:8080 /blob/0a1b2c%2B"},  // any file name, not a model id
+      {"/dir/.", "http h:8080 /dir/"},
+  };
+  for (const auto& [location, expected] : cases) {
+    Result<StreamUrl> u = resolve_redirect(base, location);
+    ASSERT_TRUE(u) << location << ": " << u.status().message();
+    const std::string got = std::string(u->tls ? "https " : "http ") + u->host_header + " " + u->path +
+                            (u->query.empty() ? "" : "?" + u->query);
+    EXPECT_EQ(got, expected) << location;
+  }
+  const StreamUrl tls = *parse_stream_url("https://h/a/b.pm");
+  EXPECT_EQ(resolve_redirect(tls, "//other/c.pm")->host_header, "other:443");
+  EXPECT_TRUE(resolve_redirect(tls, "/c.pm")->tls);
+  for (const char* bad : {"", "#only", "ftp://h/x.pm", "http://user@h/x.pm", "http://h:0/x.pm", "/a b"}) {
+    EXPECT_FALSE(resolve_redirect(base, bad)) << bad;
+  }
+}
+
 }  // namespace
 }  // namespace pm::net
