@@ -65,6 +65,22 @@ Status PmStreamDecoder::check_prefix(const uint8_t* prefix) const {
   return Status::ok();
 }
 
+size_t PmStreamDecoder::chunk_bytes_in(const uint8_t* data, size_t size) const {
+  size_t want = size;
+  if (stage_ == Stage::kSignature) {
+    want = kPmSignature.size() - pending_.size();
+  } else if (stage_ == Stage::kDone) {
+    want = size;  // (an error)
+  } else if (pending_need_ > 0) {
+    want = pending_need_ - pending_.size();
+  } else if (pending_.empty() && size >= kChunkPrefixSize) {
+    want = kChunkOverhead + size_t(load_u32_le(data + 4));  // the length is checked by feed()
+  } else {
+    want = kChunkPrefixSize - pending_.size();
+  }
+  return std::max<size_t>(1, std::min(want, size));
+}
+
 Status PmStreamDecoder::feed_impl(const uint8_t* data, size_t size) {
   while (size > 0) {
     if (stage_ == Stage::kSignature) {

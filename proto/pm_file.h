@@ -201,6 +201,11 @@ class PmStreamDecoder {
   // before the base mesh. A previous error is returned again. No feed() after finish().
   Status finish();
 
+  // How many of the `size` bytes at `data` (the next input) complete at most one chunk (or
+  // the signature): feeding slices of this size lets a caller act between chunks. At least 1
+  // for size > 0.
+  size_t chunk_bytes_in(const uint8_t* data, size_t size) const;
+
   // Removes and returns the oldest undelivered event, or nullopt if there is none.
   std::optional<PmEvent> next_event();
 

@@ -243,7 +243,44 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
                    Carried{t0_, redirects_ + 1, result_.connections, model_});
   }
 
+  // The body. With a Content-Length (what file servers and CDNs send), straight from the
+  // stream into body_, as many bytes as a read brings: Beast's parser reads at most what its
+  // buffer has room for (the header's size, about 512 bytes a read here), a cost per read that
+  // made `load --discard` 12x slower than wrk. Otherwise (chunked), through the parser.
   void read_body() {
+    const auto length = parser_->content_length();
+    raw_body_ = length && !parser_->chunked();
+    if (!raw_body_) return read_parsed_body();
+    raw_left_ = *length;
+    const auto held = buffer_.data();  // body bytes read with the header
+    const size_t n = size_t(std::min<uint64_t>(held.size(), raw_left_));
+    raw_left_ -= n;
+    if (n > 0 && !take(static_cast<const uint8_t*>(held.data()), n)) return;
+    buffer_.consume(n);
+    if (finished_) return;
+    read_raw_body();
+  }
+
+  void read_raw_body() {
+    if (raw_left_ == 0) return body_done();
+    tcp_layer().expires_after(options_.idle_timeout);
+    const size_t want = size_t(std::min<uint64_t>(body_.size(), raw_left_));
+    stream_->async_read_some(asio::buffer(body_.data(), want),
+                             beast::bind_front_handler(&HttpFetch::on_raw_body, this->shared_from_this()));
+  }
+
+  void on_raw_body(beast::error_code ec, size_t n) {
+    raw_left_ -= std::min<uint64_t>(n, raw_left_);
+    if (n > 0 && !take(body_.data(), n)) return;
+    if (finished_) return;
+    if (ec) {
+      return lost(kind_of(ec, "dropped"), "the download of " + request_.url.path + " stopped after " +
+                                              std::to_string(result_.bytes) + " bytes: " + ec.message());
+    }
+    read_raw_body();
+  }
+
+  void read_parsed_body() {
     tcp_layer().expires_after(options_.idle_timeout);
     parser_->get().body().data = body_.data();
     parser_->get().body().size = body_.size();
@@ -260,7 +297,13 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
       return lost(kind_of(ec, "dropped"), "the download of " + request_.url.path + " stopped after " +
                                               std::to_string(result_.bytes) + " bytes: " + ec.message());
     }
-    if (!parser_->is_done()) return read_body();
+    if (!parser_->is_done()) return read_parsed_body();
+    body_done();
+  }
+
+  // Every byte of the response body read.
+  void body_done() {
+    response_done_ = true;
     if (sink_.complete()) return finish("complete");
     if (request_.max_bytes) return finish("limit");  // the range asked for
     fail("truncated", "the file " + request_.url.path + " ended after " + std::to_string(sink_.batches()) +
@@ -278,6 +321,27 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     const bool drop = drop_at_ && result_.bytes + n >= *drop_at_;
     if (drop) n = size_t(*drop_at_ - result_.bytes);
     if (result_.t_first_byte < 0) result_.t_first_byte = since_start();
+    // With a face or error limit, a chunk at a time: a read can bring many batches, and the
+    // download stops after the first one that meets the limit.
+    const StreamReceiver* rx = sink_.receiver();
+    const bool by_chunk = rx && (request_.max_faces || request_.max_error);
+    while (n > 0) {
+      const size_t piece = by_chunk ? rx->chunk_bytes_in(data, n) : n;
+      if (!feed(data, piece)) return false;
+      data += piece;
+      n -= piece;
+    }
+    if (drop) {
+      drop_at_.reset();
+      ++result_.forced_drops;
+      lost("dropped", "forced drop");
+      return false;
+    }
+    return true;
+  }
+
+  // Feeds one slice to the sink; false once the download is over (finished or failed).
+  bool feed(const uint8_t* data, size_t n) {
     result_.bytes += n;
     const StreamReceiver* rx = sink_.receiver();
     const bool had_header = rx && rx->header();
@@ -301,12 +365,6 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     }
     if (limit_reached()) {
       finish("limit");
-      return false;
-    }
-    if (drop) {
-      drop_at_.reset();
-      ++result_.forced_drops;
-      lost("dropped", "forced drop");
       return false;
     }
     return true;
@@ -371,7 +429,10 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     sink_.fill_counts(&result_);
     // Every byte of the response read and the connection kept alive: it can carry the next
     // download (load --reuse-connection), as a browser or wrk reuses connections.
-    result_.reusable = options_.again && parser_ && parser_->is_done() && parser_->keep_alive();
+    // (The DONE chunk ends the file: take() finishes on the body's last bytes, before
+    // body_done().)
+    const bool whole = response_done_ || (raw_body_ ? raw_left_ == 0 : parser_ && parser_->is_done());
+    result_.reusable = options_.again && whole && parser_->keep_alive();
     if (!result_.reusable) close();
     done_(result_, sink_.receiver());
     if (result_.reusable) again();
@@ -390,6 +451,9 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     skip_ = 0;
     drop_at_.reset();
     finished_ = false;
+    response_done_ = false;
+    raw_body_ = false;
+    raw_left_ = 0;
     do_request();
   }
 
@@ -438,6 +502,9 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   std::string model_;         // the first URL's file name, less ".pm" (hello.model)
   uint32_t redirects_ = 0;    // followed before this download
   bool finished_ = false;
+  bool raw_body_ = false;       // this response's body is read by read_raw_body
+  uint64_t raw_left_ = 0;       // body bytes still to read (read_raw_body)
+  bool response_done_ = false;  // the whole body read: the connection may carry another
 };
 
 void start_download(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,

@@ -38,6 +38,9 @@ class StreamReceiver {
   // resumed connection may continue it.
   bool at_chunk_boundary() const;
 
+  // PmStreamDecoder::chunk_bytes_in: a slice that completes at most one chunk.
+  size_t chunk_bytes_in(const uint8_t* data, size_t size) const { return decoder_.chunk_bytes_in(data, size); }
+
   const std::optional<PmHeader>& header() const { return decoder_.header(); }
   bool has_base() const { return has_base_; }
   uint32_t batches() const { return decoder_.batches_received(); }

@@ -380,6 +380,46 @@ TEST(PmFileTest, EventsArriveAsSoonAsTheirChunkIsComplete) {
   EXPECT_FALSE(d.complete());
 }
 
+// chunk_bytes_in: slices that end exactly where the signature and each chunk end, whatever
+// the slices the bytes arrive in (a caller stops between batches with it).
+TEST(PmFileTest, ChunkBytesInEndsSlicesAtChunkBoundaries) {
+  const std::vector<uint8_t> bytes = test_stream();
+  const std::vector<RawChunk> chunks = walk_chunks(bytes);
+  std::set<size_t> boundaries = {kPmSignature.size()};
+  for (const RawChunk& c : chunks) boundaries.insert(c.end());
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 30; ++trial) {
+    PmStreamDecoder d;
+    Collected c;
+    std::set<size_t> ends;
+    for (size_t at = 0; at < bytes.size();) {
+      // An arrival of 1-300 bytes, fed in the slices chunk_bytes_in gives.
+      size_t left = std::min<size_t>(1 + rng() % 300, bytes.size() - at);
+      while (left > 0) {
+        const int before = c.headers + c.bases + c.batches + c.dones;
+        const size_t piece = d.chunk_bytes_in(bytes.data() + at, left);
+        ASSERT_GE(piece, 1u);
+        ASSERT_LE(piece, left);
+        ASSERT_TRUE(d.feed(bytes.data() + at, piece).is_ok());
+        at += piece;
+        left -= piece;
+        drain(d, c);
+        const int events = c.headers + c.bases + c.batches + c.dones - before;
+        EXPECT_LE(events, 1) << "at byte " << at;
+        if (events == 1) {
+          EXPECT_TRUE(boundaries.count(at)) << "a chunk completed at byte " << at << ", not at its end";
+          ends.insert(at);
+        }
+        // A slice never runs past the next boundary.
+        EXPECT_LE(at, *boundaries.lower_bound(at));
+      }
+    }
+    boundaries.erase(kPmSignature.size());  // no event of its own
+    EXPECT_EQ(ends, boundaries);
+    expect_same_pm(test::format_valid_pm(kTestVsplits), c.pm, kTestVsplits);
+  }
+}
+
 TEST(PmFileTest, ErrorsAreStickyAndFeedAfterFinishIsRefused) {
   std::vector<uint8_t> bytes = test_stream();
   bytes[kFirstVsplAt + 20] ^= 1;
