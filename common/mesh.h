@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace pm {
@@ -13,6 +14,10 @@ inline constexpr uint32_t kInvalidIndex = UINT32_MAX;
 struct Mesh {
   std::vector<float> positions;   // 3 per vertex
   std::vector<uint32_t> indices;  // 3 per triangle, counter-clockwise seen from outside
+  // What the file held besides positions and faces, which pmstream does not keep ("normals",
+  // "texture coordinates", "colors", "materials", "vertex property 'quality'", ...), sorted,
+  // each once: read_mesh fills it so that the build summary can say what was left out.
+  std::vector<std::string> ignored;
   uint32_t vertex_count() const { return uint32_t(positions.size() / 3); }
   uint32_t face_count() const { return uint32_t(indices.size() / 3); }
 };

@@ -201,6 +201,22 @@ Result<std::string> read_file(const std::string& path) {
   return data;
 }
 
+std::string attribute_kind(std::string_view name) {
+  std::string n(name);
+  for (char& c : n) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const auto starts = [&n](std::string_view prefix) { return n.rfind(prefix, 0) == 0; };
+  if (n == "nx" || n == "ny" || n == "nz" || starts("normal")) return "normals";
+  if (n == "u" || n == "v" || n == "s" || n == "t" || starts("texture") || starts("texcoord") ||
+      starts("uv") || starts("tex_")) {
+    return "texture coordinates";
+  }
+  if (n == "red" || n == "green" || n == "blue" || n == "alpha" || n == "r" || n == "g" || n == "b" ||
+      starts("color") || starts("colour") || starts("diffuse_")) {
+    return "colors";
+  }
+  return "";
+}
+
 }  // namespace mesh_io
 
 Result<Mesh> read_mesh(const std::string& path) {
@@ -240,6 +256,9 @@ Result<Mesh> read_mesh(const std::string& path) {
   if (!mesh) return mesh.status().with_context(path);
   const Status valid = validate(*mesh);
   if (!valid) return valid.with_context(path);
+  std::vector<std::string>& ignored = mesh->ignored;
+  std::sort(ignored.begin(), ignored.end());
+  ignored.erase(std::unique(ignored.begin(), ignored.end()), ignored.end());
   return mesh;
 }
 

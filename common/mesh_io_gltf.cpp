@@ -427,17 +427,40 @@ class GltfReader {
     }
   }
 
+  // What a primitive has besides its positions and triangles (Mesh::ignored).
+  void note_ignored_parts(const json& prim, const json& attributes) {
+    if (attributes.is_object()) {
+      for (auto it = attributes.begin(); it != attributes.end(); ++it) {
+        const std::string& name = it.key();
+        if (name == "POSITION") continue;
+        std::string kind = name == "TANGENT" ? "tangents"
+                           : name.rfind("JOINTS_", 0) == 0 || name.rfind("WEIGHTS_", 0) == 0
+                               ? "skinning weights"
+                               : attribute_kind(name);
+        ignored_.push_back(kind.empty() ? "attribute '" + name + "'" : kind);
+      }
+    }
+    if (prim.contains("material")) ignored_.push_back("materials");
+    if (prim.contains("targets")) ignored_.push_back("morph targets");
+  }
+
   Status decode_primitive(const json& prim, const std::string& where, Geometry* g) {
     if (prim.contains("extensions") && prim["extensions"].is_object() &&
         prim["extensions"].contains("KHR_draco_mesh_compression")) {
-      return decode_draco(prim["extensions"]["KHR_draco_mesh_compression"], where, g);
+      const json& draco = prim["extensions"]["KHR_draco_mesh_compression"];
+      if (draco.is_object() && draco.contains("attributes")) note_ignored_parts(prim, draco["attributes"]);
+      return decode_draco(draco, where, g);
     }
     PM_ASSIGN_OR_RETURN(const uint64_t mode, get_uint(prim, "mode", 4, where));
-    if (mode < 4) return Status::ok();  // points and lines: no triangles, keep no vertices
+    if (mode < 4) {  // points and lines: no triangles, keep no vertices
+      ignored_.push_back("point and line primitives");
+      return Status::ok();
+    }
     if (!prim.contains("attributes") || !prim["attributes"].is_object()) {
       return Status::parse_error(where + " has no attributes");
     }
     const json& attributes = prim["attributes"];
+    note_ignored_parts(prim, attributes);
     if (!attributes.contains("POSITION")) return Status::parse_error(where + " has no POSITION");
     PM_ASSIGN_OR_RETURN(const uint64_t pos_index, get_uint(attributes, "POSITION", -1, where));
     PM_ASSIGN_OR_RETURN(const Accessor pos, accessor(pos_index, "VEC3"));
@@ -711,6 +734,7 @@ class GltfReader {
                                  " triangles, over the limit for a file of this size");
     }
     Mesh mesh;
+    mesh.ignored = std::move(ignored_);
     // The common case, one untransformed primitive: hand its arrays over without a copy.
     if (instances_.size() == 1 && instances_[0].transform == kIdentity &&
         mesh_primitives_[instances_[0].mesh].size() == 1) {
@@ -758,6 +782,7 @@ class GltfReader {
   std::string_view bin_;
   bool has_bin_ = false;
   std::deque<std::string> owned_;  // decoded data: URIs and external .bin files
+  std::vector<std::string> ignored_;  // Mesh::ignored
   std::vector<std::string_view> buffers_;
   std::vector<std::vector<Geometry>> mesh_primitives_;
   std::vector<Instance> instances_;

@@ -23,6 +23,14 @@ Result<Mesh> parse_gltf(std::string_view data, bool is_glb, const std::string& b
 // Reads a whole file; the error names only the problem (e.g. "cannot open: No such file").
 Result<std::string> read_file(const std::string& path);
 
+// The kind of data an attribute of a vertex or face holds, from its usual names (PLY
+// properties, glTF attributes): "normals", "texture coordinates", "colors", or "" if the name
+// is none of those.
+std::string attribute_kind(std::string_view name);
+
+// Adds `what` to mesh->ignored (read_mesh sorts the list and drops repeats).
+inline void note_ignored(Mesh* mesh, std::string what) { mesh->ignored.push_back(std::move(what)); }
+
 // True if `index` names one of `vertex_count` vertices.
 inline bool is_vertex_index(int64_t index, uint64_t vertex_count) {
   return index >= 0 && uint64_t(index) < vertex_count;

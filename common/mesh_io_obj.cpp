@@ -1,6 +1,8 @@
 // Wavefront OBJ reader: `v` and `f` only. Face corners may be `v`, `v/vt`, `v//vn` or `v/vt/vn`;
 // indices are 1-based, or negative to count back from the last vertex read. Polygons are
-// fan-triangulated. Other statements (vt, vn, g, o, s, usemtl, l, p, ...) are ignored. A `\`
+// fan-triangulated. Other statements (vt, vn, g, o, s, usemtl, l, p, ...) are ignored, and
+// what they held is noted in Mesh::ignored (texture coordinates, normals, vertex colours,
+// materials). A `\`
 // at the end of a line continues the statement on the next line; a `#` starts a comment, also
 // after the corners of a face; a UTF-8 byte order mark is skipped. Lines may end in "\n",
 // "\r\n" or a lone "\r".
@@ -26,6 +28,7 @@ Result<Mesh> parse_obj(std::string_view data) {
   Mesh mesh;
   std::vector<ForwardRef> forward_refs;  // rare: almost every file defines vertices first
   uint64_t face = 0;
+  bool uvs = false, normals = false, colors = false, materials = false;
   // Some Windows tools write a byte order mark; read as part of the first keyword, it would
   // drop the first vertex and shift every index after it.
   if (data.substr(0, 3) == "\xEF\xBB\xBF") data.remove_prefix(3);
@@ -40,7 +43,12 @@ Result<Mesh> parse_obj(std::string_view data) {
           return Status::parse_error(cur.line_prefix() + ": bad vertex coordinate " + quote(t));
         }
       }
-      mesh.positions.insert(mesh.positions.end(), xyz, xyz + 3);  // a w or colour may follow
+      mesh.positions.insert(mesh.positions.end(), xyz, xyz + 3);
+      // A w may follow, or a colour (x y z r g b, as MeshLab and ZBrush write).
+      if (!colors) {
+        cur.token();
+        colors = !cur.token().empty();
+      }
       if (mesh.positions.size() / 3 > UINT32_MAX) {
         return Status::unsupported(cur.line_prefix() + ": more than 2^32-1 vertices");
       }
@@ -72,8 +80,18 @@ Result<Mesh> parse_obj(std::string_view data) {
                                    std::to_string(corners) + " vertices, needs at least 3");
       }
       ++face;
+    } else if (keyword == "vt") {
+      uvs = true;
+    } else if (keyword == "vn") {
+      normals = true;
+    } else if (keyword == "usemtl" || keyword == "mtllib") {
+      materials = true;
     }
   }
+  if (uvs) note_ignored(&mesh, "texture coordinates");
+  if (normals) note_ignored(&mesh, "normals");
+  if (colors) note_ignored(&mesh, "colors");
+  if (materials) note_ignored(&mesh, "materials");
   const uint64_t vertex_count = mesh.positions.size() / 3;
   for (const ForwardRef& ref : forward_refs) {
     if (uint64_t(ref.index) > vertex_count) {

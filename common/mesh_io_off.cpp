@@ -104,7 +104,15 @@ bool parse_count(std::string_view t, uint64_t* out) {
 struct OffKeyword {
   bool binary = false;
   uint32_t extra_vertex_floats = 0;  // normal (N), colour (C), texture (ST): binary records only
+  std::string_view prefix;           // the letters before "OFF"
 };
+
+// What the keyword says the vertices hold besides their positions (Mesh::ignored).
+void note_vertex_data(const OffKeyword& keyword, Mesh* mesh) {
+  if (keyword.prefix.find('N') != std::string_view::npos) note_ignored(mesh, "normals");
+  if (keyword.prefix.find('C') != std::string_view::npos) note_ignored(mesh, "colors");
+  if (keyword.prefix.find("ST") != std::string_view::npos) note_ignored(mesh, "texture coordinates");
+}
 
 // Reads the header keyword if there is one, and leaves the cursor before the first count (for
 // a binary file: at the start of the line after the keyword, where the binary data begins).
@@ -125,6 +133,7 @@ Status parse_keyword(OffCursor& cur, OffKeyword* keyword) {
                                ", not 'OFF'");
   }
   const std::string_view prefix = first.substr(0, off);
+  keyword->prefix = prefix;
   bool dimension = false;
   for (size_t i = 0; i < prefix.size(); ++i) {
     const char c = prefix[i];
@@ -292,7 +301,11 @@ Result<Mesh> parse_off(std::string_view data) {
   OffCursor cur(data);
   OffKeyword keyword;
   PM_RETURN_IF_ERROR(parse_keyword(cur, &keyword));
-  if (keyword.binary) return parse_off_binary(data, cur.offset(), keyword);
+  if (keyword.binary) {
+    Result<Mesh> mesh = parse_off_binary(data, cur.offset(), keyword);
+    if (mesh) note_vertex_data(keyword, &*mesh);
+    return mesh;
+  }
 
   // The counts; the edge count, or anything else after the face count, is ignored.
   uint64_t counts[2];
@@ -388,6 +401,7 @@ Result<Mesh> parse_off(std::string_view data) {
     }
     cur.next_line();  // face colour
   }
+  note_vertex_data(keyword, &mesh);
   return mesh;
 }
 

@@ -272,9 +272,14 @@ class PlyBodyReader {
         vertex_element_ = int(e);
         for (size_t p = 0; p < element.properties.size(); ++p) {
           const PlyProperty& prop = element.properties[p];
+          bool position = false;
           for (int c = 0; c < 3; ++c) {
-            if (prop.name == std::string_view(&"xyz"[c], 1) && !prop.is_list) role_.xyz[c] = int(p);
+            if (prop.name == std::string_view(&"xyz"[c], 1) && !prop.is_list) {
+              role_.xyz[c] = int(p);
+              position = true;
+            }
           }
+          if (!position) note_property("vertex", prop.name);
         }
         for (int c = 0; c < 3; ++c) {
           if (role_.xyz[c] < 0) {
@@ -290,9 +295,14 @@ class PlyBodyReader {
       } else if (element.name == "face" && face_element_ < 0) {
         face_element_ = int(e);
         PM_ASSIGN_OR_RETURN(role_.index_list, find_index_list(element));
+        for (size_t p = 0; p < element.properties.size(); ++p) {
+          if (int(p) != role_.index_list) note_property("face", element.properties[p].name);
+        }
       } else if (element.name == "tristrips" && strip_element_ < 0) {
         strip_element_ = int(e);
         PM_ASSIGN_OR_RETURN(role_.strip_list, find_index_list(element));
+      } else if (element.count > 0) {
+        note_ignored(&mesh_, "element '" + element.name + "'");
       }
     }
     if (vertex_element_ < 0) return Status::parse_error("PLY file has no vertex element");
@@ -301,6 +311,12 @@ class PlyBodyReader {
           "PLY file has no face element and no tristrips element (no faces)");
     }
     return Status::ok();
+  }
+
+  // A property the reader skips, by its kind if it has a usual name.
+  void note_property(const char* element, const std::string& name) {
+    const std::string kind = attribute_kind(name);
+    note_ignored(&mesh_, kind.empty() ? std::string(element) + " property '" + name + "'" : kind);
   }
 
   // The property number of the integer `vertex_indices` (or `vertex_index`) list.

@@ -190,6 +190,12 @@ std::string format_build_summary(const BuildArgs& args, const PrecomputeReport& 
   std::ostringstream out;
   out << "input       " << o.input << ": " << r.clean.input_vertices << " vertices, "
       << r.clean.input_faces << " faces\n";
+  if (!r.ignored.empty()) {
+    // A textured or coloured model streams as its shape only: say so before anyone wonders.
+    out << "ignored     ";
+    for (size_t i = 0; i < r.ignored.size(); ++i) out << (i == 0 ? "" : ", ") << r.ignored[i];
+    out << " (only positions and faces are kept)\n";
+  }
   out << "cleaned     " << r.clean.output_vertices << " vertices, " << r.clean.output_faces
       << " faces (" << describe_clean(r.clean) << ")\n";
   out << "quantized   " << o.bits << " bits, grid step " << fmt("%.6g", r.quantizer.step)
@@ -251,6 +257,7 @@ nlohmann::json build_report_json(const BuildArgs& args, const PrecomputeReport& 
       {"output", o.output},
       {"input_vertices", r.clean.input_vertices},
       {"input_faces", r.clean.input_faces},
+      {"ignored", r.ignored},
       {"cleaned_vertices", r.clean.output_vertices},
       {"cleaned_faces", r.clean.output_faces},
       {"clean", clean},

@@ -40,6 +40,7 @@ Status run_precompute(const PrecomputeOptions& options, PrecomputeReport* report
   r.seconds.read = seconds_since(t);
   r.clean.input_vertices = input.vertex_count();
   r.clean.input_faces = input.face_count();
+  r.ignored = input.ignored;
 
   tick("clean", 0);
   t = Clock::now();

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "common/mesh_clean.h"
 #include "common/pm_builder.h"
@@ -50,6 +51,7 @@ struct StageSeconds {
 
 struct PrecomputeReport {
   CleanReport clean;  // input_* and output_* are the input and cleaned counts
+  std::vector<std::string> ignored;  // what the input held besides positions and faces (Mesh::ignored)
   BuildStats build;
   Quantizer quantizer;
   uint32_t base_faces_asked = 0;  // the builder's base_faces (0: as far as the mesh can go)

@@ -89,6 +89,7 @@ TEST(MeshIoOffTest, ReadsCoffWithColors) {
   ASSERT_TRUE(r.is_ok()) << r.status().message();
   EXPECT_EQ(r->positions, (std::vector<float>{0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0.5f}));
   EXPECT_EQ(r->indices, (std::vector<uint32_t>{0, 1, 2, 0, 2, 3}));
+  EXPECT_EQ(r->ignored, (std::vector<std::string>{"colors"}));
 }
 
 // The other prefixes: normals (NOFF), texture coordinates (STOFF), all of them, and nOFF with

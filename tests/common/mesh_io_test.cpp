@@ -118,13 +118,15 @@ constexpr const char* kTriangleGltfMesh = R"("meshes":[{"primitives":[{"attribut
     "bufferViews":[{"buffer":0,"byteLength":36}],)";
 
 // A GLB with one triangle mesh used by two nodes: one translated, one mirrored in x.
-std::string two_instance_glb() {
+// `primitive` is the primitive's members after its indices (attributes other than POSITION are
+// never read, so they may name any accessor).
+std::string two_instance_glb(const std::string& primitive = R"("attributes":{"POSITION":0})") {
   Bytes bin;
   bin.raw(triangle_bin());
   bin.put(uint16_t(0)).put(uint16_t(1)).put(uint16_t(2)).put(uint16_t(0));  // pad to 4
   std::string json = R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
     "nodes":[{"children":[1,2]},{"mesh":0,"translation":[10,0,0]},{"mesh":0,"scale":[-1,1,1]}],
-    "meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],
+    "meshes":[{"primitives":[{"indices":1,)" + primitive + R"(}]}],
     "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"},
                  {"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}],
     "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},
@@ -231,6 +233,9 @@ TEST(MeshIoTest, ReadsAsciiPlyWithExtraPropertiesAndElements) {
   ASSERT_TRUE(r.is_ok()) << r.status().message();
   EXPECT_EQ(r->positions, (std::vector<float>{0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0.25f}));
   EXPECT_EQ(r->indices, (std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 3, 2, 1}));
+  // What was skipped is named for the build summary: by kind where the name is a usual one.
+  EXPECT_EQ(r->ignored, (std::vector<std::string>{"colors", "element 'material'", "face property 'quality'",
+                                                  "normals"}));
 }
 
 TEST(MeshIoTest, ReadsBinaryLittleEndianPly) {
@@ -272,6 +277,11 @@ TEST(MeshIoTest, ReadsObjWithQuadsSlashesAndNegativeIndices) {
   EXPECT_EQ(r->indices,
             (std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 0, 2, 1, 0, 1, 3, 0, 1, 3, 4, 0, 1}));
   EXPECT_EQ(r->positions[14], 5.0f);
+  // vt, vn, the colour of `v 0 1 0 0.5 0.5 0.5` (not the w of `v 1 1 0 1.0`), mtllib/usemtl.
+  EXPECT_EQ(r->ignored, (std::vector<std::string>{"colors", "materials", "normals", "texture coordinates"}));
+  const Result<Mesh> plain = read_mesh(dir.write("p.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0 1\nf 1 2 3\n"));
+  ASSERT_TRUE(plain.is_ok()) << plain.status().message();
+  EXPECT_TRUE(plain->ignored.empty());
 }
 
 TEST(MeshIoTest, ReadsAsciiStl) {
@@ -321,6 +331,18 @@ TEST(MeshIoTest, ReadsGlbWithNodeTransforms) {
                                               0, 0, 0, -1, 0, 0, 0, 1, 0}));  // mirrored
   // The mirrored copy has its winding flipped back so it still faces the same way.
   EXPECT_EQ(r->indices, (std::vector<uint32_t>{0, 1, 2, 3, 5, 4}));
+  EXPECT_TRUE(r->ignored.empty());
+}
+
+TEST(MeshIoTest, GltfAttributesBesidesPositionAreNamedAsIgnored) {
+  TempDir dir;
+  const Result<Mesh> r = read_mesh(dir.write(
+      "a.glb", two_instance_glb(R"("attributes":{"POSITION":0,"NORMAL":0,"TEXCOORD_0":0,"TEXCOORD_1":0,)"
+                                R"("COLOR_0":0,"TANGENT":0,"JOINTS_0":0,"_BATCHID":0},"material":0)")));
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  EXPECT_EQ(r->vertex_count(), 6u);
+  EXPECT_EQ(r->ignored, (std::vector<std::string>{"attribute '_BATCHID'", "colors", "materials", "normals",
+                                                  "skinning weights", "tangents", "texture coordinates"}));
 }
 
 TEST(MeshIoTest, GltfBufferUrisCannotLeaveTheFilesFolder) {

@@ -91,6 +91,22 @@ TEST_F(ToolsTest, BuildPrintsSummaryAndWritesFile) {
   EXPECT_EQ(r.err, "");
   EXPECT_GT(std::filesystem::file_size(pm_path()), 100u);
   EXPECT_FALSE(std::filesystem::exists(pm_path() + ".tmp"));
+  EXPECT_EQ(r.out.find("ignored"), std::string::npos) << "the sample has positions and faces only";
+}
+
+// A textured model streams as its shape: the summary and the JSON say what was left out.
+TEST_F(ToolsTest, BuildNamesWhatTheInputHadBesidesPositionsAndFaces) {
+  const std::string obj = file("textured.obj");
+  write_text(obj, "mtllib t.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvt 0 0\nvn 0 0 1\nusemtl m\n"
+                  "f 1/1/1 3/1/1 2/1/1\nf 1/1/1 2/1/1 4/1/1\nf 1/1/1 4/1/1 3/1/1\nf 2/1/1 3/1/1 4/1/1\n");
+  const RunResult r = build({obj, "-o", file("textured.pm")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("ignored     materials, normals, texture coordinates (only positions and faces are kept)"),
+            std::string::npos)
+      << r.out;
+  const RunResult j = build({obj, "-o", file("textured.pm"), "--json"});
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  EXPECT_EQ(parse_json(j.out)["ignored"], json({"materials", "normals", "texture coordinates"}));
 }
 
 TEST_F(ToolsTest, BuildJsonHasRequiredKeysAndConsistentCounts) {
@@ -110,6 +126,7 @@ TEST_F(ToolsTest, BuildJsonHasRequiredKeysAndConsistentCounts) {
   ASSERT_TRUE(input) << input.status().message();
   EXPECT_EQ(j["input_vertices"], input->vertex_count());
   EXPECT_EQ(j["input_faces"], input->face_count());
+  EXPECT_EQ(j["ignored"], json::array());
   EXPECT_EQ(j["base_vertices"].get<uint64_t>() + j["vsplits"].get<uint64_t>(),
             j["cleaned_vertices"].get<uint64_t>());
   EXPECT_EQ(j["full_faces"], j["cleaned_faces"]);
