@@ -219,6 +219,29 @@ std::string attribute_kind(std::string_view name) {
 
 }  // namespace mesh_io
 
+namespace {
+
+// Sorted, each once, and short enough for a summary line whatever the file's names: each at
+// most 48 characters, printable ASCII, and at most 12 entries.
+void bound_ignored(std::vector<std::string>* ignored) {
+  constexpr size_t kMaxName = 48, kMaxEntries = 12;
+  for (std::string& what : *ignored) {
+    if (what.size() > kMaxName) what = what.substr(0, kMaxName - 3) + "...";
+    for (char& c : what) {
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7F) c = '?';
+    }
+  }
+  std::sort(ignored->begin(), ignored->end());
+  ignored->erase(std::unique(ignored->begin(), ignored->end()), ignored->end());
+  if (ignored->size() > kMaxEntries) {
+    const size_t more = ignored->size() - (kMaxEntries - 1);
+    ignored->resize(kMaxEntries - 1);
+    ignored->push_back(std::to_string(more) + " more");
+  }
+}
+
+}  // namespace
+
 Result<Mesh> read_mesh(const std::string& path) {
   const Format format = format_of(path);
   if (format == Format::kUnknown) {
@@ -256,9 +279,7 @@ Result<Mesh> read_mesh(const std::string& path) {
   if (!mesh) return mesh.status().with_context(path);
   const Status valid = validate(*mesh);
   if (!valid) return valid.with_context(path);
-  std::vector<std::string>& ignored = mesh->ignored;
-  std::sort(ignored.begin(), ignored.end());
-  ignored.erase(std::unique(ignored.begin(), ignored.end()), ignored.end());
+  bound_ignored(&mesh->ignored);
   return mesh;
 }
 

@@ -28,7 +28,7 @@ Result<std::string> read_file(const std::string& path);
 // is none of those.
 std::string attribute_kind(std::string_view name);
 
-// Adds `what` to mesh->ignored (read_mesh sorts the list and drops repeats).
+// Adds `what` to mesh->ignored (read_mesh sorts the list, drops repeats and bounds it).
 inline void note_ignored(Mesh* mesh, std::string what) { mesh->ignored.push_back(std::move(what)); }
 
 // True if `index` names one of `vertex_count` vertices.

@@ -442,7 +442,11 @@ void ModelStore::build(const std::string& id) {
     if (result) {
       char fields[64];
       std::snprintf(fields, sizeof fields, " seconds=%.2f", report.seconds.total());
-      log_event(LogLevel::kInfo, "build_done", "model=" + id + model_fields(**result) + fields);
+      // What the mesh file had that the stream does not carry (normals, texture coordinates...).
+      std::string ignored;
+      for (const std::string& what : report.ignored) ignored += (ignored.empty() ? "" : ", ") + what;
+      log_event(LogLevel::kInfo, "build_done", "model=" + id + model_fields(**result) + fields +
+                                                   (ignored.empty() ? "" : " ignored=" + log_value(ignored)));
     }
   }
   if (!result) {

@@ -238,6 +238,30 @@ TEST(MeshIoTest, ReadsAsciiPlyWithExtraPropertiesAndElements) {
                                                   "normals"}));
 }
 
+// A file's own names in the summary stay short and printable, and the list bounded.
+TEST(MeshIoTest, IgnoredListIsBoundedWhateverTheFileNames) {
+  TempDir dir;
+  std::string header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                       "property float z\nproperty float " + std::string(200, 'q') + "\nproperty float a\x01" "b\n";
+  for (int i = 0; i < 30; ++i) header += "property float extra" + std::to_string(i) + "\n";
+  header += "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string body;
+  for (int v = 0; v < 3; ++v) {
+    body += std::to_string(v == 1) + " " + std::to_string(v == 2) + " 0";
+    for (int i = 0; i < 32; ++i) body += " 0";
+    body += "\n";
+  }
+  const Result<Mesh> r = read_mesh(dir.write("many.ply", header + body + "3 0 1 2\n"));
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  ASSERT_EQ(r->ignored.size(), 12u);
+  EXPECT_EQ(r->ignored.back(), "21 more");
+  for (const std::string& what : r->ignored) {
+    EXPECT_LE(what.size(), 48u) << what;
+    for (char c : what) EXPECT_TRUE(c >= 0x20 && c < 0x7F) << what;
+  }
+  EXPECT_EQ(r->ignored[0], "vertex property 'a?b'");
+}
+
 TEST(MeshIoTest, ReadsBinaryLittleEndianPly) {
   TempDir dir;
   const Result<Mesh> r = read_mesh(dir.write("le.ply", binary_ply(false)));
