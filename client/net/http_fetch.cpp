@@ -1,6 +1,7 @@
 #include "client/net/http_fetch.h"
 
 #include <algorithm>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -252,11 +253,17 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     raw_body_ = length && !parser_->chunked();
     if (!raw_body_) return read_parsed_body();
     raw_left_ = *length;
-    const auto held = buffer_.data();  // body bytes read with the header
-    const size_t n = size_t(std::min<uint64_t>(held.size(), raw_left_));
-    raw_left_ -= n;
-    if (n > 0 && !take(static_cast<const uint8_t*>(held.data()), n)) return;
-    buffer_.consume(n);
+    // Body bytes read with the header: out of buffer_ before they are fed, since the feed may
+    // end this download and start the next one on the connection, which reads into buffer_.
+    size_t held = size_t(std::min<uint64_t>(buffer_.size(), raw_left_));
+    while (held > 0) {
+      const size_t n = std::min(held, body_.size());
+      std::memcpy(body_.data(), buffer_.data().data(), n);
+      buffer_.consume(n);
+      held -= n;
+      raw_left_ -= n;
+      if (!take(body_.data(), n)) return;
+    }
     if (finished_) return;
     read_raw_body();
   }

@@ -153,6 +153,36 @@ class EndToEndTest : public ::testing::Test {
   static test::RunResult client(const std::vector<std::string>& args) {
     return test::run_tool(PM_CLIENT_EXE, args, *dir_);
   }
+  // Runs `pmstream-client load ... --json`, expects exit status 0, returns its report.
+  static nlohmann::json load_report(std::vector<std::string> args) {
+    args.insert(args.begin(), "load");
+    args.push_back("--json");
+    const test::RunResult r = client(args);
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    return nlohmann::json::parse(r.out, nullptr, /*allow_exceptions=*/false);
+  }
+  // 12 streams of `url` on 3 reused connections, counted only (--discard), all whole; then with a
+  // forced drop in every stream, each going on on a new connection that later streams reuse.
+  // A resumed WebSocket stream may receive part of a batch again (resends_part_batches); a download
+  // resumes at the next byte.
+  static void expect_reused_streams(const std::string& url, uint64_t size, bool resends_part_batches) {
+    nlohmann::json j = load_report({url, "--clients", "3", "--streams", "12", "--reuse-connection", "--discard"});
+    EXPECT_EQ(j["sessions_ok"], 12);
+    EXPECT_EQ(j["sessions_complete"], 12);
+    EXPECT_EQ(j["connections"], 3);
+    EXPECT_EQ(j["bytes"], 12 * size);
+    j = load_report({url, "--clients", "3", "--streams", "12", "--reuse-connection", "--drop", "1", "--seed", "5"});
+    EXPECT_EQ(j["sessions_ok"], 12);
+    EXPECT_EQ(j["sessions_complete"], 12);
+    // (A stream dropped before its first batch starts over, without a second drop.)
+    EXPECT_EQ(j["forced_drops"], 12);
+    EXPECT_EQ(j["connections"], 3 + 12);
+    if (resends_part_batches) {
+      EXPECT_GE(j["bytes"].get<uint64_t>(), 12 * size);
+    } else {
+      EXPECT_EQ(j["bytes"], 12 * size);
+    }
+  }
 
   static test::ScratchDir* dir_;
   static test::EncodedModel* bunny_;
@@ -831,10 +861,7 @@ TEST_F(EndToEndTest, ReusedConnectionStreamsTheExactMeshEachTime) {
 // connections.
 TEST_F(EndToEndTest, LoadDownloadsAPmFileOverHttp) {
   const uint64_t size = bunny_->bytes.size();
-  test::RunResult r = client({"load", file_url("bunny"), "--clients", "40", "--drop", "0.5", "--json",
-                              "--seed", "3"});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  nlohmann::json j = nlohmann::json::parse(r.out);
+  nlohmann::json j = load_report({file_url("bunny"), "--clients", "40", "--drop", "0.5", "--seed", "3"});
   EXPECT_EQ(j["sessions_ok"], 40);
   EXPECT_EQ(j["sessions_complete"], 40);  // decoded, checksum verified
   const uint64_t drops = j["forced_drops"];
@@ -844,56 +871,20 @@ TEST_F(EndToEndTest, LoadDownloadsAPmFileOverHttp) {
   EXPECT_EQ(j["connections"], 40 + drops);
   EXPECT_EQ(j["bytes"], 40 * size);  // nothing received twice
   EXPECT_EQ(j["latency_ms"]["base"]["count"], 40);
-
-  r = client({"load", file_url("bunny"), "--clients", "3", "--streams", "12", "--reuse-connection",
-              "--discard", "--json"});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["sessions_ok"], 12);
-  EXPECT_EQ(j["sessions_complete"], 12);  // the DONE chunk counted
-  EXPECT_EQ(j["connections"], 3);
-  EXPECT_EQ(j["bytes"], 12 * size);
-  // Every download drops its connection once and goes on on a new one, which later
-  // downloads reuse.
-  r = client({"load", file_url("bunny"), "--clients", "3", "--streams", "12", "--reuse-connection",
-              "--drop", "1", "--json", "--seed", "9"});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["sessions_complete"], 12);
-  EXPECT_EQ(j["forced_drops"], 12);
-  EXPECT_EQ(j["connections"], 3 + 12);
-  EXPECT_EQ(j["bytes"], 12 * size);
+  // Reused (kept-alive) connections, counting only; then with every download dropped once.
+  expect_reused_streams(file_url("bunny"), size, /*resends_part_batches=*/false);
   // A file that is not there: every download fails, by kind.
-  r = client({"load", file_url("nope"), "--clients", "2", "--json"});
+  const test::RunResult r = client({"load", file_url("nope"), "--clients", "2", "--json"});
   EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
 }
 
+
 TEST_F(EndToEndTest, LoadReusesConnectionsAndResumesOnNewOnes) {
-  test::RunResult r = client({"load", url("sphere"), "--clients", "3", "--streams", "12",
-                              "--reuse-connection", "--discard", "--json"});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  nlohmann::json j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["sessions_ok"], 12);
-  EXPECT_EQ(j["sessions_complete"], 12);
-  EXPECT_EQ(j["connections"], 3);
-  EXPECT_EQ(j["bytes"], 12 * sphere_->bytes.size());
-  // Every stream drops its connection: it goes on on a new one, which later streams reuse.
-  r = client({"load", url("sphere"), "--clients", "3", "--streams", "12", "--reuse-connection",
-              "--drop", "1", "--json", "--seed", "5"});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["sessions_ok"], 12);
-  EXPECT_EQ(j["sessions_complete"], 12);
-  // (A drop before the first batch starts the stream over, without a second drop.)
-  const uint64_t drops = j["forced_drops"];
-  EXPECT_EQ(drops, 12u);
-  EXPECT_EQ(j["connections"], 3 + drops);
+  expect_reused_streams(url("sphere"), sphere_->bytes.size(), /*resends_part_batches=*/true);
   // The same in discard mode, whose later streams on a connection read without Beast
   // (stream_session_impl.h, raw_read): every stream still whole, counted and resumed.
-  r = client({"load", url("bunny"), "--clients", "3", "--streams", "30", "--reuse-connection",
-              "--discard", "--drop", "0.5", "--json", "--seed", "7"});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  j = nlohmann::json::parse(r.out);
+  const nlohmann::json j = load_report({url("bunny"), "--clients", "3", "--streams", "30", "--reuse-connection",
+                                        "--discard", "--drop", "0.5", "--seed", "7"});
   EXPECT_EQ(j["sessions_ok"], 30);
   EXPECT_EQ(j["sessions_complete"], 30);
   EXPECT_GT(j["forced_drops"].get<uint64_t>(), 5u);
