@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,9 @@ int main(int argc, char** argv) {
   // Exceptions (bad_alloc, nlohmann) stop here with a message, never an abort.
   try {
     return run(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "pmstream-client: error: out of memory\n");
+    return pm::cli::kExitInternal;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pmstream-client: error: %s\n", e.what());
     return pm::cli::kExitInternal;

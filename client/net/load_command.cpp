@@ -11,6 +11,7 @@
 #include <exception>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -203,7 +204,15 @@ int run_load(const std::vector<std::string>& args) {
   }
 
   LoadRunner runner(a, tls.get());
-  net::LoadReport report = runner.run();
+  net::LoadReport report;
+  try {
+    report = runner.run();
+  } catch (const std::bad_alloc&) {
+    // Thrown in a session's handler and carried out of the event loops by run().
+    return fail(kCommand, Status::internal(
+                              "out of memory with " + std::to_string(a.clients) + " sessions" +
+                              (a.discard ? "" : " that each decode their model's mesh: fewer --clients, or --discard")));
+  }
   report.fd_limit = fd_limit;
   const bool all_ok = report.totals.sessions_failed == 0;
   const std::string text = a.json ? net::load_report_json(report) : net::load_report_text(report);
