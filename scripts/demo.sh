@@ -121,6 +121,19 @@ step_verify() {
   fi
 }
 
+# The same model as a plain file, as a web server or CDN would deliver it: the first tenth of
+# its bytes (an HTTP Range request) is already a coarse mesh, and the whole file the full one.
+step_http() {
+  local url="http://127.0.0.1:$port/v1/models/$model_id.pm" tenth
+  tenth=$(( $(stat -c %s "$model") / 10 ))
+  step "http: GET $url, as from a web server or CDN: the first $tenth bytes, then all of it"
+  "$client_tool" fetch "$url" --bytes "$tenth" -o "$out_dir/$model_id-first-tenth.ply" | tail -n 3
+  "$client_tool" fetch "$url" --quiet -o "$out_dir/$model_id-by-http.ply"
+  cmp -s "$out_dir/$model_id-by-http.ply" "$out_dir/$model_id-from-file.ply" ||
+    fail "the downloaded mesh differs from decode $model"
+  echo "ok: the downloaded mesh == decode $model"
+}
+
 step_stop() {
   step "stop: the server (SIGTERM), and what it logged"
   echo "server metrics (excerpt):"
@@ -133,7 +146,7 @@ step_stop() {
 
 step_summary() {
   step "outputs (in $out_dir/)"
-  ls -l "$model" "$out_dir/$model_id.ply" "$out_dir/$model_id"-*pct.ply \
+  ls -l "$model" "$out_dir/$model_id.ply" "$out_dir/$model_id"-*pct.ply "$out_dir/$model_id-first-tenth.ply" \
     "$out_dir/$model_id-rate-distortion.txt" "$server_log"
   echo
   echo "Open the .ply files in any mesh viewer (MeshLab, Blender) to compare the LODs."
@@ -146,5 +159,6 @@ step_info
 step_serve
 step_fetch
 step_verify
+step_http
 step_stop
 step_summary
