@@ -207,6 +207,14 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
                   "GET " + request_.url.path + ": HTTP " + std::to_string(status) + " (" +
                       status_meaning(status) + ")");
     }
+    // The request asks for identity; a server that compresses anyway sends bytes that are
+    // not the file.
+    const auto coding = response.find(http::field::content_encoding);
+    if (coding != response.end() && !beast::iequals(coding->value(), "identity")) {
+      return fail("protocol", "GET " + request_.url.path + ": the response has Content-Encoding " +
+                                  std::string(coding->value().data(), coding->value().size()) +
+                                  " (asked for identity); a .pm file is already compressed");
+    }
     const auto etag = response.find(http::field::etag);
     if (etag != response.end()) etag_ = std::string(etag->value().data(), etag->value().size());
     if (parser_->content_length()) result_.hello.bytes = *parser_->content_length();

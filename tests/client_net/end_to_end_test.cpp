@@ -576,6 +576,39 @@ TEST_F(EndToEndTest, ADroppedPmFileDownloadResumesWithARange) {
   }
 }
 
+// A web server that sends the file in chunked transfer coding (no Content-Length), or
+// compressed although asked for identity: the first is the same mesh, the second a clear error.
+TEST_F(EndToEndTest, APmFileInChunksDecodesAndACompressedOneIsRefused) {
+  const std::string file(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
+  std::string chunked;
+  for (size_t at = 0; at < file.size(); at += 3001) {
+    const std::string piece = file.substr(at, 3001);
+    char size[16];
+    std::snprintf(size, sizeof size, "%zx", piece.size());
+    chunked += std::string(size) + "\r\n" + piece + "\r\n";
+  }
+  chunked += "0\r\n\r\n";
+  {
+    ScriptedWebServer web(1, [&](int, const std::string&) {
+      return http_reply("200 OK\r\nTransfer-Encoding: chunked", chunked);
+    });
+    const Fetched f = fetch_file(web.url("/bunny.pm"));
+    ASSERT_TRUE(f.result.status) << f.result.status.message();
+    EXPECT_TRUE(f.result.complete);
+    EXPECT_EQ(f.result.bytes, file.size());
+    EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+  }
+  {
+    ScriptedWebServer web(1, [&](int, const std::string&) {
+      return http_reply("200 OK\r\nContent-Encoding: gzip\r\nContent-Length: 20", std::string(20, 'x'));
+    });
+    const Fetched f = fetch_file(web.url("/bunny.pm"));
+    ASSERT_FALSE(f.result.status);
+    EXPECT_EQ(f.result.error_kind, "protocol");
+    EXPECT_NE(f.result.status.message().find("Content-Encoding gzip"), std::string::npos) << f.result.status.message();
+  }
+}
+
 // A web server that stops sending in the middle of the body: the download times out.
 TEST_F(EndToEndTest, AStalledPmFileDownloadTimesOut) {
   const std::string file(reinterpret_cast<const char*>(bunny_->bytes.data()), bunny_->bytes.size());
