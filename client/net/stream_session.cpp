@@ -12,6 +12,14 @@ size_t discard_read_bytes_for(uint32_t sessions) {
   return std::clamp(share, kSmallest, kLargest);
 }
 
+void set_failure(StreamResult* result, const std::string& kind, const std::string& message) {
+  result->status = kind == "version"   ? Status::unsupported(message)
+                   : kind == "corrupt" ? Status::corrupt(message)
+                                       : Status::io_error(message);
+  result->error_kind = kind;
+  result->complete = false;
+}
+
 void start_stream_session(boost::asio::io_context& ioc, boost::asio::ssl::context* tls,
                           const StreamRequest& request, const SessionOptions& options,
                           StreamObserver* observer, StreamDone done) {

@@ -98,6 +98,10 @@ class StreamObserver {
 
 using StreamDone = std::function<void(const StreamResult& result, const StreamReceiver* receiver)>;
 
+// Marks a stream failed with an error of `kind` (also its error_kind): "version" is
+// kUnsupported, "corrupt" kCorrupt, any other kind (a transport's) kIoError.
+void set_failure(StreamResult* result, const std::string& kind, const std::string& message);
+
 // Starts one stream on `ioc`. `tls` must be set for a wss:// URL and outlive the session; the
 // observer (may be null) too. `done` is called once, on the session's strand, with the result
 // and the receiver (null when not decoding; valid only during the call).

@@ -648,11 +648,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
   void fail(const std::string& kind, const std::string& message) {
     if (finished_) return;
     finished_ = true;
-    result_.status = kind == "version" ? Status::unsupported(message)
-                     : kind == "corrupt" ? Status::corrupt(message)
-                                         : Status::io_error(message);
-    result_.error_kind = kind;
-    result_.complete = false;
+    set_failure(&result_, kind, message);
     sink_.fill_counts(&result_);
     close_quietly();
     done_(result_, sink_.receiver());

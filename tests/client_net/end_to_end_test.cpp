@@ -150,6 +150,22 @@ class EndToEndTest : public ::testing::Test {
     return out;
   }
 
+  // The whole bunny model in one connection, to its exact mesh, its times in order.
+  static void expect_whole_bunny(const Fetched& f) {
+    ASSERT_TRUE(f.result.status) << f.result.status.message();
+    EXPECT_TRUE(f.result.complete);
+    EXPECT_EQ(f.result.end_reason, "complete");
+    EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
+    EXPECT_EQ(f.result.hello.bytes, bunny_->bytes.size());
+    EXPECT_EQ(f.result.hello.finest_checksum, bunny_->checksum);
+    EXPECT_EQ(f.result.vsplits, bunny_->pm.vsplits.size());
+    EXPECT_EQ(f.result.connections, 1u);
+    EXPECT_LE(0, f.result.t_hello);
+    EXPECT_LE(f.result.t_hello, f.result.t_base);
+    EXPECT_LE(f.result.t_base, f.result.t_end);
+    EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
+  }
+
   static test::RunResult client(const std::vector<std::string>& args) {
     return test::run_tool(PM_CLIENT_EXE, args, *dir_);
   }
@@ -203,17 +219,7 @@ Server* EndToEndTest::tls_server_ = nullptr;
 TEST_F(EndToEndTest, FullStreamRebuildsTheEncodedMeshWithItsChecksum) {
   ASSERT_NE(server_, nullptr);
   const Fetched f = fetch(url("bunny"));
-  ASSERT_TRUE(f.result.status) << f.result.status.message();
-  EXPECT_TRUE(f.result.complete);
-  EXPECT_EQ(f.result.end_reason, "complete");
-  EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
-  EXPECT_EQ(f.result.hello.bytes, bunny_->bytes.size());
-  EXPECT_EQ(f.result.hello.finest_checksum, bunny_->checksum);
-  EXPECT_EQ(f.result.vsplits, bunny_->pm.vsplits.size());
-  EXPECT_EQ(f.result.connections, 1u);
-  EXPECT_LE(0, f.result.t_hello);
-  EXPECT_LE(f.result.t_hello, f.result.t_base);
-  EXPECT_LE(f.result.t_base, f.result.t_end);
+  expect_whole_bunny(f);
   // The same mesh as decoding the file itself, vertex for vertex.
   Result<ProgressiveMesh> local = decode_pm(bunny_->bytes.data(), bunny_->bytes.size());
   ASSERT_TRUE(local);
@@ -221,7 +227,6 @@ TEST_F(EndToEndTest, FullStreamRebuildsTheEncodedMeshWithItsChecksum) {
   ASSERT_TRUE(expected);
   EXPECT_EQ(f.mesh.positions, expected->positions);
   EXPECT_EQ(f.mesh.indices, expected->indices);
-  EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
 }
 
 TEST_F(EndToEndTest, ForcedDropsResumeToTheExactMesh) {
@@ -365,19 +370,8 @@ TEST_F(EndToEndTest, WssRefusesAnUntrustedCertificate) {
 TEST_F(EndToEndTest, APmFileOverHttpRefinesToTheExactMesh) {
   // The file route by GET: the same bytes, decoded as they arrive, to the same mesh.
   const Fetched f = fetch_file(file_url("bunny"));
-  ASSERT_TRUE(f.result.status) << f.result.status.message();
-  EXPECT_TRUE(f.result.complete);
-  EXPECT_EQ(f.result.end_reason, "complete");
-  EXPECT_EQ(f.result.bytes, bunny_->bytes.size());
-  EXPECT_EQ(f.result.hello.bytes, bunny_->bytes.size());
+  expect_whole_bunny(f);
   EXPECT_EQ(f.result.hello.model, "bunny");
-  EXPECT_EQ(f.result.hello.finest_checksum, bunny_->checksum);
-  EXPECT_EQ(f.result.connections, 1u);
-  EXPECT_EQ(f.result.vsplits, bunny_->pm.vsplits.size());
-  EXPECT_LE(0, f.result.t_hello);
-  EXPECT_LE(f.result.t_hello, f.result.t_base);
-  EXPECT_LE(f.result.t_base, f.result.t_end);
-  EXPECT_EQ(mesh_checksum(f.mesh), bunny_->checksum);
 
   // Limits are the client's: max_faces stops after the first batch that reaches it (not
   // before batch 1), max_bytes at the byte, with the complete chunks decoded.
