@@ -318,7 +318,6 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
 
   // Every byte of the response body read.
   void body_done() {
-    response_done_ = true;
     if (sink_.complete()) return finish("complete");
     if (request_.max_bytes) return finish("limit");  // the range asked for
     fail("truncated", "the file " + request_.url.path + " ended after " + std::to_string(sink_.batches()) +
@@ -446,7 +445,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     // download (load --reuse-connection), as a browser or wrk reuses connections.
     // (The DONE chunk ends the file: take() finishes on the body's last bytes, before
     // body_done().)
-    const bool whole = response_done_ || (raw_body_ ? raw_left_ == 0 : parser_ && parser_->is_done());
+    const bool whole = raw_body_ ? raw_left_ == 0 : parser_->is_done();
     result_.reusable = options_.again && whole && parser_->keep_alive();
     if (!result_.reusable) close();
     done_(result_, sink_.receiver());
@@ -466,7 +465,6 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     skip_ = 0;
     drop_at_.reset();
     finished_ = false;
-    response_done_ = false;
     raw_body_ = false;
     raw_left_ = 0;
     do_request();
@@ -515,7 +513,6 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   bool finished_ = false;
   bool raw_body_ = false;       // this response's body is read by read_raw_body
   uint64_t raw_left_ = 0;       // body bytes still to read (read_raw_body)
-  bool response_done_ = false;  // the whole body read: the connection may carry another
 };
 
 void start_download(asio::io_context& ioc, ssl::context* tls, const StreamRequest& request,
