@@ -71,7 +71,9 @@ Route match_route(http::verb method, std::string_view path) {
   Route r;
   const bool readable = method == http::verb::get || method == http::verb::head;
   const auto known = [&](RouteKind kind) {
-    r.kind = readable ? kind : RouteKind::kMethodNotAllowed;
+    r.kind = readable                         ? kind
+             : method == http::verb::options ? RouteKind::kPreflight
+                                              : RouteKind::kMethodNotAllowed;
     return r;
   };
   if (path == "/healthz") return known(RouteKind::kHealth);
@@ -83,7 +85,9 @@ Route match_route(http::verb method, std::string_view path) {
     std::optional<std::string> id = model_id_from_path(path, kStream);
     if (!id) return r;
     r.id = std::move(*id);
-    r.kind = method == http::verb::get ? RouteKind::kStream : RouteKind::kMethodNotAllowed;
+    r.kind = method == http::verb::get       ? RouteKind::kStream
+             : method == http::verb::options ? RouteKind::kPreflight
+                                              : RouteKind::kMethodNotAllowed;
     return r;
   }
   if (path.substr(0, kModels.size()) == kModels) {

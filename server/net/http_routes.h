@@ -7,6 +7,7 @@
 //   GET /v1/models/{id}.pm     the file (Range, ETag / If-None-Match); HEAD too
 //   (both with ?format=1.M: the model as a stream of that format has it, rewritten if need be)
 //   GET /v1/stream/{id}        WebSocket upgrade (ws_session.h)
+//   OPTIONS on any of these    CORS preflight (origin_policy.h)
 #pragma once
 
 #include <boost/beast/http.hpp>
@@ -39,6 +40,7 @@ struct HttpReply {
   uint64_t slice_size = 0;
   std::vector<std::pair<http::field, std::string>> headers;
   ErrorKind error = ErrorKind::kCount;  // kCount: not an error
+  bool preflight = false;               // answers a CORS preflight (origin_policy.h)
 };
 
 enum class RouteKind {
@@ -49,7 +51,8 @@ enum class RouteKind {
   kModelFile,
   kStream,
   kNotFound,          // includes ids that fail the pattern
-  kMethodNotAllowed,  // a known path with a method other than GET/HEAD
+  kMethodNotAllowed,  // a known path with a method other than GET/HEAD/OPTIONS
+  kPreflight,         // OPTIONS on a known path (a browser's CORS preflight)
 };
 
 struct Route {

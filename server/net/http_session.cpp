@@ -11,6 +11,7 @@
 #include "server/net/http_routes.h"
 #include "server/net/log.h"
 #include "server/net/model_id.h"
+#include "server/net/origin_policy.h"
 #include "server/net/session_stream.h"
 #include "server/net/stream_query.h"
 #include "server/net/ws_session.h"
@@ -153,10 +154,12 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       case RouteKind::kMetrics:
         return send_reply(metrics_reply(ctx_->metrics, *ctx_->store), keep_alive, head);
       case RouteKind::kMethodNotAllowed: {
-        HttpReply r = text_reply(http::status::method_not_allowed, "only GET and HEAD");
-        r.headers.emplace_back(http::field::allow, "GET, HEAD");
+        HttpReply r = text_reply(http::status::method_not_allowed, "only GET, HEAD and OPTIONS");
+        r.headers.emplace_back(http::field::allow, "GET, HEAD, OPTIONS");
         return send_reply(std::move(r), keep_alive, head);
       }
+      case RouteKind::kPreflight:
+        return send_reply(preflight_reply(), keep_alive, head);
       case RouteKind::kNotFound:
         return send_reply(text_reply(http::status::not_found, "not found", ErrorKind::kNotFound),
                           keep_alive, head);
@@ -202,6 +205,36 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     return r;
   }
 
+  // The page's origin, as the browser sent it ("" when the request names none).
+  std::string_view origin() const {
+    const auto it = req_.find(http::field::origin);
+    return it == req_.end() ? std::string_view() : std::string_view(it->value().data(), it->value().size());
+  }
+
+  // A request that names an origin the server does not allow (origin_policy.h); none named
+  // (a program, not a web page) is always allowed.
+  bool origin_refused() const {
+    const std::string_view o = origin();
+    return !o.empty() && !origin_allowed(ctx_->options.allowed_origins, o);
+  }
+
+  HttpReply forbidden_origin() const {
+    return text_reply(http::status::forbidden,
+                      "origin " + std::string(origin()) + " is not allowed (--allow-origin)",
+                      ErrorKind::kForbiddenOrigin);
+  }
+
+  // OPTIONS: what the path allows; for a browser's preflight also the CORS answer.
+  HttpReply preflight_reply() const {
+    if (origin_refused()) return forbidden_origin();
+    HttpReply r;
+    r.status = http::status::no_content;
+    r.content_type.clear();
+    r.headers.emplace_back(http::field::allow, "GET, HEAD, OPTIONS");
+    r.preflight = true;
+    return r;
+  }
+
   static HttpReply model_error(const Status& st) {
     // Unknown ids and models that failed to build are both "not found" to a client.
     return text_reply(http::status::not_found, st.message(),
@@ -216,6 +249,8 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       return send_reply(text_reply(http::status::not_found, "not a stream", ErrorKind::kNotFound),
                         false, false);
     }
+    // Browsers let any page open a WebSocket anywhere (no CORS): the server checks the page.
+    if (origin_refused()) return send_reply(forbidden_origin(), false, false);
     if (!is_authorized(req_, target.query, ctx_->options.token)) {
       return send_reply(unauthorized(), false, false);
     }
@@ -282,7 +317,12 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     res.set(http::field::server, "pmstream-server");
     if (!r.content_type.empty()) res.set(http::field::content_type, r.content_type);
     for (auto& [field, value] : r.headers) res.set(field, value);
-    if (r.status != http::status::not_modified) res.content_length(length);
+    for (auto& [field, value] : cors_headers(ctx_->options.allowed_origins, origin(), r.preflight)) {
+      res.set(field, value);
+    }
+    if (r.status != http::status::not_modified && r.status != http::status::no_content) {
+      res.content_length(length);
+    }
     res.keep_alive(keep_alive);
     (void)head;
   }

@@ -19,6 +19,7 @@ const char* error_kind_name(ErrorKind kind) {
   switch (kind) {
     case ErrorKind::kBadRequest: return "bad_request";
     case ErrorKind::kUnauthorized: return "unauthorized";
+    case ErrorKind::kForbiddenOrigin: return "forbidden_origin";
     case ErrorKind::kNotFound: return "not_found";
     case ErrorKind::kResumeConflict: return "resume_conflict";
     case ErrorKind::kRangeNotSatisfiable: return "range_not_satisfiable";

@@ -13,6 +13,7 @@ namespace pm {
 enum class ErrorKind : uint8_t {
   kBadRequest,         // HTTP 400 (bad query, malformed request)
   kUnauthorized,       // HTTP 401
+  kForbiddenOrigin,    // HTTP 403: a WebSocket upgrade or preflight from a page not allowed
   kNotFound,           // HTTP 404
   kResumeConflict,     // HTTP 409
   kRangeNotSatisfiable,  // HTTP 416

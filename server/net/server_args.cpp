@@ -101,6 +101,8 @@ Result<ServerOptions> parse_server_args(const std::vector<std::string>& args) {
     } else if (a == "--token") {
       if (v.empty()) return bad_value(a, "a non-empty string", v);
       o.token = v;
+    } else if (a == "--allow-origin") {
+      PM_RETURN_IF_ERROR(parse_origin_policy(v, &o.allowed_origins));
     } else if (a == "--max-sessions") {
       const auto n = parse_u64_in(v, 1, 1000000);
       if (!n) return bad_value(a, "an integer in 1..1000000", v);
@@ -168,6 +170,10 @@ background after the server starts listening; mesh files there (.ply .obj .stl .
   --tls-cert FILE            PEM certificate chain; with --tls-key serves https and wss
   --tls-key FILE             PEM private key
   --token T                  require "Authorization: Bearer T" (or ?token=T) on /v1/
+  --allow-origin O           web pages that may use the server from a browser: * (default,
+                             any), none, or origins such as https://viewer.example.com,
+                             comma-separated or repeated; WebSocket upgrades from other
+                             pages get 403, HTTP replies carry CORS headers for these only
   --max-sessions N           WebSocket streams at once (default 10000; 503 beyond)
   --max-sessions-per-ip N    streams at once per client address (default 0: no own cap)
   --rate-limit BYTES/S       cap per stream, e.g. 500000, 500k, 2M (default 0: none)

@@ -134,6 +134,9 @@ class WsClient {
     ws_.read_message_max(64u << 20);
   }
 
+  // The Origin header of the upgrade, as a browser's page would send it ("": none).
+  void set_origin(std::string origin) { origin_ = std::move(origin); }
+
   // Sends the upgrade; returns 101 or the refusal's HTTP status (0 on a socket error).
   int handshake(const std::string& target, const std::string& authorization = {},
                 std::string* body = nullptr) {
@@ -141,8 +144,10 @@ class WsClient {
       if (body) *body = "connect failed: " + connect_error_;
       return 0;
     }
-    ws_.set_option(websocket::stream_base::decorator([authorization](websocket::request_type& r) {
+    ws_.set_option(websocket::stream_base::decorator([authorization, origin = origin_](
+                                                         websocket::request_type& r) {
       if (!authorization.empty()) r.set(beast::http::field::authorization, authorization);
+      if (!origin.empty()) r.set(beast::http::field::origin, origin);
     }));
     // The async form, because only it hands back the response of a refused upgrade.
     websocket::response_type res;
@@ -220,6 +225,7 @@ class WsClient {
   websocket::stream<tcp::socket> ws_;
   bool connected_ = false;
   std::string connect_error_;
+  std::string origin_;
 };
 
 // One whole stream of `target`.
