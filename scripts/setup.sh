@@ -11,7 +11,9 @@ packages=(build-essential cmake pkg-config libboost-dev libdraco-dev draco nlohm
           # the fuzzer and the sanitizer build
           clang libclang-rt-14-dev
           # the reference-decoder tests (scripts/pm_reference.py, tests/tools/)
-          python3)
+          python3
+          # the browser test (tests/tools/browser_test.py: a web page using the server)
+          chromium)
 # libeigen3-dev: bench/CMakeLists.txt needs it for CGAL's Garland-Heckbert policies.
 # nginx, wrk, python3: bench/server_bench.py (the streaming server against nginx + wrk).
 bench=(libmeshoptimizer-dev libopenmesh-dev libcgal-dev libeigen3-dev nginx wrk python3)

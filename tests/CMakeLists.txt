@@ -66,6 +66,15 @@ if(Python3_Interpreter_FOUND)
                      --sample ${PROJECT_SOURCE_DIR}/data/bunny-lowres.ply)
     set_tests_properties(pm_reference_${case} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
   endforeach()
+  # A web page on another origin reads and streams from real servers in headless Chromium
+  # (PROTOCOL.md 6.8: CORS, preflights, Origin checks); skipped without chromium, which
+  # scripts/setup.sh installs.
+  add_test(NAME pm_browser
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/browser_test.py
+                   --build $<TARGET_FILE:pmstream-build>
+                   --server $<TARGET_FILE:pmstream-server>
+                   --sample ${PROJECT_SOURCE_DIR}/data/bunny-lowres.ply)
+  set_tests_properties(pm_browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 else()
   message(WARNING "python3 not found: the pm_reference_* conformance tests are not added "
                   "(scripts/setup.sh installs it)")
