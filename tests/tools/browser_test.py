@@ -28,35 +28,17 @@ import threading
 import time
 import urllib.request
 
+from server_process import Failure, start_server
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 SKIP = 77
 TOKEN = "browser-secret"
 
 
-class Failure(Exception):
-    pass
-
 
 def expect(cond, what, result):
     if not cond:
         raise Failure("%s\npage result: %s" % (what, json.dumps(result, indent=1)))
-
-
-def start_server(tools, models, log, *options):
-    logf = open(log, "wb")
-    proc = subprocess.Popen([tools.server, "--models", models, "--listen", "127.0.0.1:0",
-                             "--threads", "1", *options], stdout=logf, stderr=logf)
-    deadline = time.monotonic() + 15
-    while time.monotonic() < deadline:
-        m = re.search(r"event=listening.* port=(\d+)", open(log).read())
-        if m:
-            return proc, int(m.group(1))
-        if proc.poll() is not None:
-            break
-        time.sleep(0.05)
-    proc.kill()
-    proc.wait()
-    raise Failure("pmstream-server did not start:\n%s" % open(log).read())
 
 
 def wait_ready(port, model, token=""):

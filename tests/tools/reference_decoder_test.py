@@ -21,6 +21,8 @@ import tempfile
 import time
 import urllib.request
 
+from server_process import Failure, start_server
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REFERENCE = os.path.join(HERE, "..", "..", "scripts", "pm_reference.py")
 SKIP = 77
@@ -35,9 +37,6 @@ BUILD_VARIANTS = [
     ["--bits", "24", "--fast"],
 ]
 
-
-class Failure(Exception):
-    pass
 
 
 def run(cmd, expect=0, timeout=120):
@@ -251,23 +250,6 @@ def case_corpus(tools, tmp):
         print("ok  %s %s: %d batches in %.1f s" % (name, " ".join(options),
                                                    len(got["batches"]), time.monotonic() - t0))
     return 0
-
-
-def start_server(tools, models, log, *options):
-    logf = open(log, "wb")
-    proc = subprocess.Popen([tools.server, "--models", models, "--listen", "127.0.0.1:0",
-                             "--threads", "1", *options], stdout=logf, stderr=logf)
-    deadline = time.monotonic() + 15
-    while time.monotonic() < deadline:
-        m = re.search(r"event=listening.* port=(\d+)", open(log).read())
-        if m:
-            return proc, int(m.group(1))
-        if proc.poll() is not None:
-            break
-        time.sleep(0.05)
-    proc.kill()
-    proc.wait()
-    raise Failure("pmstream-server did not start:\n%s" % open(log).read())
 
 
 def check_server_frames(pm, frames):
