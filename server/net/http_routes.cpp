@@ -219,12 +219,16 @@ HttpReply model_detail_reply(const Model& model, const std::string& link_query) 
   return r;
 }
 
-HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req) {
+HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req,
+                           bool token_required) {
   HttpReply r;
   const uint64_t size = model->bytes.size();
   r.headers.emplace_back(http::field::etag, model->etag);
   r.headers.emplace_back(http::field::accept_ranges, "bytes");
-  r.headers.emplace_back(http::field::cache_control, "public, max-age=60");
+  // Behind a token, only the client's own cache may keep the file: "public" would let a
+  // shared cache (a CDN, a proxy) hand it to requests without the token.
+  r.headers.emplace_back(http::field::cache_control,
+                         token_required ? "private, max-age=60" : "public, max-age=60");
   const auto inm = req.find(http::field::if_none_match);
   if (inm != req.end() &&
       etag_matches(std::string_view(inm->value().data(), inm->value().size()), model->etag)) {

@@ -78,8 +78,10 @@ HttpReply model_list_reply(const ModelStore& store);
 // `link_query` ("?format=1.2" or "") is appended to its stream and file paths.
 HttpReply model_detail_reply(const Model& model, const std::string& link_query = "");
 // The file, or the single range the request asks for (206; 416 outside the file), or 304 when
-// If-None-Match names its ETag.
-HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req);
+// If-None-Match names its ETag. Cacheable for 60 s, by shared caches too unless the server
+// wants a token (`token_required`: then by the client's own cache only).
+HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req,
+                           bool token_required);
 
 // The JSON of /v1/models/{id} (also used by tests to check the table).
 std::string model_detail_json(const Model& model, const std::string& link_query = "");

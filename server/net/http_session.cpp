@@ -192,7 +192,8 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
         if (kind == RouteKind::kModelDetail) {
           return self->send_reply(model_detail_reply(**m, link_query), keep_alive, head);
         }
-        self->send_reply(model_file_reply(std::move(*m), self->req_), keep_alive, head);
+        self->send_reply(model_file_reply(std::move(*m), self->req_, !self->ctx_->options.token.empty()),
+                         keep_alive, head);
       });
     };
     ctx_->store->acquire(route.id, format->value_or(kPmVersionMinor), std::move(reply));

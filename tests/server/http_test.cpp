@@ -84,6 +84,7 @@ TEST_F(HttpTest, PmFileWithRangeAndEtag) {
   ASSERT_EQ(r.result_int(), 200);
   EXPECT_EQ(r.body(), file);
   EXPECT_EQ(r[bhttp::field::accept_ranges], "bytes");
+  EXPECT_EQ(r[bhttp::field::cache_control], "public, max-age=60");  // no token: a CDN may keep it
   const std::string etag(r[bhttp::field::etag]);
   ASSERT_FALSE(etag.empty());
 
@@ -159,7 +160,10 @@ TEST(HttpTokenTest, TokenGuardsTheApiButNotHealth) {
   EXPECT_EQ(test::http_request(server->port(), "/v1/models",
                                {{bhttp::field::authorization, "Bearer tok"}}).result_int(),
             200);
-  EXPECT_EQ(test::http_request(server->port(), "/v1/models/cube.pm?token=tok").result_int(), 200);
+  const auto file = test::http_request(server->port(), "/v1/models/cube.pm?token=tok");
+  EXPECT_EQ(file.result_int(), 200);
+  // A shared cache must not hand a protected file to requests without the token.
+  EXPECT_EQ(file[bhttp::field::cache_control], "private, max-age=60");
 }
 
 TEST(HttpBuildTest, MeshFilesAreBuiltOnFirstUse) {
