@@ -7,7 +7,8 @@ Builds a .pm of the sample with the real pmstream-build, starts real pmstream-se
 serves tests/tools/browser_page.html from an origin of its own (another port). The page reads
 the model list, a Range of the file, a conditional request and the whole file with fetch(), and
 streams the model with the browser's WebSocket; the bytes must be the .pm file's. Three servers:
-the default (every origin allowed), one with --token and --allow-origin naming the page (the
+the default (every origin allowed; also two streams on one kept connection, the second asked
+for by the page's own text message), one with --token and --allow-origin naming the page (the
 token in a header makes the browser send preflights), and one that allows another origin only
 (the browser must refuse the page every read, and the server the WebSocket). Exit 0 pass,
 1 fail, 77 skipped (no chromium).
@@ -147,6 +148,18 @@ def check_allowed(result, pm_bytes, what):
            what + ": hello, then end (complete)", result)
     expect(result["ws_bytes"] == size and result["ws_sha256"] == sha,
            what + ": the stream's binary payloads are the .pm file", result)
+    # keep_open: the whole stream, then the page's own `stream` message with max_faces.
+    texts = result["again_texts"]
+    expect([t["type"] for t in texts] == ["hello", "end", "hello", "end"] and
+           texts[1]["reason"] == "complete" and texts[3]["reason"] == "limit",
+           what + ": two streams on one connection, the second limited", result)
+    first, second = result["again_bytes"]
+    expect(first == size and result["again_sha256"][0] == sha,
+           what + ": the first stream on the kept connection is the file", result)
+    expect(0 < second < size and texts[3]["bytes_sent"] == second and
+           result["again_sha256"][1] == hashlib.sha256(pm_bytes[:second]).hexdigest(),
+           what + ": the limited stream is a prefix of the file", result)
+    expect(result["again_close_code"] == 1000, what + ": the page's close (1000) answered", result)
 
 
 def run(tools, tmp, chromium):
