@@ -103,7 +103,9 @@ class PageServer:
                                  "--no-default-browser-check", "--disable-extensions",
                                  "--user-data-dir=" + profile, url],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                start_new_session=True)
+                                # Its singleton files go to TMPDIR: into tmp, which is removed
+                                # (it is killed, so it cannot remove them itself).
+                                env=dict(os.environ, TMPDIR=tmp), start_new_session=True)
         try:
             if not self.got.wait(timeout):
                 raise Failure("the page posted no result within %d s (%s)" % (timeout, url))
