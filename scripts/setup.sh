@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages pmstream needs, and only those that are missing.
 # Usage: scripts/setup.sh [--bench]    (--bench adds the comparison libraries of bench/)
+# Then installs the browser client's npm packages (client/web: three.js) with `npm ci`.
 # Idempotent: when everything is installed it changes nothing and needs no network or root.
 set -euo pipefail
 
@@ -26,6 +27,26 @@ for arg in "$@"; do
   esac
 done
 
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+
+# The browser client (client/web: its tests and the viewer) needs node and npm. Any install
+# will do (Debian's nodejs and npm packages, or another one already on the machine).
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  packages+=(nodejs npm)
+fi
+
+# npm ci when client/web's lock file changed since the last install (a stamp beside it).
+install_web() {
+  local web="$root/client/web" stamp="$root/client/web/node_modules/.pmstream-lock"
+  if cmp -s "$web/package-lock.json" "$stamp"; then
+    echo "setup.sh: client/web's npm packages are installed"
+    return
+  fi
+  echo "setup.sh: npm ci in client/web"
+  (cd "$web" && npm ci --no-audit --no-fund --loglevel=error)
+  cp "$web/package-lock.json" "$stamp"
+}
+
 missing=()
 for p in "${packages[@]}"; do
   # dpkg -s succeeds for removed-but-configured packages too; check the status line itself.
@@ -36,6 +57,7 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup.sh: all ${#packages[@]} packages are installed"
+  install_web
   exit 0
 fi
 
@@ -63,3 +85,4 @@ if grep -q '^Remv ' <<<"$plan"; then
   exit 1
 fi
 "${sudo[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+install_web
