@@ -150,6 +150,7 @@ step_summary() {
     "$out_dir/$model_id-rate-distortion.txt" "$server_log"
   echo
   echo "Open the .ply files in any mesh viewer (MeshLab, Blender) to compare the LODs."
+  echo "To watch a model stream into a web browser: scripts/viewer.sh"
 }
 
 step_setup

@@ -75,6 +75,28 @@ if(Python3_Interpreter_FOUND)
                    --server $<TARGET_FILE:pmstream-server>
                    --sample ${PROJECT_SOURCE_DIR}/data/bunny-lowres.ply)
   set_tests_properties(pm_browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  # The browser client (client/web): its JavaScript decoder's own tests under node, against
+  # the real tools' files and decodes; and the three.js viewer streaming from a real server in
+  # headless Chromium. Both skip without client/web's npm packages (scripts/setup.sh).
+  find_program(PM_NODE node)
+  if(PM_NODE)
+    add_test(NAME pm_web_decoder
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/web_decoder_test.py
+                     --node ${PM_NODE}
+                     --build $<TARGET_FILE:pmstream-build>
+                     --client $<TARGET_FILE:pmstream-client>
+                     --sample ${PROJECT_SOURCE_DIR}/data/bunny-lowres.ply)
+    set_tests_properties(pm_web_decoder PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+  else()
+    message(WARNING "node not found: the pm_web_decoder test is not added "
+                    "(scripts/setup.sh installs it)")
+  endif()
+  add_test(NAME pm_viewer
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/viewer_test.py
+                   --build $<TARGET_FILE:pmstream-build>
+                   --server $<TARGET_FILE:pmstream-server>
+                   --sample ${PROJECT_SOURCE_DIR}/data/bunny-lowres.ply)
+  set_tests_properties(pm_viewer PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 else()
   message(WARNING "python3 not found: the pm_reference_* conformance tests are not added "
                   "(scripts/setup.sh installs it)")

@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Watch progressive meshes stream into a web browser: builds the tools, precomputes the bundled
+# sample (and any mesh or .pm files given), serves them with pmstream-server, serves the
+# three.js viewer (client/web/) from a second port, and prints the address to open. Runs until
+# Ctrl-C, then stops both servers.
+# Usage: scripts/viewer.sh [MESH_OR_PM_FILE...]
+#   PM_VIEWER_HOST  the address both servers listen on (default 127.0.0.1; 0.0.0.0 to open the
+#                   page from another machine: the page then talks to this host's name or IP)
+#   PM_JOBS         build parallelism (default 2)
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+jobs=${PM_JOBS:-2}
+host=${PM_VIEWER_HOST:-127.0.0.1}
+build_dir=build
+models_dir=out/viewer-models
+server_log=out/viewer-server.log
+web_log=out/viewer-web.log
+
+pids=()
+cleanup() {
+  local pid
+  for pid in "${pids[@]}"; do
+    kill "$pid" 2>/dev/null || true
+    wait "$pid" 2>/dev/null || true
+  done
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+fail() { echo "viewer.sh: $*" >&2; exit 1; }
+
+# wait_port LOG PATTERN: the port a server printed, once it has.
+wait_port() {
+  local log=$1 pattern=$2 pid=$3 port="" i
+  for i in $(seq 150); do
+    port=$(sed -n "s/$pattern/\\1/p" "$log" | head -n 1)
+    [ -n "$port" ] && { echo "$port"; return; }
+    kill -0 "$pid" 2>/dev/null || { cat "$log" >&2; fail "a server did not start (log: $log)"; }
+    sleep 0.1
+  done
+  cat "$log" >&2
+  fail "a server did not say its port within 15 s (log: $log)"
+}
+
+for f in "$@"; do [ -f "$f" ] || fail "no such file: $f"; done
+
+scripts/setup.sh
+echo "=== build ($build_dir)"
+cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DPM_SANITIZE=OFF >/dev/null
+cmake --build "$build_dir" -j"$jobs" --target pmstream-build pmstream-server
+
+rm -rf "$models_dir"
+mkdir -p "$models_dir"
+echo "=== precompute: data/bunny-lowres.ply"
+"$build_dir/server/pmstream-build" data/bunny-lowres.ply -o "$models_dir/bunny-lowres.pm" --quiet
+first=bunny-lowres
+for f in "$@"; do
+  # The server builds mesh files itself (in the background, listed as "building" until then)
+  # and serves .pm files as they are.
+  cp "$f" "$models_dir/"
+  first=$(basename "${f%.*}")
+done
+
+"$build_dir/server/pmstream-server" --models "$models_dir" --listen "$host:0" 2>"$server_log" &
+pids+=($!)
+server_port=$(wait_port "$server_log" '.*event=listening .*port=\([0-9][0-9]*\).*' "${pids[-1]}")
+# Any static file server will do for the page; Python's is on every Debian machine.
+python3 -u -m http.server --bind "$host" --directory client/web 0 >"$web_log" 2>&1 &
+pids+=($!)
+web_port=$(wait_port "$web_log" '.*port \([0-9][0-9]*\).*' "${pids[-1]}")
+
+shown=$host
+[ "$host" = 0.0.0.0 ] && shown=$(hostname -I 2>/dev/null | awk '{print $1}')
+shown=${shown:-127.0.0.1}
+cat <<MSG
+
+pmstream-server: ws://$shown:$server_port (models in $models_dir, log $server_log)
+Open this page in a web browser (Ctrl-C here stops both servers):
+
+  http://$shown:$web_port/viewer/?server=ws://$shown:$server_port&model=$first&rate=64000
+
+The model shows as soon as its base mesh arrives and sharpens as the batches do; pick another
+rate, a face limit or no geomorph in the panel and press Stream again. After a stream, the LOD
+slider goes back to any batch received. (From another machine, forward both ports, e.g.
+ssh -L $web_port:127.0.0.1:$web_port -L $server_port:127.0.0.1:$server_port this-host.)
+MSG
+wait "${pids[0]}"
