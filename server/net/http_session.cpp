@@ -106,6 +106,9 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
 
   void on_read(beast::error_code ec, size_t) {
     if (ec == http::error::end_of_stream) return do_eof();
+    // The refusals below answer a request that was not read: none of the previous request's
+    // headers (its Origin, its HTTP version) may shape their reply.
+    if (ec) req_ = {};
     if (ec == beast::error::timeout) {
       ctx_->metrics.count_error(ErrorKind::kHandshakeTimeout);
       log_event(LogLevel::kDebug, "request_timeout", "peer=" + peer_);

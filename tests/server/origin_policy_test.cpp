@@ -194,5 +194,31 @@ TEST_F(ListedOriginTest, OnlyTheListedPagesMayReadOrStream) {
   EXPECT_NE(request("/metrics", "").body().find("pmstream_errors_total{kind=\"forbidden_origin\"} "), std::string::npos);
 }
 
+// A malformed request on a kept-alive connection is answered for itself: not with the CORS
+// headers or the HTTP version of the listed page's request before it.
+TEST_F(ListedOriginTest, AMalformedRequestAfterAPagesRequestGetsNoneOfItsHeaders) {
+  namespace net = boost::asio;
+  net::io_context io;
+  net::ip::tcp::socket socket(io);
+  socket.connect({net::ip::make_address("127.0.0.1"), port()});
+  net::write(socket, net::buffer(std::string(
+      "GET /healthz HTTP/1.0\r\nHost: x\r\nConnection: keep-alive\r\n"
+      "Origin: https://viewer.example.com\r\n\r\n")));
+  boost::beast::flat_buffer buffer;
+  bhttp::response<bhttp::string_body> r;
+  bhttp::read(socket, buffer, r);
+  ASSERT_EQ(r.result_int(), 200);
+  ASSERT_EQ(r.version(), 10);
+  ASSERT_EQ(r[bhttp::field::access_control_allow_origin], "https://viewer.example.com");
+
+  net::write(socket, net::buffer(std::string("NOT HTTP AT ALL\r\n\r\n")));
+  bhttp::response<bhttp::string_body> bad;
+  bhttp::read(socket, buffer, bad);
+  EXPECT_EQ(bad.result_int(), 400);
+  EXPECT_NE(bad.body().find("malformed HTTP request"), std::string::npos) << bad.body();
+  EXPECT_EQ(bad.version(), 11);
+  EXPECT_EQ(bad.count(bhttp::field::access_control_allow_origin), 0u);
+}
+
 }  // namespace
 }  // namespace pm
