@@ -35,6 +35,7 @@ from server_process import Failure, start_server
 HERE = os.path.dirname(os.path.abspath(__file__))
 WEB = os.path.normpath(os.path.join(HERE, "..", "..", "client", "web"))
 SKIP = 77
+TOKEN = "viewer-secret"
 
 
 def expect(cond, what, result):
@@ -243,12 +244,40 @@ def run(tools, tmp, chromium):
             size - result["end"]["bytes_sent"], result["hello"]["from_batch"],
             result["end"]["bytes_sent"]))
 
-        # 4. A model the server does not have: a clear error, not a hang.
+        # 4. Stop (the page presses it after 3 batches of a slow stream): the server ends the
+        # stream after the frame in progress, the page keeps what arrived.
+        result = web.visit(chromium, tmp, "server=%s&model=sample&rate=%d&morph=0&stopafter=3"
+                           % (server, max(2000, size // 8)))
+        expect(result["ok"] and result["end"]["reason"] == "stopped" and
+               3 <= result["batches"] < info["batches"] and result["bytes"] < size and
+               result["faces"] == rd[result["batches"]]["faces"],
+               "Stop ends the stream early, with the LOD received kept", result)
+
+        # 5. A model the server does not have: a clear error, not a hang.
         result = web.visit(chromium, tmp, "server=%s&model=nosuchmodel&rate=0" % server)
         expect(not result["ok"] and "refused" in result["error"] and "404" in result["error"]
                and result["bytes"] == 0,
                "a refused stream is reported as refused, with the server's reason", result)
         print("viewer: a refused stream says: %s" % result["error"])
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+    # 6. A server with a token: the page's token (query for the WebSocket, header for HTTP)
+    # opens it; a wrong one is refused with the server's 401 text.
+    proc, port = start_server(tools, models, os.path.join(tmp, "token.log"), "--token", TOKEN)
+    server = "ws://127.0.0.1:%d" % port
+    try:
+        result = web.visit(chromium, tmp, "server=%s&model=sample&rate=0&morph=0&token=%s"
+                           % (server, TOKEN))
+        expect(result["ok"] and result["end"]["reason"] == "complete" and result["checksumOk"],
+               "the page streams from a server with --token", result)
+        result = web.visit(chromium, tmp, "server=%s&model=sample&rate=0&token=wrong" % server)
+        expect(not result["ok"] and "401" in result["error"] and result["bytes"] == 0,
+               "a wrong token is refused with the server's reason", result)
     finally:
         proc.send_signal(signal.SIGTERM)
         try:

@@ -7,7 +7,8 @@
 // Page parameters (all optional): server=ws://HOST:PORT, model=ID, token=T, rate=BYTES_PER_S,
 // faces=N (stop after the batch that reaches N faces), morph=MS (0: no geomorph), auto=1
 // (stream at once), report=URL (POST a JSON summary there when the stream ends: for tests),
-// pictures=K1,K2,... (with auto=1: add PNG pictures of the LODs after K1, K2, ... batches).
+// pictures=K1,K2,... (with auto=1: add PNG pictures of the LODs after K1, K2, ... batches),
+// stopafter=K (press Stop once K batches have arrived).
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -259,6 +260,8 @@ class Session {
       // Events come once the whole frame is applied: the batch's own counts are the event's.
       this.batchFaces.push(event.faces);
       this.refine(event);
+      // The Stop button, pressed by the page itself after stopafter=K batches (for tests).
+      if (this.options.stopAfter && this.batches >= this.options.stopAfter) this.abort.abort();
     } else if (event.type === 'done') {
       this.checksumOk = event.checksumOk;
     }
@@ -417,6 +420,7 @@ async function startStream() {
     rate: Number($('rate').value) || 0,
     maxFaces: Number($('faces').value) || 0,
     morphMs: Math.max(0, Number($('morph').value) || 0),
+    stopAfter: Number(params.get('stopafter')) || 0,
   };
   if (!options.model) throw new Error('no model: press List, or give ?model=ID');
   $('go').disabled = true;
