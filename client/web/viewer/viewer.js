@@ -384,6 +384,11 @@ function statsText(s) {
   return lines.join('\n');
 }
 
+function showProgress(s) {
+  const total = s && s.hello ? s.hello.bytes : 0;
+  $('progress').value = total ? Math.min(s.bytes / total, 1) : 0;
+}
+
 function setStatus(text, isError = false) {
   $('stats').textContent = text;
   $('stats').classList.toggle('error', isError);
@@ -496,6 +501,7 @@ function frame(now) {
   if (session) {
     session.animate(now);
     if (!session.end) setStatus(statsText(session));
+    showProgress(session);
   }
   view.render();
   requestAnimationFrame(frame);
