@@ -24,17 +24,8 @@ server_tool="$build_dir/server/pmstream-server"
 client_tool="$build_dir/client/pmstream-client"
 server_log="$out_dir/server.log"
 
-# Background processes register here and are stopped on exit, however the script ends.
-pids=()
-cleanup() {
-  local pid
-  for pid in "${pids[@]}"; do
-    kill "$pid" 2>/dev/null || true
-    wait "$pid" 2>/dev/null || true
-  done
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
+# Background processes added to pids are stopped on exit, however the script ends.
+source "$root/scripts/background.sh"
 
 step() { printf '\n=== %s\n' "$*"; }
 fail() { echo "demo.sh: $*" >&2; exit 1; }

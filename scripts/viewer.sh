@@ -18,16 +18,8 @@ models_dir=out/viewer-models
 server_log=out/viewer-server.log
 web_log=out/viewer-web.log
 
-pids=()
-cleanup() {
-  local pid
-  for pid in "${pids[@]}"; do
-    kill "$pid" 2>/dev/null || true
-    wait "$pid" 2>/dev/null || true
-  done
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
+# Background processes added to pids are stopped on exit, however the script ends.
+source "$root/scripts/background.sh"
 fail() { echo "viewer.sh: $*" >&2; exit 1; }
 
 # wait_port LOG PATTERN: the port a server printed, once it has.

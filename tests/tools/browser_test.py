@@ -14,25 +14,21 @@ token in a header makes the browser send preflights), and one that allows anothe
 1 fail, 77 skipped (no chromium).
 """
 
-import argparse
 import hashlib
 import http.server
 import json
 import os
 import re
-import shutil
-import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 import urllib.request
 
-from server_process import Failure, start_server
+from server_process import (Failure, browser_test_main, run_chromium, start_server,
+                            stop_server)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-SKIP = 77
 TOKEN = "browser-secret"
 
 
@@ -96,25 +92,10 @@ class PageServer:
         """Opens the page in a fresh headless Chromium; returns what it posted."""
         self.result = None
         self.got.clear()
-        profile = tempfile.mkdtemp(prefix="profile-", dir=tmp)
         url = "%s/page?%s" % (self.origin, query)
-        proc = subprocess.Popen([chromium, "--headless=new", "--no-sandbox", "--disable-gpu",
-                                 "--disable-dev-shm-usage", "--no-first-run",
-                                 "--no-default-browser-check", "--disable-extensions",
-                                 "--user-data-dir=" + profile, url],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                # Its singleton files go to TMPDIR: into tmp, which is removed
-                                # (it is killed, so it cannot remove them itself).
-                                env=dict(os.environ, TMPDIR=tmp), start_new_session=True)
-        try:
-            if not self.got.wait(timeout):
-                raise Failure("the page posted no result within %d s (%s)" % (timeout, url))
-            return self.result
-        finally:
-            os.killpg(proc.pid, signal.SIGKILL)
-            _, err = proc.communicate()
-            if self.result is None:
-                sys.stderr.write(err.decode(errors="replace")[-4000:])
+        if not run_chromium(chromium, tmp, url, self.got, timeout, "--disable-gpu"):
+            raise Failure("the page posted no result within %d s (%s)" % (timeout, url))
+        return self.result
 
     def close(self):
         self.httpd.shutdown()
@@ -207,37 +188,9 @@ def run(tools, tmp, chromium):
         expect(metric(port, "pmstream_sessions_total") == 0, "no stream was started", result)
     finally:
         for p in procs:
-            p.send_signal(signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+            stop_server(p)
         page.close()
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--build", required=True)
-    p.add_argument("--server", required=True)
-    p.add_argument("--sample", required=True)
-    tools = p.parse_args()
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not chromium:
-        print("skipped: no chromium (scripts/setup.sh installs it)")
-        return SKIP
-    tmp = tempfile.mkdtemp(prefix="pm-browser-test-")
-    try:
-        t0 = time.monotonic()
-        run(tools, tmp, chromium)
-        print("browser: passed in %.1f s" % (time.monotonic() - t0))
-        return 0
-    except (Failure, subprocess.SubprocessError) as e:
-        print("FAIL browser: %s" % e)
-        return 1
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(browser_test_main(__doc__, "browser", run))

@@ -21,7 +21,7 @@ import tempfile
 import time
 import urllib.request
 
-from server_process import Failure, start_server
+from server_process import Failure, start_server, stop_server
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REFERENCE = os.path.join(HERE, "..", "..", "scripts", "pm_reference.py")
@@ -700,15 +700,6 @@ def controls_http(port, base_faces, faces):
     if b"404" not in r.stderr:
         raise Failure("unknown model over HTTP not a 404: %s" % r.stderr)
     print("ok  unknown model over HTTP: %s" % r.stderr.decode().strip())
-
-
-def stop_server(proc):
-    proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
 
 
 CASES = {"sample": case_sample, "partial": case_partial, "corrupt": case_corrupt,

@@ -15,26 +15,22 @@ reported as such. Exit 0 pass, 1 fail, 77 skipped (no chromium, or client/web's 
 not installed: scripts/setup.sh installs both).
 """
 
-import argparse
 import functools
 import http.server
 import json
 import os
-import shutil
-import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 import urllib.request
 
-from server_process import Failure, start_server
+from server_process import (Failure, browser_test_main, run_chromium, start_server,
+                            stop_server)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 WEB = os.path.normpath(os.path.join(HERE, "..", "..", "client", "web"))
-SKIP = 77
 TOKEN = "viewer-secret"
 
 
@@ -87,25 +83,12 @@ class WebServer:
         """Opens the viewer in a fresh headless Chromium; returns what it posted."""
         self.result = None
         self.got.clear()
-        profile = tempfile.mkdtemp(prefix="profile-", dir=tmp)
         url = "%s/viewer/index.html?auto=1&report=%s/result&%s" % (self.origin, self.origin, query)
         # SwiftShader gives WebGL without a GPU; the viewer reports whether it had it.
-        proc = subprocess.Popen([chromium, "--headless=new", "--no-sandbox",
-                                 "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                                 "--disable-dev-shm-usage", "--no-first-run",
-                                 "--no-default-browser-check", "--disable-extensions",
-                                 "--window-size=800,600", "--user-data-dir=" + profile, url],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                env=dict(os.environ, TMPDIR=tmp), start_new_session=True)
-        try:
-            if not self.got.wait(timeout):
-                raise Failure("the viewer posted no result within %d s (%s)" % (timeout, url))
-            return self.result
-        finally:
-            os.killpg(proc.pid, signal.SIGKILL)
-            _, err = proc.communicate()
-            if self.result is None:
-                sys.stderr.write(err.decode(errors="replace")[-4000:])
+        if not run_chromium(chromium, tmp, url, self.got, timeout, "--use-angle=swiftshader",
+                            "--enable-unsafe-swiftshader", "--window-size=800,600"):
+            raise Failure("the viewer posted no result within %d s (%s)" % (timeout, url))
+        return self.result
 
     def close(self):
         self.httpd.shutdown()
@@ -260,11 +243,7 @@ def run(tools, tmp, chromium):
                "a refused stream is reported as refused, with the server's reason", result)
         print("viewer: a refused stream says: %s" % result["error"])
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_server(proc)
 
     # 6. A server with a token: the page's token (query for the WebSocket, header for HTTP)
     # opens it; a wrong one is refused with the server's 401 text.
@@ -279,39 +258,15 @@ def run(tools, tmp, chromium):
         expect(not result["ok"] and "401" in result["error"] and result["bytes"] == 0,
                "a wrong token is refused with the server's reason", result)
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_server(proc)
         web.close()
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--build", required=True)
-    p.add_argument("--server", required=True)
-    p.add_argument("--sample", required=True)
-    tools = p.parse_args()
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if not chromium:
-        print("skipped: no chromium (scripts/setup.sh installs it)")
-        return SKIP
+def missing_packages():
     if not os.path.exists(os.path.join(WEB, "node_modules", "three", "build", "three.module.js")):
-        print("skipped: client/web's npm packages are not installed (scripts/setup.sh runs npm ci)")
-        return SKIP
-    tmp = tempfile.mkdtemp(prefix="pm-viewer-test-")
-    try:
-        t0 = time.monotonic()
-        run(tools, tmp, chromium)
-        print("viewer: passed in %.1f s" % (time.monotonic() - t0))
-        return 0
-    except (Failure, subprocess.SubprocessError) as e:
-        print("FAIL viewer: %s" % e)
-        return 1
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        return "client/web's npm packages are not installed (npm ci)"
+    return None
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(browser_test_main(__doc__, "viewer", run, missing_packages))
