@@ -37,7 +37,9 @@ total_failed=0
 
 elapsed() { local s=$(( $(date +%s) - $1 )); printf '%dm%02ds' $((s / 60)) $((s % 60)); }
 
-# run_stage NAME BUILD_DIR CMAKE_ARGS...: configure, build and ctest one build folder.
+# run_stage NAME BUILD_DIR CMAKE_ARGS...: configure, build and ctest one build folder, with
+# the ctest arguments in ctest_extra (set per stage).
+ctest_extra=()
 run_stage() {
   local name=$1 dir=$2
   shift 2
@@ -54,7 +56,8 @@ run_stage() {
   echo "=== $name: ctest"
   log="$dir/ctest-summary.log"
   local ok=0
-  (cd "$dir" && ctest --output-on-failure -j"$jobs" --no-tests=error) 2>&1 | tee "$log" && ok=1
+  (cd "$dir" && ctest --output-on-failure -j"$jobs" --no-tests=error "${ctest_extra[@]}") 2>&1 |
+    tee "$log" && ok=1
   # ctest's "N% tests passed, F tests failed out of T": add this stage to the totals.
   local line
   line=$(grep -E 'tests passed, [0-9]+ tests? failed out of [0-9]+' "$log" | tail -1)
@@ -86,6 +89,9 @@ run_stage release "$root/build" -DCMAKE_BUILD_TYPE=Release -DPM_SANITIZE=OFF
 if [ "$asan" = 1 ]; then
   # -O1 -g1: the sanitizers still see every access, and the Beast units compile in about
   # 60 % of the -O2 -g time (the stage is mostly compile time; its tests take about 3 minutes).
+  # pm_web_decoder tests JavaScript, which the sanitizers do not see; under them it only runs
+  # the tools it calls (covered by their own tests here) slower: 2 minutes for nothing.
+  ctest_extra=(-E '^pm_web_decoder$')
   run_stage asan "$root/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPM_SANITIZE=ON \
     "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
 fi
