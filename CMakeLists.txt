@@ -30,6 +30,16 @@ if(PM_SANITIZE)
   target_link_options(pm_options INTERFACE -fsanitize=address,undefined)
 endif()
 
+# pm_sanitized_at_O0(FILE...): under the sanitizers these files build at -O0. They are Beast's
+# WebSocket and HTTP session templates, the slowest units to compile (with ASan, -O1 takes 2.4
+# times as long as -O0: 118 s against 49 s for ws_session_tcp.cpp), and the tests push little
+# data through them, so the lost speed costs less test time than the compile saves.
+function(pm_sanitized_at_O0)
+  if(PM_SANITIZE)
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -O0)
+  endif()
+endfunction()
+
 # Debian's draco package exports the target under the name "draco::draco".
 if(NOT TARGET draco::draco)
   message(FATAL_ERROR "draco::draco target not found")

@@ -19,6 +19,7 @@ file(GLOB PM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/net/*.
 list(REMOVE_ITEM PM_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/net/server_main.cpp)
 add_library(pm_server STATIC ${PM_SERVER_SOURCES})
 add_library(pm::server ALIAS pm_server)
+pm_sanitized_at_O0(net/http_session.cpp net/ws_session_tcp.cpp net/ws_session_tls.cpp)
 target_include_directories(pm_server PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(pm_server PUBLIC pm_precompute pm_proto pm_common Boost::headers
                       OpenSSL::SSL OpenSSL::Crypto Threads::Threads nlohmann_json::nlohmann_json)

@@ -20,6 +20,7 @@ add_library(pm_client_net STATIC
   url.cpp
   ws_frame_reader.cpp)
 add_library(pm::client_net ALIAS pm_client_net)
+pm_sanitized_at_O0(http_fetch.cpp stream_session_tcp.cpp stream_session_tls.cpp)
 target_include_directories(pm_client_net PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(pm_client_net
   PUBLIC pm_client_cli pm_proto pm_common Boost::headers OpenSSL::SSL OpenSSL::Crypto

@@ -7,16 +7,21 @@
 #include <sys/time.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
+#include <chrono>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -122,101 +127,33 @@ struct StreamResult {
   std::string error;    // the read error, if not a close
 };
 
-// A blocking WebSocket client over loopback.
+// A blocking WebSocket client over loopback. Its members are defined in server_test_util.cpp:
+// compiled once there, Beast's WebSocket and HTTP operations cost each test unit about 16 s
+// less at -O3.
 class WsClient {
  public:
-  explicit WsClient(uint16_t port, int timeout_seconds = 15) : port_(port), ws_(ioc_) {
-    beast::error_code ec;
-    ws_.next_layer().connect({net::ip::make_address("127.0.0.1"), port}, ec);
-    connected_ = !ec;
-    if (ec) connect_error_ = ec.message();
-    if (connected_) set_socket_timeout(ws_.next_layer(), timeout_seconds);
-    ws_.read_message_max(64u << 20);
-  }
+  explicit WsClient(uint16_t port, int timeout_seconds = 15);
+  ~WsClient();
 
   // The Origin header of the upgrade, as a browser's page would send it ("": none).
   void set_origin(std::string origin) { origin_ = std::move(origin); }
 
   // Sends the upgrade; returns 101 or the refusal's HTTP status (0 on a socket error).
   int handshake(const std::string& target, const std::string& authorization = {},
-                std::string* body = nullptr) {
-    if (!connected_) {
-      if (body) *body = "connect failed: " + connect_error_;
-      return 0;
-    }
-    ws_.set_option(websocket::stream_base::decorator([authorization, origin = origin_](
-                                                         websocket::request_type& r) {
-      if (!authorization.empty()) r.set(beast::http::field::authorization, authorization);
-      if (!origin.empty()) r.set(beast::http::field::origin, origin);
-    }));
-    // The async form, because only it hands back the response of a refused upgrade.
-    websocket::response_type res;
-    beast::error_code ec = net::error::timed_out;
-    ws_.async_handshake(res, "127.0.0.1:" + std::to_string(port_), target,
-                        [&ec](beast::error_code e) { ec = e; });
-    ioc_.run_for(std::chrono::seconds(15));
-    ioc_.restart();
-    if (body) *body = res.body();
-    if (ec && (res.result_int() == 101 || res.result_int() == 0)) {
-      if (body) *body = "handshake failed: " + ec.message();
-      return 0;
-    }
-    return int(res.result_int());
-  }
+                std::string* body = nullptr);
 
   // Reads one message: true with binary() / text in `out`, false on close or error.
-  bool read(std::string& out, bool* binary, StreamResult& r) {
-    beast::flat_buffer buf;
-    beast::error_code ec;
-    ws_.read(buf, ec);
-    if (ec == websocket::error::closed) {
-      r.close_code = int(ws_.reason().code);
-      return false;
-    }
-    if (ec) {
-      r.error = ec.message();
-      return false;
-    }
-    out = beast::buffers_to_string(buf.data());
-    *binary = ws_.got_binary();
-    return true;
-  }
+  bool read(std::string& out, bool* binary, StreamResult& r);
 
   // Reads until the server closes; `on_message` (may be empty) sees each message first and
   // returns false to stop reading (the client then just drops the connection).
   void read_all(StreamResult& r,
-                const std::function<bool(WsClient&, bool binary, const std::string&)>& on_message = {}) {
-    std::string msg;
-    bool binary = false;
-    while (read(msg, &binary, r)) {
-      if (binary) {
-        r.bytes.insert(r.bytes.end(), msg.begin(), msg.end());
-        ++r.binary_frames;
-        r.frame_sizes.push_back(msg.size());
-      } else {
-        json j = json::parse(msg, nullptr, false);
-        if (j.is_object() && j.value("type", "") == "hello") r.hello = j;
-        if (j.is_object() && j.value("type", "") == "end") r.end = j;
-      }
-      if (on_message && !on_message(*this, binary, msg)) return;
-    }
-  }
+                const std::function<bool(WsClient&, bool binary, const std::string&)>& on_message = {});
 
-  void send_text(const std::string& text) {
-    beast::error_code ec;
-    ws_.text(true);
-    ws_.write(net::buffer(text), ec);
-  }
-  void send_binary(const std::string& data) {
-    beast::error_code ec;
-    ws_.binary(true);
-    ws_.write(net::buffer(data), ec);
-  }
+  void send_text(const std::string& text);
+  void send_binary(const std::string& data);
   // Drops the TCP connection without a close frame.
-  void drop() {
-    beast::error_code ec;
-    ws_.next_layer().close(ec);
-  }
+  void drop();
   websocket::stream<tcp::socket>& ws() { return ws_; }
 
  private:
@@ -229,40 +166,13 @@ class WsClient {
 };
 
 // One whole stream of `target`.
-inline StreamResult stream(uint16_t port, const std::string& target,
-                           const std::string& authorization = {}) {
-  StreamResult r;
-  WsClient c(port);
-  r.status = c.handshake(target, authorization, &r.refusal_body);
-  if (r.status == 101) c.read_all(r);
-  return r;
-}
+StreamResult stream(uint16_t port, const std::string& target, const std::string& authorization = {});
 
 // A blocking HTTP request; status 0 on a socket error.
-inline beast::http::response<beast::http::string_body> http_request(
+beast::http::response<beast::http::string_body> http_request(
     uint16_t port, const std::string& target,
     const std::vector<std::pair<beast::http::field, std::string>>& headers = {},
-    beast::http::verb method = beast::http::verb::get) {
-  net::io_context ioc;
-  tcp::socket s(ioc);
-  beast::error_code ec;
-  beast::http::response<beast::http::string_body> res;
-  s.connect({net::ip::make_address("127.0.0.1"), port}, ec);
-  if (ec) return res;
-  set_socket_timeout(s, 10);
-  beast::http::request<beast::http::empty_body> req(method, target, 11);
-  req.set(beast::http::field::host, "127.0.0.1");
-  for (const auto& [f, v] : headers) req.set(f, v);
-  beast::http::write(s, req, ec);
-  if (ec) return res;
-  beast::flat_buffer buf;
-  beast::http::response_parser<beast::http::string_body> parser;
-  parser.body_limit(256u << 20);
-  if (method == beast::http::verb::head) parser.skip(true);
-  beast::http::read(s, buf, parser, ec);
-  if (ec) return res;
-  return parser.release();
-}
+    beast::http::verb method = beast::http::verb::get);
 
 // True once `pred` holds, polling for up to `seconds`.
 template <class Pred>
