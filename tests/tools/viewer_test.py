@@ -10,8 +10,9 @@ of its own, and opens the viewer with auto=1: it lists the models, streams one w
 browser's WebSocket into the JavaScript decoder, refines the three.js buffers batch by batch
 with geomorphs, then decodes a coarser LOD again and comes back, and posts what it saw. The
 final mesh must be the file's finest LOD (the HEAD checksum), every batch must have been
-blended in, a face limit and a rate cap must be honoured, and a refused stream must be
-reported as such. Exit 0 pass, 1 fail, 77 skipped (no chromium, or client/web's npm packages
+blended in, a face limit and a rate cap must be honoured, a refused stream must be reported
+as such, and a large stream (the corpus's bunny.ply, with PMSTREAM_TEST_MESHES) must be
+decoded in slices that leave the page turns to draw. Exit 0 pass, 1 fail, 77 skipped (no chromium, or client/web's npm packages
 not installed: scripts/setup.sh installs both).
 """
 
@@ -173,6 +174,15 @@ def run(tools, tmp, chromium):
     pm = os.path.join(models, "sample.pm")
     subprocess.run([tools.build, tools.sample, "-o", pm, "--quiet"], check=True, timeout=120)
     size = os.path.getsize(pm)
+    # A larger model from the corpus, when there is one: its frames take the page's decoder
+    # far longer than a slice (case 6).
+    corpus = os.environ.get("PMSTREAM_TEST_MESHES", "")
+    large = os.path.join(corpus, "bunny.ply") if corpus else ""
+    if large and os.path.exists(large):
+        subprocess.run([tools.build, large, "-o", os.path.join(models, "large.pm"), "--quiet"],
+                       check=True, timeout=600)
+    else:
+        large = ""
     web = WebServer()
     proc, port = start_server(tools, models, os.path.join(tmp, "server.log"))
     server = "ws://127.0.0.1:%d" % port
@@ -242,10 +252,26 @@ def run(tools, tmp, chromium):
                and result["bytes"] == 0,
                "a refused stream is reported as refused, with the server's reason", result)
         print("viewer: a refused stream says: %s" % result["error"])
+
+        # 6. A large stream at full speed: the frames (up to 256 kB each) are decoded in
+        # slices, and the page gets turns to draw in between (in one go, bunny.ply's took
+        # Chromium 450 ms here).
+        if large:
+            model_info(port, "large")
+            result = web.visit(chromium, tmp, "server=%s&model=large&rate=0&morph=0" % server,
+                               timeout=300)
+            expect(result["ok"] and result["checksumOk"] and result["decodeTurns"] >= 5,
+                   "a large stream is decoded in slices, with turns for the page", result)
+            print("viewer: %s (%d faces): %d turns for the page while decoding, the longest "
+                  "decoding run %.0f ms, the longest task %s ms, the longest frame %.0f ms"
+                  % (large, result["faces"], result["decodeTurns"], result["longestSliceMs"],
+                     result["longestTaskMs"], result["longestDrawMs"]))
+        else:
+            print("viewer: case 6 skipped: PMSTREAM_TEST_MESHES has no bunny.ply")
     finally:
         stop_server(proc)
 
-    # 6. A server with a token: the page's token (query for the WebSocket, header for HTTP)
+    # 7. A server with a token: the page's token (query for the WebSocket, header for HTTP)
     # opens it; a wrong one is refused with the server's 401 text.
     proc, port = start_server(tools, models, os.path.join(tmp, "token.log"), "--token", TOKEN)
     server = "ws://127.0.0.1:%d" % port

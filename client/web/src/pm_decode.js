@@ -13,6 +13,7 @@ import {
 } from './pm_format.js';
 import { Mesh } from './pm_mesh.js';
 import { Models, decodeCodedBatch } from './pm_coder.js';
+import { DEFAULT_SLICE_MS, SliceFeeder } from './page_slices.js';
 
 /** Default cap on HEAD's finest mesh (vertices and faces each): the arrays are allocated from it. */
 export const DEFAULT_MAX_MESH_ELEMENTS = 1 << 24;
@@ -368,17 +369,30 @@ export class PmDecoder {
  * batches up to the finest batch boundary with at most maxFaces faces (as `pm_reference.py
  * decode --faces N`). Verifies the finest checksum when every split is applied (throws
  * PmError if it differs). Returns {decoder, head, mesh, events, batches, complete,
- * checksumOk, stopped}.
+ * checksumOk, stopped}. It gives the page a turn every sliceMs of decoding (default 8; 0:
+ * decodes in one go, as decodePmSync).
  */
-export async function decodePm(bytes, draco, { maxFaces, ...options } = {}) {
-  return decodePmSync(bytes, draco, { maxFaces, ...options });
+export async function decodePm(bytes, draco, { maxFaces, sliceMs = DEFAULT_SLICE_MS, ...options } = {}) {
+  if (!(sliceMs > 0)) return decodePmSync(bytes, draco, { maxFaces, ...options });
+  // In slices (page_slices.js): a page that decodes a large stream stays responsive.
+  const decoder = new PmDecoder(draco, { maxFaces, ...options });
+  const events = [];
+  const feeder = new SliceFeeder(sliceMs);
+  await feeder.feed(decoder, bytes, (event) => events.push(event));
+  events.push(...decoder.end());
+  return finishDecode(decoder, events);
 }
 
-/** decodePm without the promise (Draco must already be initialized, as for decodePm). */
+/** decodePm without the promise and in one go (Draco must already be initialized). */
 export function decodePmSync(bytes, draco, { maxFaces, ...options } = {}) {
   const decoder = new PmDecoder(draco, { maxFaces, ...options });
   const events = decoder.push(bytes);
   events.push(...decoder.end());
+  return finishDecode(decoder, events);
+}
+
+// The result of a whole decode: checks the finest mesh's checksum when all splits came.
+function finishDecode(decoder, events) {
   const head = decoder.head;
   let checksumOk = false;
   if (decoder.stage === 'done') {

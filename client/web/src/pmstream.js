@@ -39,3 +39,4 @@ export {
 export { Mesh } from './pm_mesh.js';
 export { Models, RangeDecoder, decodeCodedBatch } from './pm_coder.js';
 export { PmDecoder, decodePm, decodePmSync, DEFAULT_MAX_MESH_ELEMENTS } from './pm_decode.js';
+export { SliceFeeder, yieldToPage, DEFAULT_SLICE_MS } from './page_slices.js';

@@ -1,9 +1,11 @@
 // Streams a model over the WebSocket of PROTOCOL.md section 6 into a PmDecoder, in a browser
 // (or in node with a WebSocket implementation passed in). Binary frames carry whole chunks, so
-// every frame is fed to the decoder as it arrives and the mesh is valid after each one. A
-// connection that drops before `end` is resumed from the last batch decoded (section 6.3).
+// the mesh is valid after each one; frames are decoded in arrival order, in slices of time
+// that leave the page turns to draw the mesh as it sharpens. A connection that drops before
+// `end` is resumed from the last batch decoded (section 6.3).
 
 import { PmError } from './pmstream.js';
+import { DEFAULT_SLICE_MS, SliceFeeder } from './page_slices.js';
 
 export class StreamError extends Error {}
 
@@ -40,18 +42,21 @@ async function explainRefusal(server, model, token) {
 //   resumes                     how many dropped connections to resume (default 3)
 //   onEvent(event)              each decoder event (head, base, batch, done)
 //   onMessage(message)          each control message (hello, end)
-//   onBytes(total)              after each binary frame: the stream's bytes so far
+//   onBytes(total)              as each binary frame arrives: the stream's bytes so far
 //   onFrame(bytes)              each binary frame as it arrived (a Uint8Array)
 //   signal                      an AbortSignal: aborting sends `stop` (the stream then ends
 //                               with `end`, reason "stopped", and resolves as usual)
 //   WebSocketImpl               defaults to the global WebSocket
-// Resolves with { hello, end, bytes, connections } once `end` arrives; rejects with a
+//   sliceMs                     the longest the decoder runs before the page gets a turn to
+//                               draw (default 8 ms; 0: each frame is decoded in one go)
+// Resolves with { hello, end, bytes, connections, yields, longestSliceMs } once `end`
+// arrives (yields: the turns given to the page while decoding); rejects with a
 // StreamError (refused, dropped too often, protocol violation) or the decoder's PmError.
 export function streamModel(options) {
   const {
     server, model, token, decoder, maxFaces, maxError, rate, resumes = 3,
     onEvent = () => {}, onMessage = () => {}, onBytes = () => {}, onFrame = () => {}, signal,
-    WebSocketImpl = globalThis.WebSocket,
+    WebSocketImpl = globalThis.WebSocket, sliceMs = DEFAULT_SLICE_MS,
   } = options;
   if (!WebSocketImpl) throw new StreamError('no WebSocket implementation');
   let bytes = 0;
@@ -60,11 +65,39 @@ export function streamModel(options) {
   let connections = 0;
   let firstHello = null;
   let failure = null;
+  // Messages and closes are handled in arrival order, but binary frames are decoded in slices
+  // (page_slices.js), so they wait in this queue: a close is acted on (resolve, resume, fail)
+  // only after every frame before it is decoded.
+  const queue = [];
+  let draining = false;
+  const feeder = new SliceFeeder(sliceMs);
 
   return new Promise((resolve, reject) => {
     const fail = (error) => {
       if (!failure) failure = error;
       reject(failure);
+    };
+    const asStreamError = (error) => (error instanceof PmError || error instanceof StreamError
+      ? error : new StreamError(`stream: ${error.message}`));
+
+    const drain = async () => {
+      if (draining) return;
+      draining = true;
+      feeder.begin();
+      while (queue.length && !failure) {
+        const task = queue.shift();
+        try {
+          await task();
+        } catch (error) {
+          fail(asStreamError(error));
+        }
+      }
+      queue.length = 0;
+      draining = false;
+    };
+    const later = (task) => {
+      queue.push(task);
+      drain();
     };
 
     const connect = () => {
@@ -84,10 +117,20 @@ export function streamModel(options) {
       signal?.addEventListener('abort', stop);
       ws.onopen = () => { if (signal?.aborted) stop(); };
 
+      // A failed task closes this connection (its close is then ignored: `failure` is set).
+      const guarded = (task) => async () => {
+        try {
+          await task();
+        } catch (error) {
+          fail(asStreamError(error));
+          ws.close(1000);
+        }
+      };
+
       ws.onmessage = (message) => {
         if (failure) return;
-        try {
-          if (typeof message.data === 'string') {
+        if (typeof message.data === 'string') {
+          later(guarded(() => {
             const m = JSON.parse(message.data);
             if (m.type === 'hello') {
               hello = m;
@@ -98,30 +141,36 @@ export function streamModel(options) {
               throw new StreamError(`unknown server message type "${m.type}"`);
             }
             onMessage(m);
-            return;
-          }
+          }));
+          return;
+        }
+        // Counted as they arrive, so that progress shows the link, not the decoder.
+        const chunkBytes = new Uint8Array(message.data);
+        bytes += chunkBytes.length;
+        onFrame(chunkBytes);
+        onBytes(bytes);
+        later(guarded(async () => {
           if (!hello) throw new StreamError('binary frame before the hello message');
-          const chunkBytes = new Uint8Array(message.data);
-          bytes += chunkBytes.length;
-          onFrame(chunkBytes);
-          for (const event of decoder.push(chunkBytes)) {
+          await feeder.feed(decoder, chunkBytes, (event) => {
             if (event.type === 'batch') batches += 1;
             if (event.type === 'base') haveBase = true;
             onEvent(event);
-          }
-          onBytes(bytes);
-        } catch (error) {
-          fail(error instanceof PmError || error instanceof StreamError
-            ? error : new StreamError(`stream: ${error.message}`));
-          ws.close(1000);
-        }
+          });
+        }));
       };
 
       ws.onclose = (close) => {
         signal?.removeEventListener('abort', stop);
+        later(() => closed(close));
+      };
+
+      const closed = (close) => {
         if (failure) return;
         if (end) {
-          resolve({ hello: firstHello, end, bytes, connections });
+          resolve({
+            hello: firstHello, end, bytes, connections,
+            yields: feeder.yields, longestSliceMs: feeder.longestMs,
+          });
           return;
         }
         if (!hello) {

@@ -8,7 +8,8 @@
 // faces=N (stop after the batch that reaches N faces), morph=MS (0: no geomorph), auto=1
 // (stream at once), report=URL (POST a JSON summary there when the stream ends: for tests),
 // pictures=K1,K2,... (with auto=1: add PNG pictures of the LODs after K1, K2, ... batches),
-// stopafter=K (press Stop once K batches have arrived).
+// stopafter=K (press Stop once K batches have arrived), slice=MS (the longest the decoder runs
+// before the page draws, default 8; 0: each frame in one go).
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -209,6 +210,7 @@ class Session {
     this.morph = null;
     this.morphStart = 0;
     this.abort = new AbortController();
+    this.longestDrawMs = 0;  // while streaming: the longest frame's work (upload and draw)
   }
 
   async run() {
@@ -218,7 +220,7 @@ class Session {
     const result = await streamModel({
       server: this.options.server, model: this.options.model, token: this.options.token,
       rate: this.options.rate || undefined, maxFaces: this.options.maxFaces || undefined,
-      decoder: this.decoder,
+      decoder: this.decoder, sliceMs: this.options.sliceMs,
       onMessage: (m) => { if (m.type === 'hello') this.hello = m; },
       onBytes: (n) => { this.bytes = n; },
       onEvent: (e) => this.onEvent(e),
@@ -227,6 +229,8 @@ class Session {
     });
     this.end = result.end;
     this.connections = result.connections;
+    this.decodeTurns = result.yields;
+    this.longestSliceMs = result.longestSliceMs;
     this.seconds = (performance.now() - this.started) / 1000;
     return result;
   }
@@ -426,6 +430,7 @@ async function startStream() {
     maxFaces: Number($('faces').value) || 0,
     morphMs: Math.max(0, Number($('morph').value) || 0),
     stopAfter: Number(params.get('stopafter')) || 0,
+    sliceMs: params.has('slice') ? Math.max(0, Number(params.get('slice')) || 0) : undefined,
   };
   if (!options.model) throw new Error('no model: press List, or give ?model=ID');
   $('go').disabled = true;
@@ -461,6 +466,10 @@ function summary(s, error) {
     faces: m ? m.faceCount : 0, vertices: m ? m.vertexCount : 0,
     baseMs: s ? s.baseMs : null, seconds: s ? s.seconds : null, morphs: s ? s.morphs : 0,
     connections: s ? s.connections : 0,
+    // While streaming: the turns the decoder gave the page, its longest run, the longest
+    // frame (uploads and draw) and the page's longest task (null where the browser cannot tell).
+    decodeTurns: s ? s.decodeTurns : 0, longestSliceMs: s ? s.longestSliceMs : null,
+    longestDrawMs: s ? s.longestDrawMs : null, longestTaskMs,
     webgl: view.ok, webglError: view.webglError || null, framesRendered: view.frames,
     // Face indices uploaded while streaming, against re-uploading every face drawn each time.
     uploadedFaceInts: s ? s.uploadedFaceInts : 0, drawnFaceInts: s ? s.drawnFaceInts : 0,
@@ -468,6 +477,24 @@ function summary(s, error) {
 }
 
 // --- start-up ---------------------------------------------------------------------------------
+
+// The page's longest task (the browser's Long Tasks API, where it has one): how long the page
+// could not answer input.
+let longestTaskMs = null;
+if (typeof PerformanceObserver === 'function' &&
+    (PerformanceObserver.supportedEntryTypes || []).includes('longtask')) {
+  longestTaskMs = 0;
+  new PerformanceObserver((list) => {
+    // Only while a stream runs (after its base mesh): loading the page and Draco's
+    // WebAssembly take their own long tasks.
+    const s = session;
+    if (!s || s.baseMs === null) return;
+    const from = s.started + s.baseMs, to = s.end ? s.started + 1000 * s.seconds : Infinity;
+    for (const e of list.getEntries()) {
+      if (e.startTime >= from && e.startTime < to) longestTaskMs = Math.max(longestTaskMs, e.duration);
+    }
+  }).observe({ type: 'longtask' });
+}
 
 $('server').value = params.get('server') || `ws://${location.hostname || '127.0.0.1'}:8080`;
 if (params.get('token')) $('server').dataset.token = params.get('token');
@@ -499,11 +526,15 @@ $('lod').addEventListener('change', async () => {
 
 function frame(now) {
   if (session) {
+    const t0 = performance.now();
     session.animate(now);
     if (!session.end) setStatus(statsText(session));
     showProgress(session);
+    view.render();
+    if (!session.end) session.longestDrawMs = Math.max(session.longestDrawMs, performance.now() - t0);
+  } else {
+    view.render();
   }
-  view.render();
   requestAnimationFrame(frame);
 }
 requestAnimationFrame(frame);
