@@ -88,7 +88,8 @@ echo "PMSTREAM_TEST_MESHES=${PMSTREAM_TEST_MESHES:-(unset: corpus tests skip)}"
 run_stage release "$root/build" -DCMAKE_BUILD_TYPE=Release -DPM_SANITIZE=OFF
 if [ "$asan" = 1 ]; then
   # -O1 -g1: the sanitizers still see every access, and the Beast units compile in about
-  # 60 % of the -O2 -g time (the stage is mostly compile time; its tests take about 3 minutes).
+  # 60 % of the -O2 -g time (the stage is mostly compile time; its tests take about 4 minutes).
+  # The six Beast session units go further, to -O0 (pm_sanitized_at_O0 in CMakeLists.txt).
   # pm_web_decoder tests JavaScript, which the sanitizers do not see; under them it only runs
   # the tools it calls (covered by their own tests here) slower: 2 minutes for nothing.
   ctest_extra=(-E '^pm_web_decoder$')
