@@ -21,11 +21,10 @@ import os
 import re
 import subprocess
 import sys
-import threading
 import time
 import urllib.request
 
-from server_process import (Failure, browser_test_main, run_chromium, start_server,
+from server_process import (Failure, PageOrigin, browser_test_main, start_server,
                             stop_server)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -53,14 +52,11 @@ def wait_ready(port, model, token=""):
     raise Failure("model %s never became ready" % model)
 
 
-class PageServer:
+class PageServer(PageOrigin):
     """The page's own origin: GET /page is browser_page.html, POST /result what it saw."""
 
     def __init__(self):
         page = open(os.path.join(HERE, "browser_page.html"), "rb").read()
-        outer = self
-        self.result = None
-        self.got = threading.Event()
 
         class Handler(http.server.BaseHTTPRequestHandler):
             def do_GET(self):
@@ -73,32 +69,11 @@ class PageServer:
                 self.end_headers()
                 self.wfile.write(page)
 
-            def do_POST(self):
-                body = self.rfile.read(int(self.headers.get("Content-Length", "0")))
-                outer.result = json.loads(body)
-                outer.got.set()
-                self.send_response(204)
-                self.end_headers()
-
-            def log_message(self, *args):
-                pass
-
-        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.port = self.httpd.server_address[1]
-        self.origin = "http://127.0.0.1:%d" % self.port
-        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+        super().__init__(Handler)
 
     def visit(self, chromium, tmp, query, timeout=60):
         """Opens the page in a fresh headless Chromium; returns what it posted."""
-        self.result = None
-        self.got.clear()
-        url = "%s/page?%s" % (self.origin, query)
-        if not run_chromium(chromium, tmp, url, self.got, timeout, "--disable-gpu"):
-            raise Failure("the page posted no result within %d s (%s)" % (timeout, url))
-        return self.result
-
-    def close(self):
-        self.httpd.shutdown()
+        return self.open(chromium, tmp, "/page?" + query, timeout, "--disable-gpu")
 
 
 def metric(port, name):

@@ -2,6 +2,9 @@
 and a headless Chromium that opens a page until the page has posted its result."""
 
 import argparse
+import functools
+import http.server
+import json
 import os
 import re
 import shutil
@@ -9,6 +12,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 
@@ -64,6 +68,47 @@ def run_chromium(chromium, tmp, url, done, timeout, *flags):
         _, err = proc.communicate()
         if not done.is_set():
             sys.stderr.write(err.decode(errors="replace")[-4000:])
+
+
+class PageOrigin:
+    """A page's own origin on 127.0.0.1 (any free port): GETs go to `handler` (an http.server
+    handler class, built with `handler_options`), POST /result takes the JSON report the page
+    posts when it is done; open() shows one of its pages in a fresh headless Chromium and
+    returns that report."""
+
+    def __init__(self, handler, **handler_options):
+        outer = self
+        self.result = None
+        self.got = threading.Event()
+
+        class Handler(handler):
+            def do_POST(self):
+                body = self.rfile.read(int(self.headers.get("Content-Length", "0")))
+                outer.result = json.loads(body)
+                outer.got.set()
+                self.send_response(204)
+                self.end_headers()
+
+            def log_message(self, *args):
+                pass
+
+        factory = functools.partial(Handler, **handler_options) if handler_options else Handler
+        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), factory)
+        self.port = self.httpd.server_address[1]
+        self.origin = "http://127.0.0.1:%d" % self.port
+        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+
+    def open(self, chromium, tmp, path, timeout, *flags):
+        """Opens origin + path until the page posts its report; returns the report."""
+        self.result = None
+        self.got.clear()
+        url = self.origin + path
+        if not run_chromium(chromium, tmp, url, self.got, timeout, *flags):
+            raise Failure("the page posted no result within %d s (%s)" % (timeout, url))
+        return self.result
+
+    def close(self):
+        self.httpd.shutdown()
 
 
 SKIP = 77

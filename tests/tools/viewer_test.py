@@ -16,7 +16,6 @@ decoded in slices that leave the page turns to draw. Exit 0 pass, 1 fail, 77 ski
 not installed: scripts/setup.sh installs both).
 """
 
-import functools
 import http.server
 import json
 import os
@@ -27,7 +26,7 @@ import threading
 import time
 import urllib.request
 
-from server_process import (Failure, browser_test_main, run_chromium, start_server,
+from server_process import (Failure, PageOrigin, browser_test_main, start_server,
                             stop_server)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -52,47 +51,22 @@ def model_info(port, model):
     raise Failure("model %s never became ready" % model)
 
 
-class WebServer:
+class WebServer(PageOrigin):
     """client/web/ as static files on an origin of its own; POST /result takes the report."""
 
     def __init__(self):
-        outer = self
-        self.result = None
-        self.got = threading.Event()
-
         class Handler(http.server.SimpleHTTPRequestHandler):
             extensions_map = dict(http.server.SimpleHTTPRequestHandler.extensions_map,
                                   **{".js": "text/javascript", ".wasm": "application/wasm"})
 
-            def do_POST(self):
-                body = self.rfile.read(int(self.headers.get("Content-Length", "0")))
-                outer.result = json.loads(body)
-                outer.got.set()
-                self.send_response(204)
-                self.end_headers()
-
-            def log_message(self, *args):
-                pass
-
-        handler = functools.partial(Handler, directory=WEB)
-        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-        self.port = self.httpd.server_address[1]
-        self.origin = "http://127.0.0.1:%d" % self.port
-        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+        super().__init__(Handler, directory=WEB)
 
     def visit(self, chromium, tmp, query, timeout=90):
         """Opens the viewer in a fresh headless Chromium; returns what it posted."""
-        self.result = None
-        self.got.clear()
-        url = "%s/viewer/index.html?auto=1&report=%s/result&%s" % (self.origin, self.origin, query)
         # SwiftShader gives WebGL without a GPU; the viewer reports whether it had it.
-        if not run_chromium(chromium, tmp, url, self.got, timeout, "--use-angle=swiftshader",
-                            "--enable-unsafe-swiftshader", "--window-size=800,600"):
-            raise Failure("the viewer posted no result within %d s (%s)" % (timeout, url))
-        return self.result
-
-    def close(self):
-        self.httpd.shutdown()
+        return self.open(chromium, tmp, "/viewer/index.html?auto=1&report=%s/result&%s"
+                         % (self.origin, query), timeout, "--use-angle=swiftshader",
+                         "--enable-unsafe-swiftshader", "--window-size=800,600")
 
 
 class CuttingProxy:

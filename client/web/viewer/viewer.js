@@ -485,13 +485,15 @@ if (typeof PerformanceObserver === 'function' &&
     (PerformanceObserver.supportedEntryTypes || []).includes('longtask')) {
   longestTaskMs = 0;
   new PerformanceObserver((list) => {
-    // Only while a stream runs (after its base mesh): loading the page and Draco's
-    // WebAssembly take their own long tasks.
+    // Only tasks that ran while a stream was shown (still running once its base mesh was
+    // there): loading the page and Draco's WebAssembly take long tasks of their own.
     const s = session;
     if (!s || s.baseMs === null) return;
     const from = s.started + s.baseMs, to = s.end ? s.started + 1000 * s.seconds : Infinity;
     for (const e of list.getEntries()) {
-      if (e.startTime >= from && e.startTime < to) longestTaskMs = Math.max(longestTaskMs, e.duration);
+      if (e.startTime + e.duration > from && e.startTime < to) {
+        longestTaskMs = Math.max(longestTaskMs, e.duration);
+      }
     }
   }).observe({ type: 'longtask' });
 }
