@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Watch progressive meshes stream into a web browser: builds the tools, precomputes the bundled
-# sample (and any mesh or .pm files given), serves them with pmstream-server, serves the
-# three.js viewer (client/web/) from a second port, and prints the address to open. Runs until
-# Ctrl-C, then stops both servers.
+# sample (and any mesh or .pm files given), serves them and the three.js viewer (client/web/,
+# pmstream-server --web) with pmstream-server, and prints the address to open. Runs until
+# Ctrl-C, then stops the server.
 # Usage: scripts/viewer.sh [MESH_OR_PM_FILE...]
-#   PM_VIEWER_HOST  the address both servers listen on (default 127.0.0.1; 0.0.0.0 to open the
-#                   page from another machine: the page then talks to this host's name or IP)
+#   PM_VIEWER_HOST  the address the server listens on (default 127.0.0.1; 0.0.0.0 to open the
+#                   page from another machine)
 #   PM_JOBS         build parallelism (default 2)
 set -euo pipefail
 
@@ -16,7 +16,6 @@ host=${PM_VIEWER_HOST:-127.0.0.1}
 build_dir=build
 models_dir=out/viewer-models
 server_log=out/viewer-server.log
-web_log=out/viewer-web.log
 
 # Background processes added to pids are stopped on exit, however the script ends.
 source "$root/scripts/background.sh"
@@ -54,27 +53,24 @@ for f in "$@"; do
   first=$(basename "${f%.*}")
 done
 
-"$build_dir/server/pmstream-server" --models "$models_dir" --listen "$host:0" 2>"$server_log" &
+"$build_dir/server/pmstream-server" --models "$models_dir" --listen "$host:0" \
+  --web client/web 2>"$server_log" &
 pids+=($!)
 server_port=$(wait_port "$server_log" '.*event=listening .*port=\([0-9][0-9]*\).*' "${pids[-1]}")
-# Any static file server will do for the page; Python's is on every Debian machine.
-python3 -u -m http.server --bind "$host" --directory client/web 0 >"$web_log" 2>&1 &
-pids+=($!)
-web_port=$(wait_port "$web_log" '.*port \([0-9][0-9]*\).*' "${pids[-1]}")
 
 shown=$host
 [ "$host" = 0.0.0.0 ] && shown=$(hostname -I 2>/dev/null | awk '{print $1}')
 shown=${shown:-127.0.0.1}
 cat <<MSG
 
-pmstream-server: ws://$shown:$server_port (models in $models_dir, log $server_log)
-Open this page in a web browser (Ctrl-C here stops both servers):
+pmstream-server: http://$shown:$server_port (models in $models_dir, log $server_log)
+Open this page in a web browser (Ctrl-C here stops the server):
 
-  http://$shown:$web_port/viewer/?server=ws://$shown:$server_port&model=$first&rate=64000
+  http://$shown:$server_port/web/viewer/index.html?model=$first&rate=64000
 
 The model shows as soon as its base mesh arrives and sharpens as the batches do; pick another
 rate, a face limit or no geomorph in the panel and press Stream again. After a stream, the LOD
-slider goes back to any batch received. (From another machine, forward both ports, e.g.
-ssh -L $web_port:127.0.0.1:$web_port -L $server_port:127.0.0.1:$server_port this-host.)
+slider goes back to any batch received. (From another machine, forward the port, e.g.
+ssh -L $server_port:127.0.0.1:$server_port this-host.)
 MSG
 wait "${pids[0]}"

@@ -78,6 +78,12 @@ Route match_route(http::verb method, std::string_view path) {
   };
   if (path == "/healthz") return known(RouteKind::kHealth);
   if (path == "/metrics") return known(RouteKind::kMetrics);
+  if (path == "/") return known(RouteKind::kRoot);
+  constexpr std::string_view kWeb = "/web/";
+  if (path.substr(0, kWeb.size()) == kWeb) {
+    r.id = std::string(path.substr(kWeb.size()));
+    return known(RouteKind::kWebFile);
+  }
   if (path == "/v1/models" || path == "/v1/models/") return known(RouteKind::kModelList);
   constexpr std::string_view kModels = "/v1/models/";
   constexpr std::string_view kStream = "/v1/stream/";
@@ -99,6 +105,21 @@ Route match_route(http::verb method, std::string_view path) {
     r.id = file ? name->substr(0, name->size() - kExt.size()) : std::move(*name);
     return known(file ? RouteKind::kModelFile : RouteKind::kModelDetail);
   }
+  return r;
+}
+
+HttpReply web_file_reply(const WebFile& file, const HttpRequest& req) {
+  HttpReply r;
+  r.headers.emplace_back(http::field::etag, file.etag);
+  r.headers.emplace_back(http::field::cache_control, "no-cache");
+  const auto inm = req.find(http::field::if_none_match);
+  if (inm != req.end() && etag_matches(std::string_view(inm->value().data(), inm->value().size()), file.etag)) {
+    r.status = http::status::not_modified;
+    r.content_type.clear();
+    return r;
+  }
+  r.content_type = file.content_type;
+  r.body = file.body;
   return r;
 }
 

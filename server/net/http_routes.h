@@ -7,6 +7,8 @@
 //   GET /v1/models/{id}.pm     the file (Range, ETag / If-None-Match); HEAD too
 //   (both with ?format=1.M: the model as a stream of that format has it, rewritten if need be)
 //   GET /v1/stream/{id}        WebSocket upgrade (ws_session.h)
+//   GET /web/{path}            the viewer's files, with --web (web_files.h); HEAD too
+//   GET /                      302 to /web/viewer/index.html, with --web
 //   OPTIONS on any of these    CORS preflight (origin_policy.h)
 #pragma once
 
@@ -20,6 +22,7 @@
 #include "server/net/metrics.h"
 #include "server/net/model.h"
 #include "server/net/model_store.h"
+#include "server/net/web_files.h"
 
 namespace pm {
 
@@ -53,11 +56,14 @@ enum class RouteKind {
   kNotFound,          // includes ids that fail the pattern
   kMethodNotAllowed,  // a known path with a method other than GET/HEAD/OPTIONS
   kPreflight,         // OPTIONS on a known path (a browser's CORS preflight)
+  kWebFile,           // /web/{path}: a file of the viewer (--web; web_files.h)
+  kRoot,              // "/": to the viewer's page when there is one
 };
 
 struct Route {
   RouteKind kind = RouteKind::kNotFound;
-  std::string id;  // kModelDetail, kModelFile, kStream: the decoded, validated model id
+  std::string id;  // kModelDetail, kModelFile, kStream: the decoded, validated model id;
+                  // kWebFile: the path below /web/, as sent (looked up, never opened)
 };
 
 // Matches the path (without query) of a request. A model id that fails is_valid_model_id()
@@ -82,6 +88,10 @@ HttpReply model_detail_reply(const Model& model, const std::string& link_query =
 // wants a token (`token_required`: then by the client's own cache only).
 HttpReply model_file_reply(std::shared_ptr<const Model> model, const HttpRequest& req,
                            bool token_required);
+
+// A file of the viewer: 304 when If-None-Match names its ETag; browsers check again before
+// each use (no-cache), so a server restarted with new files never serves stale ones.
+HttpReply web_file_reply(const WebFile& file, const HttpRequest& req);
 
 // The JSON of /v1/models/{id} (also used by tests to check the table).
 std::string model_detail_json(const Model& model, const std::string& link_query = "");

@@ -31,6 +31,8 @@ using PlainStream = ZeroCopyTcpStream;
 
 template <class Stream>
 constexpr bool kIsTls = std::is_same_v<Stream, SslStream>;
+// Where GET / leads when the server has a viewer (--web).
+constexpr std::string_view kViewerPage = "viewer/index.html";
 
 template <class Stream>
 class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSession<Stream>> {
@@ -169,6 +171,10 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       case RouteKind::kStream:
         return send_reply(text_reply(http::status::upgrade_required,
                                      "this is a WebSocket endpoint"), keep_alive, head);
+      case RouteKind::kWebFile:
+      case RouteKind::kRoot:
+        // The viewer's files are public like any page (the models they fetch need the token).
+        return send_reply(web_reply(route), keep_alive, head);
       default:
         break;
     }
@@ -200,6 +206,19 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       });
     };
     ctx_->store->acquire(route.id, format->value_or(kPmVersionMinor), std::move(reply));
+  }
+
+  HttpReply web_reply(const Route& route) const {
+    const WebFile* file = !ctx_->web                          ? nullptr
+                          : route.kind == RouteKind::kWebFile ? ctx_->web->find(route.id)
+                                                              : nullptr;
+    if (route.kind == RouteKind::kRoot && ctx_->web && ctx_->web->find(kViewerPage)) {
+      HttpReply r = text_reply(http::status::found, "the viewer: /web/" + std::string(kViewerPage) + "\n");
+      r.headers.emplace_back(http::field::location, "/web/" + std::string(kViewerPage));
+      return r;
+    }
+    if (!file) return text_reply(http::status::not_found, "not found", ErrorKind::kNotFound);
+    return web_file_reply(*file, req_);
   }
 
   static HttpReply unauthorized() {

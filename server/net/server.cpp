@@ -67,6 +67,10 @@ Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   // Whole unshaped streams go out with one sendfile from each model's stream image.
   if (options.sendfile != SendfileMode::kOff) store_options.image_frame_bytes = options.max_frame_bytes;
   PM_ASSIGN_OR_RETURN(ctx->store, ModelStore::open(store_options));
+  if (!options.web_dir.empty()) {
+    PM_ASSIGN_OR_RETURN(WebFiles web, WebFiles::load(options.web_dir));
+    ctx->web = std::make_unique<const WebFiles>(std::move(web));
+  }
 
   boost::system::error_code ec;
   const net::ip::address address = net::ip::make_address(options.host, ec);

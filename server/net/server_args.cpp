@@ -101,6 +101,9 @@ Result<ServerOptions> parse_server_args(const std::vector<std::string>& args) {
     } else if (a == "--token") {
       if (v.empty()) return bad_value(a, "a non-empty string", v);
       o.token = v;
+    } else if (a == "--web") {
+      if (v.empty()) return bad_value(a, "a folder", v);
+      o.web_dir = v;
     } else if (a == "--allow-origin") {
       PM_RETURN_IF_ERROR(parse_origin_policy(v, &o.allowed_origins));
     } else if (a == "--max-sessions") {
@@ -174,6 +177,10 @@ background after the server starts listening; mesh files there (.ply .obj .stl .
                              any), none, or origins such as https://viewer.example.com,
                              comma-separated or repeated; WebSocket upgrades from other
                              pages get 403, HTTP replies carry CORS headers for these only
+                             (list the server's own address to use its --web viewer)
+  --web DIR                  serve the browser viewer: the files DIR/served-files.txt lists
+                             (read at start) at /web/, and / leads to its page; for the
+                             viewer of this repository, DIR is client/web after npm ci
   --max-sessions N           WebSocket streams at once (default 10000; 503 beyond)
   --max-sessions-per-ip N    streams at once per client address (default 0: no own cap)
   --rate-limit BYTES/S       cap per stream, e.g. 500000, 500k, 2M (default 0: none)

@@ -26,6 +26,7 @@ struct ServerOptions {
   std::string tls_cert;   // PEM certificate chain; with tls_key, serves https and wss
   std::string tls_key;    // PEM private key
   std::string token;      // when set, /v1/ requests need "Authorization: Bearer <token>"
+  std::string web_dir;    // the viewer's files (web_files.h), served at /web/; empty: none
   OriginPolicy allowed_origins;  // web pages that may use the server (--allow-origin)
   uint32_t max_sessions = 10000;      // WebSocket streams at once (503 beyond)
   uint32_t max_sessions_per_ip = 0;   // per client address; 0: no cap of its own

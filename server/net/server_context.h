@@ -10,6 +10,7 @@
 #include "server/net/model_store.h"
 #include "server/net/server_args.h"
 #include "server/net/session_registry.h"
+#include "server/net/web_files.h"
 
 namespace pm {
 
@@ -19,6 +20,7 @@ struct ServerContext {
   Metrics metrics;
   SessionRegistry registry;
   std::unique_ptr<boost::asio::ssl::context> tls;  // null: plain HTTP and ws only
+  std::unique_ptr<const WebFiles> web;             // null: no --web
   std::atomic<bool> stopping{false};
 };
 

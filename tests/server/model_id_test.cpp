@@ -58,7 +58,12 @@ TEST(ModelIdTest, RoutesMatch) {
   r = match_route(verb::get, "/v1/stream/bunny");
   EXPECT_EQ(r.kind, RouteKind::kStream);
   EXPECT_EQ(match_route(verb::post, "/v1/models").kind, RouteKind::kMethodNotAllowed);
-  for (const char* p : {"/", "/v1/models/..", "/v1/models/%2e%2e.pm", "/v1/models/..%2F..%2Fx.pm",
+  // The viewer's routes (--web): the path below /web/ as sent, for a table lookup only.
+  EXPECT_EQ(match_route(verb::get, "/").kind, RouteKind::kRoot);
+  r = match_route(verb::get, "/web/src/../x.js");
+  EXPECT_EQ(r.kind, RouteKind::kWebFile);
+  EXPECT_EQ(r.id, "src/../x.js");
+  for (const char* p : {"/v1/models/..", "/v1/models/%2e%2e.pm", "/v1/models/..%2F..%2Fx.pm",
                         "/v1/models/a/b.pm", "/v1/stream/%2e%2e", "/healthz/x"}) {
     EXPECT_EQ(match_route(verb::get, p).kind, RouteKind::kNotFound) << p;
   }

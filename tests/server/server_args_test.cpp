@@ -10,7 +10,7 @@ TEST(ServerArgsTest, ParsesEveryOption) {
       {"--models", "m", "--listen", "127.0.0.1:9000", "--threads", "4", "--tls-cert", "c.pem",
        "--tls-key", "k.pem", "--token", "t", "--max-sessions", "50", "--max-sessions-per-ip", "5",
        "--rate-limit", "2M", "--send-buffer", "65536", "--frame-bytes", "64k", "--frame-time", "10ms", "--idle-timeout", "2.5s", "--handshake-timeout", "500ms", "--cache",
-       "cache", "--spool", "off", "--log-level", "warn", "--rewrite-cache", "300M"});
+       "cache", "--spool", "off", "--log-level", "warn", "--rewrite-cache", "300M", "--web", "client/web"});
   ASSERT_TRUE(o) << o.status().message();
   EXPECT_EQ(o->models_dir, "m");
   EXPECT_EQ(o->host, "127.0.0.1");
@@ -30,6 +30,7 @@ TEST(ServerArgsTest, ParsesEveryOption) {
   EXPECT_EQ(o->spool_dir, "off");
   EXPECT_EQ(o->rewrite_cache_bytes, 300000000u);
   EXPECT_EQ(o->log_level, LogLevel::kWarn);
+  EXPECT_EQ(o->web_dir, "client/web");
 }
 
 TEST(ServerArgsTest, ListenForms) {
@@ -91,6 +92,7 @@ TEST(ServerArgsTest, UsageErrorsNameTheOption) {
       {"--models", "m", "--log-level", "loud"},
       {"--models", "m", "--tls-cert", "c.pem"},
       {"--models", "m", "--wat", "1"},
+      {"--models", "m", "--web", ""},
       {"--models", "m", "stray"},
   };
   for (const auto& args : bad) {

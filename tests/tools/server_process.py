@@ -99,10 +99,11 @@ class PageOrigin:
         threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
 
     def open(self, chromium, tmp, path, timeout, *flags):
-        """Opens origin + path until the page posts its report; returns the report."""
+        """Opens origin + path (or a whole http:// address: a page elsewhere that reports
+        here) until the page posts its report; returns the report."""
         self.result = None
         self.got.clear()
-        url = self.origin + path
+        url = path if path.startswith("http") else self.origin + path
         if not run_chromium(chromium, tmp, url, self.got, timeout, *flags):
             raise Failure("the page posted no result within %d s (%s)" % (timeout, url))
         return self.result

@@ -11,8 +11,9 @@ browser's WebSocket into the JavaScript decoder, refines the three.js buffers ba
 with geomorphs, then decodes a coarser LOD again and comes back, and posts what it saw. The
 final mesh must be the file's finest LOD (the HEAD checksum), every batch must have been
 blended in, a face limit and a rate cap must be honoured, a refused stream must be reported
-as such, and a large stream (the corpus's bunny.ply, with PMSTREAM_TEST_MESHES) must be
-decoded in slices that leave the page turns to draw. Exit 0 pass, 1 fail, 77 skipped (no chromium, or client/web's npm packages
+as such, a large stream (the corpus's bunny.ply, with PMSTREAM_TEST_MESHES) must be decoded
+in slices that leave the page turns to draw, and the viewer served by pmstream-server itself
+(--web client/web) must stream from the host it came from. Exit 0 pass, 1 fail, 77 skipped (no chromium, or client/web's npm packages
 not installed: scripts/setup.sh installs both).
 """
 
@@ -61,11 +62,13 @@ class WebServer(PageOrigin):
 
         super().__init__(Handler, directory=WEB)
 
-    def visit(self, chromium, tmp, query, timeout=90):
-        """Opens the viewer in a fresh headless Chromium; returns what it posted."""
+    def visit(self, chromium, tmp, query, timeout=90, page=None):
+        """Opens the viewer (this origin's, or the one at address `page`) in a fresh headless
+        Chromium; returns what it posted."""
+        page = page or "/viewer/index.html"
         # SwiftShader gives WebGL without a GPU; the viewer reports whether it had it.
-        return self.open(chromium, tmp, "/viewer/index.html?auto=1&report=%s/result&%s"
-                         % (self.origin, query), timeout, "--use-angle=swiftshader",
+        return self.open(chromium, tmp, "%s?auto=1&report=%s/result&%s"
+                         % (page, self.origin, query), timeout, "--use-angle=swiftshader",
                          "--enable-unsafe-swiftshader", "--window-size=800,600")
 
 
@@ -158,7 +161,8 @@ def run(tools, tmp, chromium):
     else:
         large = ""
     web = WebServer()
-    proc, port = start_server(tools, models, os.path.join(tmp, "server.log"))
+    # The server also serves the viewer itself (--web, case 7).
+    proc, port = start_server(tools, models, os.path.join(tmp, "server.log"), "--web", WEB)
     server = "ws://127.0.0.1:%d" % port
     try:
         info = model_info(port, "sample")
@@ -242,10 +246,21 @@ def run(tools, tmp, chromium):
                      result["longestTaskMs"], result["longestDrawMs"]))
         else:
             print("viewer: case 6 skipped: PMSTREAM_TEST_MESHES has no bunny.ply")
+
+        # 7. The viewer served by pmstream-server itself (--web client/web): "/" leads to
+        # it, and with no server= it streams from the host it came from.
+        with urllib.request.urlopen("http://127.0.0.1:%d/" % port, timeout=10) as r:
+            expect(r.geturl().endswith("/web/viewer/index.html") and b"pmstream viewer" in r.read(),
+                   "GET / leads to the viewer", {"url": r.geturl()})
+        result = web.visit(chromium, tmp, "model=sample&rate=0&morph=0",
+                           page="http://127.0.0.1:%d/web/viewer/index.html" % port)
+        expect(result["ok"] and result["end"]["reason"] == "complete" and result["checksumOk"]
+               and result["faces"] == info["full_faces"],
+               "the server's own viewer page streams from its own host", result)
     finally:
         stop_server(proc)
 
-    # 7. A server with a token: the page's token (query for the WebSocket, header for HTTP)
+    # 8. A server with a token: the page's token (query for the WebSocket, header for HTTP)
     # opens it; a wrong one is refused with the server's 401 text.
     proc, port = start_server(tools, models, os.path.join(tmp, "token.log"), "--token", TOKEN)
     server = "ws://127.0.0.1:%d" % port

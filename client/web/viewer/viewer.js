@@ -498,7 +498,11 @@ if (typeof PerformanceObserver === 'function' &&
   }).observe({ type: 'longtask' });
 }
 
-$('server').value = params.get('server') || `ws://${location.hostname || '127.0.0.1'}:8080`;
+// Served by pmstream-server itself (--web: the page is under /web/), the server is the page's
+// own host; from another web server, the usual port on the same machine.
+const ownServer = location.pathname.startsWith('/web/') && location.host
+  ? `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}` : null;
+$('server').value = params.get('server') || ownServer || `ws://${location.hostname || '127.0.0.1'}:8080`;
 if (params.get('token')) $('server').dataset.token = params.get('token');
 if (params.has('rate')) {
   const rate = params.get('rate');
