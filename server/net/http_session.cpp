@@ -209,14 +209,14 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
   }
 
   HttpReply web_reply(const Route& route) const {
-    const WebFile* file = !ctx_->web                          ? nullptr
-                          : route.kind == RouteKind::kWebFile ? ctx_->web->find(route.id)
-                                                              : nullptr;
-    if (route.kind == RouteKind::kRoot && ctx_->web && ctx_->web->find(kViewerPage)) {
-      HttpReply r = text_reply(http::status::found, "the viewer: /web/" + std::string(kViewerPage) + "\n");
-      r.headers.emplace_back(http::field::location, "/web/" + std::string(kViewerPage));
+    const WebFiles* web = ctx_->web.get();
+    if (web && route.kind == RouteKind::kRoot && web->find(kViewerPage)) {
+      const std::string page = "/web/" + std::string(kViewerPage);
+      HttpReply r = text_reply(http::status::found, "the viewer: " + page + "\n");
+      r.headers.emplace_back(http::field::location, page);
       return r;
     }
+    const WebFile* file = web && route.kind == RouteKind::kWebFile ? web->find(route.id) : nullptr;
     if (!file) return text_reply(http::status::not_found, "not found", ErrorKind::kNotFound);
     return web_file_reply(*file, req_);
   }
