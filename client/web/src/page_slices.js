@@ -4,7 +4,8 @@
 // keeps sharpening while the bytes that came at once are decoded.
 
 export const DEFAULT_SLICE_MS = 8;
-// Small enough that one piece decodes well within a slice (about 3 ms on knot-1m's batches).
+// Small: a piece holds about one batch (bunny.ply's and knot-1m's are 6 kB at most), and a
+// batch is decoded whole once its last piece arrives.
 const PIECE_BYTES = 4096;
 
 /** Lets the page draw and handle input, then continues (scheduler.yield where there is one). */
