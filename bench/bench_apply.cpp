@@ -4,6 +4,8 @@
 //   lod_refine      LodMesh::refine over every split, alone
 //   client_refine   RenderMesh::refine over every split, with take_changes() after each batch of
 //                   the stream (normals, positions and change lists brought up to date)
+//   client_refine_60hz  the same with take_changes() at the first batch boundary after each
+//                   1/60 s (a renderer's frame; for fandisk and bunny, once at the end)
 //   client_refine_1take  the same with a single take_changes() at the end
 //   client_coarsen  RenderMesh::coarsen(span) from the full mesh back to the base, one take
 //   stream_feed     StreamingMesh::feed of the whole .pm stream (decoding included)
@@ -12,6 +14,7 @@
 // Rates are splits (or, for geomorph_eval, moving vertices) per second of wall and CPU time.
 //
 //   pm_bench_apply [--runs N] [--only OP] MESH.ply|MODEL.pm ...
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -108,6 +111,32 @@ void bench(const Model& m, int runs) {
                 "refine");
           k += b;
           full.take_changes();
+        }
+        sw.stop();
+        return sw.elapsed();
+      }, runs));
+
+  // A renderer at 60 frames a second: each frame it applies the batches that arrived since the
+  // last one and takes the changes once. With the stream all there, a frame is 1/60 s of
+  // applying: the take comes at the first batch boundary after that much wall time.
+  if (wanted("client_refine_60hz")) row(m, "client_refine_60hz", n, time_median([&](int) {
+        check(full.reset(pm.base, pm.quantizer), "reset");
+        full.reserve(pm.full_vertices(), full_faces);
+        full.take_changes();
+        using Clock = std::chrono::steady_clock;
+        const Clock::duration frame = std::chrono::microseconds(16667);
+        Stopwatch sw;
+        sw.start();
+        Clock::time_point last_take = Clock::now();
+        size_t k = 0;
+        for (uint32_t b : m.batches) {
+          check(full.refine(std::span<const VertexSplit>(pm.vsplits).subspan(k, b), nullptr),
+                "refine");
+          k += b;
+          if (k == pm.vsplits.size() || Clock::now() - last_take >= frame) {
+            full.take_changes();
+            last_take = Clock::now();
+          }
         }
         sw.stop();
         return sw.elapsed();

@@ -235,15 +235,19 @@ def run(tools, tmp, chromium):
         # slices, and the page gets turns to draw in between (in one go, bunny.ply's took
         # Chromium 450 ms here).
         if large:
-            model_info(port, "large")
+            large_info = model_info(port, "large")
             result = web.visit(chromium, tmp, "server=%s&model=large&rate=0&morph=0" % server,
                                timeout=300)
             expect(result["ok"] and result["checksumOk"] and result["decodeTurns"] >= 5,
                    "a large stream is decoded in slices, with turns for the page", result)
+            expect(result["lodBackMatches"] and result["finalChecksum"] == large_info["finest_checksum"],
+                   "the LOD slider goes down and back to the finest LOD", result)
             print("viewer: %s (%d faces): %d turns for the page while decoding, the longest "
-                  "decoding run %.0f ms, the longest task %s ms, the longest frame %.0f ms"
+                  "decoding run %.0f ms, the longest task %s ms, the longest frame %.0f ms; "
+                  "the LOD slider to batch %d in %.1f ms, back in %.1f ms"
                   % (large, result["faces"], result["decodeTurns"], result["longestSliceMs"],
-                     result["longestTaskMs"], result["longestDrawMs"]))
+                     result["longestTaskMs"], result["longestDrawMs"], result["lod"]["batches"],
+                     result["lod"]["moveMs"], result["lodBack"]["moveMs"]))
         else:
             print("viewer: case 6 skipped: PMSTREAM_TEST_MESHES has no bunny.ply")
 

@@ -39,6 +39,8 @@ export class PmDecoder {
    *   faces_after exceeds it, as if the stream had been cut there (a partial stream, 2.4)
    * @param options.maxChunkPayload the chunk length cap (default 64 MiB, 2.2)
    * @param options.maxMeshVertices, options.maxMeshFaces caps on HEAD's finest mesh (default 2^24)
+   * @param options.history keep every split applied (about 60 bytes each), so that goToLod()
+   *   can move the mesh back to any batch boundary received, and forward again, at once
    */
   constructor(draco, options = {}) {
     this.draco = draco || null;
@@ -46,6 +48,7 @@ export class PmDecoder {
     this.maxChunkPayload = options.maxChunkPayload ?? DEFAULT_MAX_CHUNK_PAYLOAD;
     this.maxMeshVertices = options.maxMeshVertices ?? DEFAULT_MAX_MESH_ELEMENTS;
     this.maxMeshFaces = options.maxMeshFaces ?? DEFAULT_MAX_MESH_ELEMENTS;
+    this.history = options.history ?? false;
     this.reader = new ChunkReader(this.maxChunkPayload);
     this._head = null;
     this._mesh = null; // pm_mesh.Mesh
@@ -167,6 +170,7 @@ export class PmDecoder {
       }
       try {
         this._mesh = new Mesh(head.fullVertices, head.baseFaces + 2 * head.vsplitCount);
+        if (this.history) this._mesh.keepHistory();
         this.models = new Models(head.fullVertices);
       } catch (e) {
         if (e instanceof RangeError) {
@@ -290,6 +294,7 @@ export class PmDecoder {
       lastM = mBits;
       applied += 1;
     };
+    mesh.goToLast(); // (after goToLod: the splits apply to the finest mesh received)
     mesh.beginBatch(); // undone by _fail if the batch fails
     if (encoding === 0) {
       const rv = viewOf(data);
@@ -355,6 +360,23 @@ export class PmDecoder {
       out[j + 2] = o2 + pos[i + 2] * step;
     }
     return out;
+  }
+
+  /**
+   * Moves the mesh to the LOD after `batches` of the batches received (0: the base mesh), by
+   * undoing or redoing splits (options.history). Later batches still apply: they first bring
+   * the mesh back to the finest LOD received. Returns {batches, vertices, faces}.
+   */
+  goToLod(batches) {
+    if (!this.history) throw new PmError('goToLod needs the history option');
+    if (!this._head || this.stage === 'head' || this.stage === 'base') throw new PmError('goToLod before BASE');
+    if (!Number.isInteger(batches) || batches < 0 || batches > this.batches.length) {
+      throw new PmError(`goToLod(${batches}): ${this.batches.length} batches received`);
+    }
+    const vertices = batches === 0 ? this._head.baseVertices : this.batches[batches - 1].vertices;
+    this._mesh.goToVertices(vertices);
+    this._syncMesh();
+    return { batches, vertices: this.mesh.vertexCount, faces: this.mesh.faceCount };
   }
 
   /** The checksum of section 3.5 (CRC-32C, a u32 number) of the current mesh, or null before BASE. */

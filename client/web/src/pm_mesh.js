@@ -5,13 +5,20 @@
 // list of corners (corner c = 3 * face + slot), so that a split moves a corner from vs to vt
 // in O(1). The fan of a vertex is rebuilt from its corners with per-vertex stamps (no
 // allocation). Splits can be undone to the start of the batch (rollback), so that a batch
-// that fails leaves the mesh at the last batch boundary.
+// that fails leaves the mesh at the last batch boundary. With a history (keepHistory()), every
+// split stays logged, and the mesh moves to any vertex count it has had by undoing or redoing
+// them (goToVertices()): a page coarsens and refines again without decoding anything.
 
 import { ABSENT, PmError, crc32c, pyList } from './pm_format.js';
 
 const NEXT = Int32Array.of(1, 2, 0);
 const PREV = Int32Array.of(2, 0, 1);
 const LITTLE_ENDIAN = new Uint8Array(Uint32Array.of(1).buffer)[0] === 1;
+// A logged split: vs, vs's other position (before the split while it is applied, after it
+// while it is undone: undo and redo swap it with the mesh's), vl, vr (-1 if absent), the
+// number m of corners moved to vt, those m corners, then m again (so that the log reads
+// backwards as well as forwards). vt's position stays in the positions array when undone.
+const REC_HEAD = 7;
 
 function grow(arr, n) {
   if (arr.length >= n) return arr;
@@ -52,11 +59,52 @@ export class Mesh {
     this.fanN = 0;
     this.fanClosed = false;
     this.nb = new Int32Array(16); // the last canonical fan
-    // Undo log of the splits since beginBatch(): per split vs, its old position, the corners
-    // moved to vt, the number of faces added, the number of corners.
+    // Log of the splits since beginBatch() (all of them with a history), records of REC_HEAD
+    // + m + 1 entries; the mesh is the one after the records before logAt (= logLen unless
+    // goToVertices() went back). batchStart: where the batch being applied began.
     this.log = new Int32Array(1024);
     this.logLen = 0;
+    this.logAt = 0;
+    this.batchStart = 0;
     this.logging = false;
+    this.history = false;
+    this.historyFrom = 0; // vertex count when the history began
+  }
+
+  /**
+   * Keeps every split from now on (about 45 bytes each), so that goToVertices() can move the
+   * mesh to any vertex count it has had since.
+   */
+  keepHistory() {
+    if (this.history) return;
+    this.history = true;
+    this.logLen = this.logAt = this.batchStart = 0;
+    this.historyFrom = this.vertexCount;
+  }
+
+  /** The largest vertex count goToVertices() can reach (the mesh's finest so far). */
+  get historyVertices() {
+    let n = this.vertexCount;
+    for (let at = this.logAt; at < this.logLen; at += REC_HEAD + this.log[at + 6] + 1) n++;
+    return n;
+  }
+
+  /**
+   * Undoes or redoes logged splits until the mesh has n vertices (keepHistory() first; n between
+   * the vertex count then and historyVertices). Throws PmError outside that range.
+   */
+  goToVertices(n) {
+    if (!this.history) throw new PmError('goToVertices needs keepHistory()');
+    if (!Number.isInteger(n) || n < this.historyFrom || n > this.historyVertices) {
+      throw new PmError(`no LOD of ${n} vertices in the history (${this.historyFrom} to ${this.historyVertices})`);
+    }
+    while (this.vertexCount > n) this.logAt = this._undo(this.logAt);
+    while (this.vertexCount < n) this.logAt = this._redo(this.logAt);
+  }
+
+  /** goToVertices(historyVertices): back to the finest mesh, where new splits may be applied. */
+  goToLast() {
+    while (this.logAt < this.logLen) this.logAt = this._redo(this.logAt);
   }
 
   _nextStamp() {
@@ -95,6 +143,10 @@ export class Mesh {
     this.faces.set(faces);
     this.vertexCount = nv;
     this.faceCount = nf;
+    if (this.history) {
+      this.logLen = this.logAt = this.batchStart = 0;
+      this.historyFrom = nv;
+    }
     const F = this.faces;
     let repeat = -1;
     for (let f = 0; f < nf; f++) {
@@ -264,47 +316,83 @@ export class Mesh {
 
   /** Starts logging splits so that rollback() can undo them. */
   beginBatch() {
-    this.logLen = 0;
+    if (!this.history) this.logLen = this.logAt = 0;
+    this.batchStart = this.logLen;
     this.logging = true;
   }
 
   /** Keeps the splits since beginBatch(). */
   commit() {
-    this.logLen = 0;
+    if (!this.history) this.logLen = this.logAt = 0;
+    this.batchStart = this.logLen;
     this.logging = false;
   }
 
   /** Undoes every split since beginBatch() (the mesh is as it was then). */
   rollback() {
-    const log = this.log, F = this.faces, P = this.positions;
     let end = this.logLen;
-    while (end > 0) {
-      const m = log[end - 1];
-      const added = log[end - 2];
-      const cStart = end - 2 - m;
-      const h = cStart - 4;
-      const vs = log[h];
-      const vt = this.vertexCount - 1;
-      for (let k = 0; k < added; k++) {
-        const f = this.faceCount - 1;
-        for (let s = 0; s < 3; s++) this._unlink(3 * f + s, F[3 * f + s]);
-        this.faceCount = f;
-      }
-      for (let k = cStart; k < cStart + m; k++) {
-        const c = log[k];
-        this._unlink(c, vt);
-        F[c] = vs;
-        this._link(c, vs);
-      }
-      P[3 * vs] = log[h + 1]; P[3 * vs + 1] = log[h + 2]; P[3 * vs + 2] = log[h + 3];
-      P[3 * vt] = 0; P[3 * vt + 1] = 0; P[3 * vt + 2] = 0;
-      this.vhead[vt] = -1;
-      this.vdeg[vt] = 0;
-      this.vertexCount = vt;
-      end = h;
-    }
-    this.logLen = 0;
+    while (end > this.batchStart) end = this._undo(end);
+    this.logLen = this.logAt = end;
     this.logging = false;
+  }
+
+  // Undoes the split whose record ends at log[end] (the last one applied); returns where the
+  // record begins. The record stays in the log (for _redo).
+  _undo(end) {
+    const log = this.log, F = this.faces, P = this.positions;
+    const m = log[end - 1];
+    const h = end - 1 - m - REC_HEAD;
+    const vs = log[h];
+    const vt = this.vertexCount - 1;
+    const added = (log[h + 4] >= 0 ? 1 : 0) + (log[h + 5] >= 0 ? 1 : 0);
+    for (let k = 0; k < added; k++) {
+      const f = this.faceCount - 1;
+      for (let s = 0; s < 3; s++) this._unlink(3 * f + s, F[3 * f + s]);
+      this.faceCount = f;
+    }
+    for (let k = h + REC_HEAD; k < h + REC_HEAD + m; k++) {
+      const c = log[k];
+      this._unlink(c, vt);
+      F[c] = vs;
+      this._link(c, vs);
+    }
+    this._swapPosition(vs, h);
+    if (!this.history) {
+      P[3 * vt] = 0; P[3 * vt + 1] = 0; P[3 * vt + 2] = 0;
+    }
+    this.vhead[vt] = -1;
+    this.vdeg[vt] = 0;
+    this.vertexCount = vt;
+    return h;
+  }
+
+  // Exchanges the position of vs with the one in the record at log[h].
+  _swapPosition(vs, h) {
+    const P = this.positions, log = this.log;
+    for (let a = 0; a < 3; a++) {
+      const x = P[3 * vs + a];
+      P[3 * vs + a] = log[h + 1 + a];
+      log[h + 1 + a] = x;
+    }
+  }
+
+  // Applies again the split whose record begins at log[h] (undone by _undo); returns where
+  // the next record begins.
+  _redo(h) {
+    const log = this.log, F = this.faces;
+    const vs = log[h], vl = log[h + 4], vr = log[h + 5], m = log[h + 6];
+    const vt = this.vertexCount;  // (its position was left in place by _undo)
+    this._swapPosition(vs, h);
+    this.vertexCount = vt + 1;
+    for (let k = h + REC_HEAD; k < h + REC_HEAD + m; k++) {
+      const c = log[k];
+      F[c] = vt;
+      this._unlink(c, vs);
+      this._link(c, vt);
+    }
+    if (vl >= 0) this._addFace(vs, vt, vl);
+    if (vr >= 0) this._addFace(vt, vs, vr);
+    return h + REC_HEAD + m + 1;
   }
 
   /** Applies one vertex split (section 1); throws PmError (mesh unchanged) if it is invalid. */
@@ -324,6 +412,7 @@ export class Mesh {
    * and closedness), and vs, vl, vr already checked (existing, distinct, a wing present).
    */
   splitFan(vs, vl, vr, sx, sy, sz, tx, ty, tz, fanC, fanA, fanB, len, closed) {
+    if (this.logAt !== this.logLen) throw new PmError('split applied to a coarsened mesh (goToLast() first)');
     for (let w = 0; w < 2; w++) {
       const x = w === 0 ? vl : vr;
       if (x === ABSENT) continue;
@@ -356,16 +445,18 @@ export class Mesh {
     if (n >= this.maxVertices) throw new PmError('split makes more vertices than HEAD full_vertices');
     if (this.faceCount + added > this.maxFaces) throw new PmError('split makes more faces than the splits can');
     const P = this.positions, F = this.faces;
-    if (this.logging) {
-      const need = this.logLen + moved + 6;
+    if (this.logging || this.history) {
+      const need = this.logLen + REC_HEAD + moved + 1;
       if (this.log.length < need) this.log = grow(this.log, need);
       const log = this.log;
       let p = this.logLen;
       log[p++] = vs; log[p++] = P[3 * vs]; log[p++] = P[3 * vs + 1]; log[p++] = P[3 * vs + 2];
-      for (let k = 0, i = i0; k < moved; k++, i = i + 1 === len ? 0 : i + 1) log[p++] = fanC[i];
-      log[p++] = added;
+      log[p++] = vl === ABSENT ? -1 : vl;
+      log[p++] = vr === ABSENT ? -1 : vr;
       log[p++] = moved;
-      this.logLen = p;
+      for (let k = 0, i = i0; k < moved; k++, i = i + 1 === len ? 0 : i + 1) log[p++] = fanC[i];
+      log[p++] = moved;
+      this.logLen = this.logAt = p;
     }
     const vt = n;
     P[3 * vs] = sx; P[3 * vs + 1] = sy; P[3 * vs + 2] = sz;

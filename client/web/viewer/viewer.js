@@ -13,7 +13,7 @@
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { PmDecoder, decodePm } from '../src/pmstream.js';
+import { PmDecoder } from '../src/pmstream.js';
 import { streamModel } from '../src/stream_client.js';
 import { VertexMorph } from '../src/morph.js';
 
@@ -199,7 +199,6 @@ class Session {
   constructor(options) {
     this.options = options;
     this.started = performance.now();
-    this.frames = [];           // every binary frame received: the LOD slider decodes them again
     this.batchFaces = [];       // faces after each batch boundary (0: the base mesh)
     this.bytes = 0;
     this.batches = 0;
@@ -216,7 +215,8 @@ class Session {
   async run() {
     const draco = await loadDraco();
     this.draco = draco;
-    this.decoder = new PmDecoder(draco);
+    // With its split history, the LOD slider moves the decoder's mesh to any batch received.
+    this.decoder = new PmDecoder(draco, { history: true });
     const result = await streamModel({
       server: this.options.server, model: this.options.model, token: this.options.token,
       rate: this.options.rate || undefined, maxFaces: this.options.maxFaces || undefined,
@@ -224,7 +224,6 @@ class Session {
       onMessage: (m) => { if (m.type === 'hello') this.hello = m; },
       onBytes: (n) => { this.bytes = n; },
       onEvent: (e) => this.onEvent(e),
-      onFrame: (bytes) => this.frames.push(bytes),
       signal: this.abort.signal,
     });
     this.end = result.end;
@@ -346,20 +345,20 @@ class Session {
     return true;
   }
 
-  // Shows the LOD after `k` batches of what was received: decodes the kept frames again up
-  // to that boundary (the decoder is fast enough that this takes a fraction of the stream).
+  // Shows the LOD after `k` batches of what was received: the decoder undoes or redoes the
+  // splits in between (its history), then the shown buffers are rewritten from its mesh.
   async showLod(k) {
-    const total = this.frames.reduce((n, f) => n + f.length, 0);
-    const all = new Uint8Array(total);
-    let at = 0;
-    for (const f of this.frames) { all.set(f, at); at += f.length; }
-    const { decoder } = await decodePm(all, this.draco, { maxFaces: this.batchFaces[k] });
+    const decoder = this.decoder;
+    const t0 = performance.now();
+    decoder.goToLod(k);
+    this.lodMoveMs = performance.now() - t0;
     const { mesh } = decoder;
     this.morph.evaluate(1, this.displayed);  // no morph in flight
     decoder.gridToModel(this.displayed, 0, mesh.vertexCount);
     this.faces.set(mesh.faces.subarray(0, 3 * mesh.faceCount));
+    this.shownFaces = mesh.faceCount;
     view.changed(mesh.faceCount, [0, 3 * mesh.faceCount], 0, mesh.vertexCount);
-    return { batches: k, faces: mesh.faceCount, vertices: mesh.vertexCount };
+    return { batches: k, faces: mesh.faceCount, vertices: mesh.vertexCount, moveMs: this.lodMoveMs };
   }
 }
 
@@ -527,7 +526,7 @@ $('lod').addEventListener('change', async () => {
   if (!session) return;
   const k = Number($('lod').value);
   const lod = await session.showLod(k);
-  $('lodtext').textContent = `${k} batches, ${fmt(lod.faces)} faces`;
+  $('lodtext').textContent = `${k} batches, ${fmt(lod.faces)} faces (${lod.moveMs.toFixed(1)} ms)`;
 });
 
 function frame(now) {
