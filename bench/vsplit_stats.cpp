@@ -65,13 +65,13 @@ int main(int argc, char** argv) {
   std::vector<uint32_t> fan;
   for (const pm::VertexSplit& s : pmesh.vsplits) {
     lod.corners_around(s.vs, fan);
-    const auto& ix = lod.indices();
+    auto ix = [&lod](uint32_t c) { return lod.corner_vertex(c); };
     // Index of vl in the fan (as the next vertex of a face) and vr's offset from it.
     int il = -1, ir = -1;
     for (size_t k = 0; k < fan.size(); ++k) {
       const uint32_t c = fan[k];
-      const uint32_t next = ix[c / 3 * 3 + (c % 3 + 1) % 3];
-      const uint32_t prev = ix[c / 3 * 3 + (c % 3 + 2) % 3];
+      const uint32_t next = ix(c / 3 * 3 + (c % 3 + 1) % 3);
+      const uint32_t prev = ix(c / 3 * 3 + (c % 3 + 2) % 3);
       if (next == s.vl || (il < 0 && prev == s.vl)) il = int(k);
       if (next == s.vr || (ir < 0 && prev == s.vr)) ir = int(k);
     }

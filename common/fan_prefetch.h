@@ -54,7 +54,7 @@ class FanPrefetcher {
   void start(const LodMesh& mesh, uint32_t v) {
     if (v >= mesh.vertex_count() || count_ == kMaxWalks) return;
     const uint32_t c = mesh.vertex_corner(v);
-    if (c >= mesh.indices().size()) return;
+    if (c >= mesh.corner_count()) return;
     prefetch_face(mesh, c);
     const uint32_t pc = fan_prev_corner(c);
     walks_[count_++] = {pc, pc, 0, false};
@@ -65,7 +65,7 @@ class FanPrefetcher {
   // vertex at prev(corner of vs) of each face (the one it shares with the face before it in
   // turn_next order), and at the border of an open fan the last face's other one, before
   // walking back from the first face.
-  // Forward, a walk holds p = prev(corner of vs) and steps with one load, p = opposite_next[p]
+  // Forward, a walk holds p = prev(corner of vs) and steps with one load, p = on(p)
   // (lod_mesh.h), no % 3 on its chain.
   template <class OnVertex>
   void step(const LodMesh& mesh, OnVertex&& on_vertex) {
@@ -75,27 +75,28 @@ class FanPrefetcher {
   // for a caller's per-face data.
   template <class OnVertex, class OnFace>
   void step(const LodMesh& mesh, OnVertex&& on_vertex, OnFace&& on_face) {
-    const uint32_t* ix = mesh.indices().data();
-    const uint32_t* on = mesh.opposite_nexts().data();
-    const uint32_t n = uint32_t(mesh.indices().size());
+    const uint32_t* t = mesh.table();
+    auto ix = [t](uint32_t c) { return LodMesh::vertex_at(t, c); };
+    auto on = [t](uint32_t c) { return LodMesh::on_at(t, c); };
+    const uint32_t n = mesh.corner_count();
     uint32_t kept = 0;
     for (uint32_t i = 0; i < count_; ++i) {
       Walk w = walks_[i];
       if (w.at >= n || w.first >= n) continue;  // the mesh shrank under this walk
       uint32_t next;
       if (!w.backward) [[likely]] {
-        on_vertex(ix[w.at]);
-        next = on[w.at];
+        on_vertex(ix(w.at));
+        next = on(w.at);
         if (next == kInvalidIndex) {
           // An open fan: the far vertex of this face, then the faces before the first one,
           // walking the other way (at = the corner of vs itself from then on).
-          on_vertex(ix[fan_prev_corner(w.at)]);
+          on_vertex(ix(fan_prev_corner(w.at)));
           w.backward = true;
-          next = on[fan_prev_corner(w.first)];  // turn_prev(first corner)
+          next = on(fan_prev_corner(w.first));  // turn_prev(first corner)
         }
       } else {
-        on_vertex(ix[fan_prev_corner(w.at)]);
-        next = on[fan_next_corner(w.at)];  // turn_prev
+        on_vertex(ix(fan_prev_corner(w.at)));
+        next = on(fan_next_corner(w.at));  // turn_prev
       }
       ++w.steps;
       if (next == kInvalidIndex || next == w.first || next >= n || w.steps == kMaxSteps) {
@@ -119,11 +120,11 @@ class FanPrefetcher {
     bool backward;
   };
 
-  // (c - c % 3 is a multiply and a shift: no branch.)
+  // The face's 24 bytes of the table (lod_mesh.h): one line, or two. (c - c % 3 is a multiply
+  // and a shift: no branch.)
   [[gnu::always_inline]] static void prefetch_face(const LodMesh& mesh, uint32_t c) {
     const uint32_t f = c - c % 3;
-    prefetch_bytes(mesh.opposite_nexts().data() + f, 12);
-    prefetch_bytes(mesh.indices().data() + f, 12);
+    prefetch_bytes(mesh.table() + 2 * size_t(f), 24);
   }
 
   std::array<Walk, kMaxWalks> walks_{};

@@ -26,7 +26,7 @@ namespace {
 std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_string(v); }
 
 // next_corner(c) without a branch. Fan walks step from p = prev(c) of one fan corner c to the
-// next one's, p' = opposite_next[p] (lod_mesh.h), and take the corner itself, next(p), off the
+// next one's, p' = on(p) (lod_mesh.h), and take the corner itself, next(p), off the
 // chain of loads; GCC 12 compiles a plain c % 3 == 2 ? c - 2 : c + 1 there into a branch on
 // c % 3, mispredicted a third of the time.
 [[gnu::always_inline]] inline uint32_t next_of(uint32_t c) {
@@ -41,22 +41,22 @@ std::string idx(uint32_t v) { return v == kInvalidIndex ? "none" : std::to_strin
 // (from its start), and for a closed fan the same cycle starting at c. The walk is a chain of
 // dependent loads, which is what refine() waits for; collect_fan walks a closed fan twice.
 // `out` is replaced. At most `limit` corners are visited.
-bool collect_fan_once(const uint32_t* opposite_next, uint32_t c, std::vector<uint32_t>& out,
+bool collect_fan_once(const uint32_t* table, uint32_t c, std::vector<uint32_t>& out,
                       uint32_t limit) {
   out.clear();
   const uint32_t pc0 = prev_corner(c);
-  uint32_t pc = pc0;  // prev of the current corner: cur = turn_next(cur) is pc = opposite_next[pc]
+  uint32_t pc = pc0;  // prev of the current corner: cur = turn_next(cur) is pc = on(pc)
   for (uint32_t i = 0; i < limit; ++i) {
     out.push_back(next_of(pc));
-    pc = opposite_next[pc];
+    pc = LodMesh::on_at(table, pc);
     if (pc == kInvalidIndex) break;
     if (pc == pc0) return true;
   }
   // Open (or over the limit): the corners before c go in front, in turn_next order.
   const size_t after = out.size();
-  for (uint32_t cur = LodMesh::turn_prev(opposite_next, c);
+  for (uint32_t cur = LodMesh::turn_prev(table, c);
        cur != kInvalidIndex && out.size() < limit;
-       cur = LodMesh::turn_prev(opposite_next, cur)) {
+       cur = LodMesh::turn_prev(table, cur)) {
     out.push_back(cur);
   }
   if (out.size() > after) {
@@ -70,7 +70,7 @@ bool collect_fan_once(const uint32_t* opposite_next, uint32_t c, std::vector<uin
 // each about half as long. The same corners in turn_next order: an open fan from its start, a
 // closed fan as a cycle that starts at the backward walk's end (not at c). Fans of more than
 // kBack faces behind c, or over `limit`, are left to collect_fan_once().
-bool collect_fan_two_way(const uint32_t* on, uint32_t c, std::vector<uint32_t>& out,
+bool collect_fan_two_way(const uint32_t* table, uint32_t c, std::vector<uint32_t>& out,
                          uint32_t limit) {
   constexpr uint32_t kBack = 32;
   uint32_t back[kBack];  // the backward walk, nearest to c first
@@ -81,9 +81,9 @@ bool collect_fan_two_way(const uint32_t* on, uint32_t c, std::vector<uint32_t>& 
   uint32_t last_f = c, last_b = c;
   bool forward = true, backward = true, closed = false;
   while (forward || backward) {
-    if (out.size() + nb >= limit) [[unlikely]] return collect_fan_once(on, c, out, limit);
+    if (out.size() + nb >= limit) [[unlikely]] return collect_fan_once(table, c, out, limit);
     if (forward) {
-      const uint32_t p = on[pf];
+      const uint32_t p = LodMesh::on_at(table, pf);
       if (p == kInvalidIndex) {
         forward = false;  // a border: the fan is open
       } else {
@@ -98,7 +98,7 @@ bool collect_fan_two_way(const uint32_t* on, uint32_t c, std::vector<uint32_t>& 
       }
     }
     if (backward) {
-      const uint32_t b = on[next_of(last_b)];  // turn_prev(last_b)
+      const uint32_t b = LodMesh::on_at(table, next_of(last_b));  // turn_prev(last_b)
       if (b == kInvalidIndex) {
         backward = false;
       } else {
@@ -106,7 +106,7 @@ bool collect_fan_two_way(const uint32_t* on, uint32_t c, std::vector<uint32_t>& 
           closed = true;
           break;
         }
-        if (nb == kBack) [[unlikely]] return collect_fan_once(on, c, out, limit);
+        if (nb == kBack) [[unlikely]] return collect_fan_once(table, c, out, limit);
         back[nb++] = b;
         last_b = b;
       }
@@ -121,8 +121,29 @@ bool collect_fan_two_way(const uint32_t* on, uint32_t c, std::vector<uint32_t>& 
 }  // namespace
 
 void LodMesh::link(uint32_t a, uint32_t b) {
-  if (a != kInvalidIndex) opposite_next_[a] = b != kInvalidIndex ? next_corner(b) : kInvalidIndex;
-  if (b != kInvalidIndex) opposite_next_[b] = a != kInvalidIndex ? next_corner(a) : kInvalidIndex;
+  if (a != kInvalidIndex) table_[2 * size_t(a) + 1] = b != kInvalidIndex ? next_corner(b) : kInvalidIndex;
+  if (b != kInvalidIndex) table_[2 * size_t(b) + 1] = a != kInvalidIndex ? next_corner(a) : kInvalidIndex;
+}
+
+std::vector<uint32_t> LodMesh::indices() const {
+  std::vector<uint32_t> out(corner_count());
+  for (uint32_t c = 0; c < out.size(); ++c) out[c] = table_[2 * size_t(c)];
+  return out;
+}
+
+QuantizedMesh LodMesh::take_mesh() {
+  const size_t nc = corner_count();
+  for (size_t c = 0; c < nc; ++c) table_[c] = table_[2 * c];  // (2c >= c: read before written)
+  table_.resize(nc);
+  QuantizedMesh out{std::move(positions_), std::move(table_)};
+  *this = LodMesh();
+  return out;
+}
+
+std::vector<uint32_t> LodMesh::opposite_nexts() const {
+  std::vector<uint32_t> out(corner_count());
+  for (uint32_t c = 0; c < out.size(); ++c) out[c] = table_[2 * size_t(c) + 1];
+  return out;
 }
 
 Status LodMesh::reset(const QuantizedMesh& base) {
@@ -147,32 +168,36 @@ Status LodMesh::reset(const QuantizedMesh& base) {
   grow_fan(64);
   std::fill(fan_ring_.begin(), fan_ring_.end(), 0);
   positions_ = base.positions;
-  corners_ = base.indices;
+  table_.clear();
   base_vertices_ = nv;
   vs_before_.clear();
   // Sized with positions_ before any return: vertex_count() is vertex_corner_.size().
   vertex_corner_.assign(nv, kInvalidIndex);
-  // Plain opposites until the checks are done, then stored as next(opposite).
-  if (!build_opposites(corners_, nv, opposite_next_)) {
+  // Plain opposites until the checks are done, then stored as next(opposite), interleaved.
+  std::vector<uint32_t> opposite;
+  if (!build_opposites(base.indices, nv, opposite)) {
     return Status::corrupt("base mesh is not an oriented manifold (an edge has too many faces)");
   }
-  for (uint32_t c = 0; c < 3 * nf; ++c) vertex_corner_[corners_[c]] = c;
+  const std::vector<uint32_t>& ix = base.indices;
+  for (uint32_t c = 0; c < 3 * nf; ++c) vertex_corner_[ix[c]] = c;
   // Each vertex must own exactly one fan: the fan from its corner covers all its corners.
   std::vector<uint32_t> count(nv, 0);
-  for (uint32_t c = 0; c < 3 * nf; ++c) ++count[corners_[c]];
+  for (uint32_t c = 0; c < 3 * nf; ++c) ++count[ix[c]];
   for (uint32_t v = 0; v < nv; ++v) {
     if (vertex_corner_[v] == kInvalidIndex) {
       return Status::corrupt("base vertex " + std::to_string(v) + " is used by no face");
     }
     scratch_.clear();
-    collect_fan(opposite_next_.data(), vertex_corner_[v], scratch_, count[v] + 1);
+    collect_fan(opposite.data(), vertex_corner_[v], scratch_, count[v] + 1);
     if (scratch_.size() != count[v]) {
       return Status::corrupt("base vertex " + std::to_string(v) + " is non-manifold (" +
                              std::to_string(count[v]) + " faces in more than one fan)");
     }
   }
-  for (uint32_t& o : opposite_next_) {
-    if (o != kInvalidIndex) o = next_corner(o);
+  table_.resize(6 * size_t(nf));
+  for (uint32_t c = 0; c < 3 * nf; ++c) {
+    table_[2 * size_t(c)] = ix[c];
+    table_[2 * size_t(c) + 1] = opposite[c] != kInvalidIndex ? next_corner(opposite[c]) : kInvalidIndex;
   }
   return Status::ok();
 }
@@ -188,7 +213,7 @@ const char* LodMesh::check_indices(const VertexSplit& s) const {
   // Every test below at once, for the common case (vl == vr also covers both absent).
   if (vs < nv && (vl < nv || vl == kInvalidIndex) && (vr < nv || vr == kInvalidIndex) &&
       vl != vr && vl != vs && vr != vs && nv != kInvalidIndex - 1 &&
-      corners_.size() <= size_t(UINT32_MAX) - 6) [[likely]] {
+      corner_count() <= size_t(UINT32_MAX) - 6) [[likely]] {
     return nullptr;
   }
   if (vs >= nv) return "vs is not a vertex of the current mesh";
@@ -196,7 +221,7 @@ const char* LodMesh::check_indices(const VertexSplit& s) const {
   if (vr != kInvalidIndex && vr >= nv) return "vr is not a vertex of the current mesh";
   if (vl == kInvalidIndex && vr == kInvalidIndex) return "both wings are absent";
   if (vl == vr || vl == vs || vr == vs) return "repeated vertex";
-  if (nv == kInvalidIndex - 1 || corners_.size() > size_t(UINT32_MAX) - 6) {
+  if (nv == kInvalidIndex - 1 || corner_count() > size_t(UINT32_MAX) - 6) {
     return "mesh too large";
   }
   return nullptr;
@@ -220,7 +245,7 @@ namespace {
 
 // The fan of vs from its corner c into last_fan() and its ring into fan_ring(), in two walks at
 // once from c, one forward (turn_next) and one backward (turn_prev): each is a chain of
-// dependent loads (a load of opposite_next_ a face, an L2 hit or a miss), and two chains in
+// dependent loads (a load of the table a face, an L2 hit or a miss), and two chains in
 // flight take half as long as one round the whole fan. The forward walk writes fan_[kHalf + i],
 // the backward one fan_[kHalf - j], so the fan ends up in one piece, in turn_next order: for an
 // open fan from its start, as collect_fan_once() gives it; for a closed fan the same cycle
@@ -231,19 +256,18 @@ namespace {
 bool LodMesh::walk_fan(uint32_t c) {
   if (fans_prefetched_) return walk_fan_one_way(c);
   if (fan_.size() < 2 * kHalf + 2) [[unlikely]] grow_fan(2 * kHalf);
-  const uint32_t* on = opposite_next_.data();
-  const uint32_t* ix = corners_.data();
+  const uint32_t* t = table_.data();
   uint32_t* fan = fan_.data() + kHalf;  // fan[-j, i)
   uint32_t* ring = fan_ring_.data() + kHalf;
-  uint32_t pf = prev_corner(c);  // prev of the last forward corner: the next is on[pf]
+  uint32_t pf = prev_corner(c);  // prev of the last forward corner: the next is on(pf)
   fan[0] = c;
-  ring[0] = ix[pf];
+  ring[0] = vertex_at(t, pf);
   uint32_t i = 1, j = 0;
   uint32_t last_f = c, last_b = c;
   bool forward = true, backward = true, closed = false;
   for (;;) {
     if (forward) {
-      const uint32_t p = on[pf];
+      const uint32_t p = on_at(t, pf);
       if (p == kInvalidIndex) {
         forward = false;  // a border: the fan is open
       } else {
@@ -253,14 +277,14 @@ bool LodMesh::walk_fan(uint32_t c) {
           break;
         }
         fan[i] = cur;
-        ring[i] = ix[p];
+        ring[i] = vertex_at(t, p);
         ++i;
         pf = p;
         last_f = cur;
       }
     }
     if (backward) {
-      const uint32_t b = on[next_of(last_b)];  // turn_prev(last_b)
+      const uint32_t b = on_at(t, next_of(last_b));  // turn_prev(last_b)
       if (b == kInvalidIndex) {
         backward = false;
       } else {
@@ -270,7 +294,7 @@ bool LodMesh::walk_fan(uint32_t c) {
         }
         ++j;
         fan[-int32_t(j)] = b;
-        ring[-int32_t(j)] = ix[prev_of(b)];
+        ring[-int32_t(j)] = vertex_at(t, prev_of(b));
         last_b = b;
       }
     }
@@ -282,7 +306,7 @@ bool LodMesh::walk_fan(uint32_t c) {
   last_fan_size_ = i + j;
   // The ring's last entry, ring[n]: its first again for a closed fan, else the far vertex of
   // the last face.
-  ring[i] = closed ? ring[-int32_t(j)] : ix[next_corner(fan[i - 1])];
+  ring[i] = closed ? ring[-int32_t(j)] : vertex_at(t, next_corner(fan[i - 1]));
   fan_start_ = closed ? j : 0;
   return closed;
 }
@@ -295,21 +319,20 @@ bool LodMesh::walk_fan_one_way(uint32_t c) {
   if (fan_.size() < 64) [[unlikely]] grow_fan(64);
   fan_base_ = 0;
   fan_start_ = 0;
-  const uint32_t* on = opposite_next_.data();
-  const uint32_t* ix = corners_.data();
+  const uint32_t* t = table_.data();
   const size_t limit = size_t(face_count()) + 1;  // as collect_fan_once: a bound, never reached
   uint32_t* fan = fan_.data();
   uint32_t* ring = fan_ring_.data();
   size_t stop = std::min(fan_.size() - 1, limit);
   size_t i = 0;
-  // The walk carries pc = prev(corner): the chain of loads is pc = on[pc], one load a face.
+  // The walk carries pc = prev(corner): the chain of loads is pc = on(pc), one load a face.
   const uint32_t pc0 = prev_corner(c);
   uint32_t pc = pc0;
   for (;;) {
     fan[i] = next_of(pc);
-    ring[i] = ix[pc];
+    ring[i] = vertex_at(t, pc);
     ++i;
-    pc = on[pc];
+    pc = on_at(t, pc);
     if (pc == kInvalidIndex) break;  // open: walk back from c below
     if (pc == pc0) {
       ring[i] = ring[0];
@@ -328,8 +351,8 @@ bool LodMesh::walk_fan_one_way(uint32_t c) {
   // Open (or over the limit): the corners before c go in front, in turn_next order; then the
   // ring of the whole fan.
   const size_t after = i;
-  for (uint32_t cur = turn_prev(on, c); cur != kInvalidIndex && i < limit;
-       cur = turn_prev(on, cur)) {
+  for (uint32_t cur = turn_prev(t, c); cur != kInvalidIndex && i < limit;
+       cur = turn_prev(t, cur)) {
     if (i + 1 >= fan_.size()) {
       grow_fan(i + 1);
       fan = fan_.data();
@@ -350,11 +373,11 @@ bool LodMesh::walk_fan_one_way(uint32_t c) {
 void LodMesh::ring_from_fan(size_t n, bool closed) {
   if (fan_ring_.size() < n + 4) fan_ring_.resize(n + 4);
   const uint32_t* fan = last_fan_data();
-  const uint32_t* ix = corners_.data();
+  const uint32_t* t = table_.data();
   uint32_t* ring = fan_ring_.data();
   assert(fan_base_ == 0);
-  for (size_t i = 0; i < n; ++i) ring[i] = ix[prev_corner(fan[i])];
-  ring[n] = closed ? ring[0] : ix[next_corner(fan[n - 1])];
+  for (size_t i = 0; i < n; ++i) ring[i] = vertex_at(t, prev_corner(fan[i]));
+  ring[n] = closed ? ring[0] : vertex_at(t, next_corner(fan[n - 1]));
 }
 
 bool LodMesh::plan_refine(const VertexSplit& s, SplitPlan* plan, Status* error) {
@@ -407,7 +430,7 @@ Status LodMesh::refine(const VertexSplit& s, const std::vector<uint32_t>& fan_of
                       fan_of_vs.begin());
   if (fan_start_ == n) fan_start_ = 0;
   // Closed: the face after the last one is the first (one load, of a face just read).
-  const bool closed = turn_next(opposite_next_.data(), fan_of_vs.back()) == fan_of_vs.front();
+  const bool closed = turn_next(table_.data(), fan_of_vs.back()) == fan_of_vs.front();
   ring_from_fan(n, closed);
   SplitPlan plan;
   if (const char* why = plan_fan(s, closed, &plan)) return refused(s, why);
@@ -496,11 +519,11 @@ void LodMesh::commit_refine(const VertexSplit& s, const SplitPlan& plan) {
   const uint32_t* fan = last_fan_data();
   const size_t n = last_fan_size_;
   // The run, [first, first + moved) wrapping: at most two pieces.
-  uint32_t* ix = corners_.data();
+  uint32_t* t = table_.data();
   const size_t first = plan.first, end = first + plan.moved;
   const size_t end1 = end < n ? end : n;
-  for (size_t p = first; p < end1; ++p) ix[fan[p]] = vt;
-  for (size_t p = 0; p + n < end; ++p) ix[fan[p]] = vt;
+  for (size_t p = first; p < end1; ++p) t[2 * size_t(fan[p])] = vt;
+  for (size_t p = 0; p + n < end; ++p) t[2 * size_t(fan[p])] = vt;
   commit_refine_except_run(s, plan);
 }
 
@@ -529,31 +552,32 @@ void LodMesh::commit_refine_except_run(const VertexSplit& s, const SplitPlan& pl
   const uint32_t l1 = s_left != none ? prev_corner(s_left) : none;
   const uint32_t r0 = s_right != none ? next_corner(s_right) : none;
   const uint32_t r1 = t_last != none ? prev_corner(t_last) : none;
-  const uint32_t nc = uint32_t(corners_.size());
+  const uint32_t nc = corner_count();
   const uint32_t fl = vl != none ? nc : none;
   const uint32_t fr = vr != none ? nc + (vl != none ? 3 : 0) : none;
   // Stored as next(opposite) (lod_mesh.h): next(l0) = prev(t_first), next(l1) = s_left,
   // next(r0) = prev(s_right), next(r1) = t_last, next(fl + 2) = fl, next(fr + 2) = fr.
+  auto set_on = [this](uint32_t c, uint32_t on) { table_[2 * size_t(c) + 1] = on; };
   if (fl != none) {
-    corners_.push_back(vs);
-    corners_.push_back(vt);
-    corners_.push_back(vl);
-    opposite_next_.push_back(t_first != none ? prev_corner(t_first) : none);
-    opposite_next_.push_back(s_left);
-    opposite_next_.push_back(fr);
-    if (l0 != none) opposite_next_[l0] = fl + 1;
-    if (l1 != none) opposite_next_[l1] = fl + 2;
+    table_.push_back(vs);
+    table_.push_back(t_first != none ? prev_corner(t_first) : none);
+    table_.push_back(vt);
+    table_.push_back(s_left);
+    table_.push_back(vl);
+    table_.push_back(fr);
+    if (l0 != none) set_on(l0, fl + 1);
+    if (l1 != none) set_on(l1, fl + 2);
     vertex_corner_[vl] = fl + 2;
   }
   if (fr != none) {
-    corners_.push_back(vt);
-    corners_.push_back(vs);
-    corners_.push_back(vr);
-    opposite_next_.push_back(s_right != none ? prev_corner(s_right) : none);
-    opposite_next_.push_back(t_last);
-    opposite_next_.push_back(fl);
-    if (r0 != none) opposite_next_[r0] = fr + 1;
-    if (r1 != none) opposite_next_[r1] = fr + 2;
+    table_.push_back(vt);
+    table_.push_back(s_right != none ? prev_corner(s_right) : none);
+    table_.push_back(vs);
+    table_.push_back(t_last);
+    table_.push_back(vr);
+    table_.push_back(fl);
+    if (r0 != none) set_on(r0, fr + 1);
+    if (r1 != none) set_on(r1, fr + 2);
     vertex_corner_[vr] = fr + 2;
   }
   vertex_corner_.push_back(fl != kInvalidIndex ? fl + 1 : fr + 0);
@@ -566,41 +590,41 @@ Status LodMesh::coarsen(const VertexSplit& s) {
   const uint32_t vt = vertex_count() - 1;
   const uint32_t faces = s.face_count();
   if (faces == 0 || faces > face_count()) return Status::invalid_argument("coarsen: bad record");
-  const uint32_t first_corner = uint32_t(corners_.size()) - 3 * faces;
-  const uint32_t vs = corners_[first_corner + (s.vl != kInvalidIndex ? 0 : 1)];
+  const uint32_t nc = corner_count();
+  const uint32_t first_corner = nc - 3 * faces;
+  const uint32_t vs = corner_vertex(first_corner + (s.vl != kInvalidIndex ? 0 : 1));
   if (vs != s.vs) return Status::invalid_argument("coarsen: record is not the last split");
 
   // Every corner of vt outside the removed faces goes back to vs.
   // (Which corner vs keeps below depends on the order; nothing else does, and corners_around()
   // only promises an order up to rotation for a closed fan, so one walk is enough.)
   std::vector<uint32_t>& fan = scratch_;
-  collect_fan_once(opposite_next_.data(), vertex_corner_[vt], fan, face_count() + 1);
+  collect_fan_once(table_.data(), vertex_corner_[vt], fan, face_count() + 1);
   last_fan_in_scratch_ = true;
   last_fan_size_ = fan.size();
   fan_start_ = 0;
   for (uint32_t c : fan) {
-    if (c < first_corner) corners_[c] = vs;
+    if (c < first_corner) table_[2 * size_t(c)] = vs;
   }
   // Close the gaps: the faces on the two sides of each removed face become neighbours.
   uint32_t keep_vs = kInvalidIndex, keep_l = kInvalidIndex, keep_r = kInvalidIndex;
-  for (uint32_t f = first_corner; f < corners_.size(); f += 3) {
-    const bool is_left = corners_[f + 1] == vt;  // (vs, vt, vl) versus (vt, vs, vr)
+  for (uint32_t f = first_corner; f < nc; f += 3) {
+    const bool is_left = corner_vertex(f + 1) == vt;  // (vs, vt, vl) versus (vt, vs, vr)
     const uint32_t across_wing_vt = opposite(is_left ? f + 0 : f + 1);  // edge vt-wing
     const uint32_t across_wing_vs = opposite(is_left ? f + 1 : f + 0);  // edge wing-vs
     link(across_wing_vt, across_wing_vs);
-    const uint32_t wing = corners_[f + 2];
+    const uint32_t wing = corner_vertex(f + 2);
     // A corner that survives for the wing and for vs: in a face across one of the two edges.
     for (uint32_t o : {across_wing_vs, across_wing_vt}) {
       if (o == kInvalidIndex) continue;
       const uint32_t a = next_corner(o), b = prev_corner(o);
       for (uint32_t c : {a, b}) {
-        if (corners_[c] == wing) (is_left ? keep_l : keep_r) = c;
-        if (corners_[c] == vs) keep_vs = c;
+        if (corner_vertex(c) == wing) (is_left ? keep_l : keep_r) = c;
+        if (corner_vertex(c) == vs) keep_vs = c;
       }
     }
   }
-  corners_.resize(first_corner);
-  opposite_next_.resize(first_corner);
+  table_.resize(2 * size_t(first_corner));
   // A wing with no other face, or vs with only the removed faces, was created by the split.
   if (keep_vs == kInvalidIndex) {
     for (uint32_t c : fan) {
@@ -623,42 +647,41 @@ void LodMesh::reserve(uint32_t vertices, uint32_t faces) {
   reserve_huge(positions_, size_t(vertices) * 3);
   reserve_huge(vertex_corner_, vertices);
   if (coarsenable_) reserve_huge(vs_before_, vertices > base_vertices_ ? vertices - base_vertices_ : 0);
-  reserve_huge(corners_, size_t(faces) * 3);
-  reserve_huge(opposite_next_, size_t(faces) * 3);
+  reserve_huge(table_, size_t(faces) * 6);
 }
 
 void LodMesh::fan_corners(uint32_t v, std::vector<uint32_t>& out) const {
   out.clear();
   if (v < vertex_count()) {
-    collect_fan_two_way(opposite_next_.data(), vertex_corner_[v], out, face_count() + 1);
+    collect_fan_two_way(table_.data(), vertex_corner_[v], out, face_count() + 1);
   }
 }
 
 void LodMesh::corners_around(uint32_t v, std::vector<uint32_t>& out) const {
   out.clear();
   if (v < vertex_count()) {
-    collect_fan_once(opposite_next_.data(), vertex_corner_[v], out, face_count() + 1);
+    collect_fan_once(table_.data(), vertex_corner_[v], out, face_count() + 1);
   }
 }
 
 Status LodMesh::validate() const {
-  const uint32_t nv = vertex_count(), nc = uint32_t(corners_.size());
-  if (opposite_next_.size() != nc || positions_.size() != size_t(nv) * 3) {
+  const uint32_t nv = vertex_count(), nc = corner_count();
+  if (table_.size() % 6 != 0 || positions_.size() != size_t(nv) * 3) {
     return Status::internal("sizes");
   }
   std::vector<uint32_t> count(nv, 0);
   for (uint32_t c = 0; c < nc; ++c) {
-    const uint32_t v = corners_[c];
+    const uint32_t v = corner_vertex(c);
     if (v >= nv) return Status::internal("corner " + std::to_string(c) + " has a bad vertex");
     ++count[v];
-    if (opposite_next_[c] == kInvalidIndex) continue;
-    if (opposite_next_[c] >= nc) {
+    if (opposite_next(c) == kInvalidIndex) continue;
+    if (opposite_next(c) >= nc) {
       return Status::internal("opposite out of range at " + std::to_string(c));
     }
     const uint32_t o = opposite(c);
     if (opposite(o) != c) return Status::internal("opposite not symmetric at " + std::to_string(c));
-    if (corners_[next_corner(c)] != corners_[prev_corner(o)] ||
-        corners_[prev_corner(c)] != corners_[next_corner(o)]) {
+    if (corner_vertex(next_corner(c)) != corner_vertex(prev_corner(o)) ||
+        corner_vertex(prev_corner(c)) != corner_vertex(next_corner(o))) {
       return Status::internal("opposite corners do not share an edge at " + std::to_string(c));
     }
   }
@@ -666,7 +689,7 @@ Status LodMesh::validate() const {
   for (uint32_t c = 0; c < nc; ++c) opp[c] = opposite(c);
   for (uint32_t v = 0; v < nv; ++v) {
     const uint32_t c = vertex_corner_[v];
-    if (c >= nc || corners_[c] != v) return Status::internal("vertex " + std::to_string(v) + " has a bad corner");
+    if (c >= nc || corner_vertex(c) != v) return Status::internal("vertex " + std::to_string(v) + " has a bad corner");
     fan.clear();
     collect_fan(opp.data(), c, fan, nc + 1);
     if (fan.size() != count[v]) {
@@ -674,7 +697,7 @@ Status LodMesh::validate() const {
                               std::to_string(fan.size()) + " of " + std::to_string(count[v]));
     }
     for (uint32_t f : fan) {
-      if (corners_[f] != v) return Status::internal("fan of " + std::to_string(v) + " is broken");
+      if (corner_vertex(f) != v) return Status::internal("fan of " + std::to_string(v) + " is broken");
     }
   }
   return Status::ok();

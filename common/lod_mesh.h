@@ -2,7 +2,10 @@
 // coarsens (undoes them) in place, like Hoppe's PMeshIter.
 //
 // Vertices and faces stay in PM order: at LOD n the mesh has base_vertices + n vertices and
-// the first F(n) faces. Adjacency is a corner table (Rossignac): corner c = 3f + k.
+// the first F(n) faces. Adjacency is a corner table (Rossignac): corner c = 3f + k, stored
+// interleaved (table()): a corner's vertex and its opposite side side by side, so that a face
+// is 24 contiguous bytes and a fan walk that reaches a face out of cache waits for one line,
+// not two.
 #pragma once
 
 #include <cstdint>
@@ -57,11 +60,11 @@ class LodMesh {
   void set_fans_prefetched(bool prefetched) { fans_prefetched_ = prefetched; }
   void commit_refine(const VertexSplit& split, const SplitPlan& plan);
   // commit_refine() for a caller that loops over the run anyway (RenderMesh): all of it but
-  // rewriting the run's corners, which the caller then does itself: corners_of_run()[c] = vt
+  // rewriting the run's corners, which the caller then does itself: table_of_run()[2 * c] = vt
   // (= vertex_count() - 1) for c = last_fan()[p] at every fan position p that plan.moves().
   // The mesh is not valid until it has. (A second loop over the run costs a mispredicted exit.)
   void commit_refine_except_run(const VertexSplit& split, const SplitPlan& plan);
-  uint32_t* corners_of_run() { return corners_.data(); }
+  uint32_t* table_of_run() { return table_.data(); }
   // (fan_ring() has room for at least 8 entries; those past the ring hold vertex ids of earlier
   // fans since reset(), or 0, so a caller may prefetch from a fixed number of them.)
   const uint32_t* fan_ring() const { return fan_ring_.data() + fan_base_; }
@@ -79,38 +82,43 @@ class LodMesh {
 
   // (vertex_corner_ has one entry per vertex, as positions_ has three: no division by 3.)
   uint32_t vertex_count() const { return uint32_t(vertex_corner_.size()); }
-  uint32_t face_count() const { return uint32_t(corners_.size() / 3); }
+  uint32_t face_count() const { return uint32_t(table_.size() / 6); }
+  uint32_t corner_count() const { return uint32_t(table_.size() / 2); }
   uint32_t splits_applied() const { return vertex_count() - base_vertices_; }
 
   const std::vector<int32_t>& positions() const { return positions_; }  // 3 per vertex
-  const std::vector<uint32_t>& indices() const { return corners_; }     // 3 per face
-  // The corner table (common/corner_table.h), with each corner's opposite o stored as next(o)
-  // (kInvalidIndex on a border): a fan walk then steps from one face to the next with a single
-  // load, turn_next(c) = next(opposite_next[prev(c)]) and turn_prev(c) = opposite_next[next(c)],
-  // instead of a load and a % 3 on its chain of dependent loads. opposite(c) is the plain
-  // opposite; vertex_corner(v) one corner of vertex v < vertex_count().
-  const std::vector<uint32_t>& opposite_nexts() const { return opposite_next_; }
+  // The corner table (common/corner_table.h), two entries a corner: table()[2c] is the vertex
+  // of corner c, table()[2c + 1] the next corner of its opposite o, next(o) (kInvalidIndex on a
+  // border). With next(o) stored, a fan walk steps from one face to the next with a single
+  // load, turn_next(c) = next(on(prev(c))) and turn_prev(c) = on(next(c)), instead of a load
+  // and a % 3 on its chain of dependent loads.
+  const uint32_t* table() const { return table_.data(); }
+  static uint32_t vertex_at(const uint32_t* table, uint32_t c) { return table[2 * size_t(c)]; }
+  static uint32_t on_at(const uint32_t* table, uint32_t c) { return table[2 * size_t(c) + 1]; }
+  uint32_t corner_vertex(uint32_t c) const { return vertex_at(table_.data(), c); }
+  uint32_t opposite_next(uint32_t c) const { return on_at(table_.data(), c); }
+  // The faces as a flat index array (3 per face) and the opposite_next column: copies.
+  std::vector<uint32_t> indices() const;
+  std::vector<uint32_t> opposite_nexts() const;
+  // The plain opposite of c; vertex_corner(v) one corner of vertex v < vertex_count().
   uint32_t opposite(uint32_t c) const {
-    const uint32_t n = opposite_next_[c];
+    const uint32_t n = opposite_next(c);
     return n == kInvalidIndex ? kInvalidIndex : prev_corner(n);
   }
   uint32_t vertex_corner(uint32_t v) const { return vertex_corner_[v]; }
-  // turn_next / turn_prev of common/corner_table.h on opposite_nexts().
-  static uint32_t turn_next(const uint32_t* opposite_next, uint32_t c) {
-    const uint32_t n = opposite_next[prev_corner(c)];
+  // turn_next / turn_prev of common/corner_table.h on table().
+  static uint32_t turn_next(const uint32_t* table, uint32_t c) {
+    const uint32_t n = on_at(table, prev_corner(c));
     return n == kInvalidIndex ? kInvalidIndex : next_corner(n);
   }
-  static uint32_t turn_prev(const uint32_t* opposite_next, uint32_t c) {
-    return opposite_next[next_corner(c)];
+  static uint32_t turn_prev(const uint32_t* table, uint32_t c) {
+    return on_at(table, next_corner(c));
   }
 
-  QuantizedMesh to_mesh() const { return {positions_, corners_}; }
-  // The mesh without a copy; this LodMesh is left empty (as default-constructed).
-  QuantizedMesh take_mesh() {
-    QuantizedMesh out{std::move(positions_), std::move(corners_)};
-    *this = LodMesh();
-    return out;
-  }
+  QuantizedMesh to_mesh() const { return {positions_, indices()}; }
+  // The mesh without a copy (the indices are compacted in the table's memory); this LodMesh is
+  // left empty (as default-constructed).
+  QuantizedMesh take_mesh();
 
   // Reserves room for a mesh of up to `vertices` vertices and `faces` faces, so that refining
   // up to that size does not reallocate (optional; a hint, not a limit).
@@ -133,12 +141,13 @@ class LodMesh {
   [[gnu::always_inline]] void prefetch_fan(uint32_t v) const {
     if (v >= vertex_corner_.size()) return;
     const uint32_t c = vertex_corner_[v];
-    if (c < corners_.size()) {
+    if (c < corner_count()) {
       // The face's first corner, 3 floor(c / 3), by the multiply GCC uses for c % 3 in hot code
       // (in code it takes for cold, such as a caller's rarely taken branch, it emits a divide).
       const uint32_t first = uint32_t((uint64_t(c) * 0xAAAAAAABu) >> 33) * 3;
-      __builtin_prefetch(&corners_[first]);
-      __builtin_prefetch(&opposite_next_[first]);
+      const uint32_t* face = &table_[2 * size_t(first)];  // 24 bytes: one line or two
+      __builtin_prefetch(face);
+      __builtin_prefetch(face + 5);
     }
   }
 
@@ -172,8 +181,7 @@ class LodMesh {
 
   uint32_t base_vertices_ = 0;
   std::vector<int32_t> positions_;
-  std::vector<uint32_t> corners_;         // vertex of each corner
-  std::vector<uint32_t> opposite_next_;   // next(opposite corner), or kInvalidIndex on a border
+  std::vector<uint32_t> table_;           // per corner: its vertex, next(opposite) (table())
   std::vector<uint32_t> vertex_corner_;   // one corner of each vertex
   std::vector<uint32_t> scratch_;         // fans walked by coarsen() and reset(), reused
   std::vector<uint32_t> fan_;             // the fan of vs of the last refine, room kept ahead

@@ -13,11 +13,11 @@ bool canonical_fan(const LodMesh& mesh, uint32_t v, std::vector<uint32_t>& corne
                    std::vector<uint32_t>& neighbours) {
   mesh.fan_corners(v, corners);  // a closed fan is rotated below, so any start will do
   neighbours.clear();
-  const std::vector<uint32_t>& idx = mesh.indices();
   if (corners.empty()) return false;
   // Face i of the fan is (v, a_i, b_i) with a_i = b_{i+1}: the b's, then the last a if open.
-  for (uint32_t c : corners) neighbours.push_back(idx[prev_corner(c)]);
-  const uint32_t last_a = idx[next_corner(corners.back())];
+  const uint32_t* table = mesh.table();
+  for (uint32_t c : corners) neighbours.push_back(LodMesh::vertex_at(table, prev_corner(c)));
+  const uint32_t last_a = LodMesh::vertex_at(table, next_corner(corners.back()));
   const bool closed = last_a == neighbours.front();
   if (!closed) {
     neighbours.push_back(last_a);
@@ -225,9 +225,8 @@ void count_faces(const std::vector<uint32_t>& indices, uint32_t vertex_count,
 void update_face_counts(const LodMesh& mesh, const VertexSplit& s, std::vector<uint32_t>& counts) {
   const uint32_t vt = mesh.vertex_count() - 1;
   if (counts.size() <= vt) counts.resize(size_t(vt) + 1, 0);
-  const std::vector<uint32_t>& idx = mesh.indices();
   uint32_t moved = 0;
-  for (uint32_t c : mesh.last_fan()) moved += idx[c] == vt;
+  for (uint32_t c : mesh.last_fan()) moved += mesh.corner_vertex(c) == vt;
   const uint32_t added = uint32_t(s.vl != kInvalidIndex) + uint32_t(s.vr != kInvalidIndex);
   counts[s.vs] = uint32_t(mesh.last_fan().size()) - moved + added;
   counts[vt] = moved + added;

@@ -113,7 +113,7 @@ class RangeWriter {
 // From this many faces on, the mesh is taken to be out of cache (at 32768 faces the vertex
 // slots alone fill a 1 MB L2): refine(span) walks the fans ahead (see refine(span)). History:
 // 32768, then 131072 when the prefetching walk cost bunny (70k faces) more than it saved, then
-// 32768 again once fan walks took one load a step (LodMesh::opposite_nexts()) and refine_one
+// 32768 again once fan walks took one load a step (next(opposite) stored, lod_mesh.h) and refine_one
 // prefetched the ring: A/B on bunny, client_refine 12 % faster at 32768 than at 131072 (10 of
 // 12 rounds), 4 % slower at 16384 (11 of 12). 16384 since FanPrefetcher::step takes one load
 // and no branch on c % 3 a face: bunny faster in 4 of 5 rounds; 8192 made fandisk (13k faces)
@@ -233,11 +233,14 @@ Status RenderMesh::reset(const QuantizedMesh& base, const Quantizer& quantizer) 
   fflags_.assign(nf, kDirty);
   const int32_t* p = lod_.positions().data();
   for (uint32_t v = 0; v < nv; ++v) std::memcpy(slots_[v].position, p + 3 * size_t(v), 12);
-  const uint32_t* ix = lod_.indices().data();
   int64_t n[3];
   for (uint32_t f = 0; f < nf; ++f) {
-    face_cross(p + 3 * ix[3 * f], p + 3 * ix[3 * f + 1], p + 3 * ix[3 * f + 2], n);
-    for (int k = 0; k < 3; ++k) add_face_normal(ix[3 * f + k], n);
+    const uint32_t a = lod_.corner_vertex(3 * f), b = lod_.corner_vertex(3 * f + 1),
+                   c = lod_.corner_vertex(3 * f + 2);
+    face_cross(p + 3 * size_t(a), p + 3 * size_t(b), p + 3 * size_t(c), n);
+    add_face_normal(a, n);
+    add_face_normal(b, n);
+    add_face_normal(c, n);
   }
   // Everything is new to the renderer (render_vertices_ = render_faces_ = 0 below): the next
   // take_changes() copies it all without marks.
@@ -368,7 +371,7 @@ void RenderMesh::log_split(const VertexSplit& s, const int32_t* old_vs) {
   // split can mark, so that marking needs no check.
   VertexSlot* slots = slots_.data();
   uint8_t* fflags = fflags_.data();
-  uint32_t* const corners = lod_.corners_of_run();  // (after commit: its push_back reallocates)
+  uint32_t* const table = lod_.table_of_run();  // (after commit: its push_back reallocates)
   // (One more than can be listed: a mark writes its id before it knows whether to keep it.)
   uint32_t* dv = room(dirty_vertices_, dirty_vertex_count_, size_t(n) + 6);
   uint32_t* df = room(dirty_faces_, dirty_face_count_, size_t(plan.moved) + 3);
@@ -451,7 +454,7 @@ void RenderMesh::log_split(const VertexSplit& s, const int32_t* old_vs) {
         cross(a, b3, x);
         for (int k = 0; k < 3; ++k) papb[k] += uint64_t(x[k]);
         const uint32_t c = fan[i];
-        corners[c] = vt;  // (the rest of commit_refine)
+        table[2 * size_t(c)] = vt;  // (the rest of commit_refine)
         mark_f(c / 3);
       }
       pp = pc;
@@ -557,7 +560,7 @@ Status RenderMesh::refine(std::span<const VertexSplit> splits, size_t* applied) 
       if (k + kNear < n) {
         const uint32_t v = splits[k + kNear].vs;
         prefetch_.start(lod_, v);
-        if (v < nv && lod_.vertex_corner(v) < lod_.indices().size()) {
+        if (v < nv && lod_.vertex_corner(v) < lod_.corner_count()) {
           __builtin_prefetch(fflags_.data() + lod_.vertex_corner(v) / 3);
         }
       }
@@ -645,7 +648,9 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
   std::memcpy(old_vs, slots_[vs].position, sizeof old_vs);
   std::memcpy(old_vt, slots_[vt].position, sizeof old_vt);
   uint32_t removed_corners[6];
-  std::copy_n(&lod_.indices()[3 * size_t(nf_before - removed)], 3 * removed, removed_corners);
+  for (uint32_t k = 0; k < 3 * removed; ++k) {
+    removed_corners[k] = lod_.corner_vertex(3 * (nf_before - removed) + k);
+  }
   PM_RETURN_IF_ERROR(lod_.coarsen(s));
   std::memcpy(slots_[vs].position, &lod_.positions()[3 * size_t(vs)], 12);
 
@@ -653,7 +658,7 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
   // Positions from the slots, as in refine().
   const VertexSlot* slots = slots_.data();
   auto pos = [slots](uint32_t v) { return slots[v].position; };
-  const uint32_t* ix = lod_.indices().data();
+  const uint32_t* table = lod_.table();
   // The faces of vt that stay went back to vs: mark them, then walk every face of vs.
   for (const uint32_t c : lod_.last_fan()) {
     if (c < 3 * nf) fflags_[c / 3] |= kMark;
@@ -677,7 +682,8 @@ Status RenderMesh::coarsen(const VertexSplit& s) {
   for (const uint32_t c : fan_) {
     const uint32_t f = c / 3;
     const bool was_vt = fflags_[f] & kMark;
-    const uint32_t va = ix[next_corner(c)], vb = ix[prev_corner(c)];
+    const uint32_t va = LodMesh::vertex_at(table, next_corner(c)),
+                   vb = LodMesh::vertex_at(table, prev_corner(c));
     const int32_t *pa = pos(va), *pb = pos(vb);
     log_vertex(va, pa);
     log_vertex(vb, pb);
@@ -840,7 +846,7 @@ void RenderMesh::take_changes(ChangeSet* out) {
 
   const size_t dirty_faces = dirty_face_count_;
   RangeWriter faces(out->faces);
-  const uint32_t* const ix = lod_.indices().data();
+  const uint32_t* const table = lod_.table();
   uint32_t* const fbuf = faces_.data();
   uint8_t* const ff = fflags_.data();
   const uint32_t listed_f = std::min(nf, pf);  // faces at or past pf are all copied below
@@ -849,8 +855,8 @@ void RenderMesh::take_changes(ChangeSet* out) {
     ff[f] &= uint8_t(~kDirty);
     if (f >= listed_f) return;
     uint32_t* fd = fbuf + 3 * size_t(f);
-    const uint32_t* fs = ix + 3 * size_t(f);
-    const uint32_t a = fs[0], b = fs[1], c = fs[2];
+    const uint32_t* fs = table + 6 * size_t(f);  // (vertex, opposite) pairs
+    const uint32_t a = fs[0], b = fs[2], c = fs[4];
     const uint32_t diff = (fd[0] != a) + (fd[1] != b) + (fd[2] != c);
     if (diff) faces.add(f);
     corners_changed += diff;
@@ -864,7 +870,7 @@ void RenderMesh::take_changes(ChangeSet* out) {
     for (size_t i = 0; i < dirty_faces; ++i) {
       if (i + 8 < dirty_faces && ids[i + 8] < nf) {
         __builtin_prefetch(fbuf + 3 * size_t(ids[i + 8]));
-        __builtin_prefetch(ix + 3 * size_t(ids[i + 8]));
+        __builtin_prefetch(table + 6 * size_t(ids[i + 8]));
       }
       do_face(ids[i]);
     }
@@ -873,7 +879,7 @@ void RenderMesh::take_changes(ChangeSet* out) {
   }
   out->corners_changed = corners_changed;
   if (nf > pf) {
-    std::copy(ix + 3 * size_t(pf), ix + 3 * size_t(nf), fbuf + 3 * size_t(pf));
+    for (size_t c = 3 * size_t(pf); c < 3 * size_t(nf); ++c) fbuf[c] = table[2 * c];
     for (uint32_t f = pf; f < nf; ++f) ff[f] &= uint8_t(~kDirty);
   }
   dirty_face_count_ = 0;

@@ -142,7 +142,7 @@ TEST(StreamingMeshTest, SplitThatDoesNotFitUndoesItsBatch) {
       probe.corners_around(s.vs, fan);
       std::vector<bool> near(probe.vertex_count(), false);
       for (uint32_t c : fan) {
-        for (uint32_t j = 0; j < 3; ++j) near[probe.indices()[c - c % 3 + j]] = true;
+        for (uint32_t j = 0; j < 3; ++j) near[probe.corner_vertex(c - c % 3 + j)] = true;
       }
       uint32_t far = 0;
       while (near[far] || far == s.vr) ++far;
