@@ -119,7 +119,8 @@ HttpReply web_file_reply(const WebFile& file, const HttpRequest& req) {
     return r;
   }
   r.content_type = file.content_type;
-  r.body = file.body;
+  r.slice = reinterpret_cast<const uint8_t*>(file.body.data());
+  r.slice_size = file.body.size();
   return r;
 }
 

@@ -37,7 +37,8 @@ struct HttpReply {
   http::status status = http::status::ok;
   std::string content_type = "text/plain; charset=utf-8";
   std::string body;
-  // A body that is a slice of a shared model buffer (the .pm route), sent without a copy.
+  // A body sent without a copy, from memory that outlives the write: a slice of a shared model
+  // buffer (the .pm route; `model` holds it) or a web file's (the server context holds those).
   std::shared_ptr<const Model> model;
   const uint8_t* slice = nullptr;
   uint64_t slice_size = 0;

@@ -354,12 +354,14 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
     if (r.error != ErrorKind::kCount) ctx_->metrics.count_error(r.error);
     const unsigned version = req_.version() ? req_.version() : 11;
     // Big bodies to slow readers: allow the time of a 16 KiB/s link on top of the timeout.
-    const uint64_t length = r.model ? r.slice_size : r.body.size();
+    const uint64_t length = r.slice ? r.slice_size : r.body.size();
     const auto timeout = ctx_->options.idle_timeout + std::chrono::seconds(length >> 14);
     beast::get_lowest_layer(stream_).expires_after(timeout);
-    if (r.model) {
+    if (r.slice) {
       if constexpr (!kIsTls<Stream>) {
-        if (ctx_->options.sendfile != SendfileMode::kOff && !head) send_by_file(*r.model, timeout);
+        if (r.model && ctx_->options.sendfile != SendfileMode::kOff && !head) {
+          send_by_file(*r.model, timeout);
+        }
       }
       using Response = http::response<http::span_body<const char>>;
       auto res = std::make_shared<Response>(r.status, version);
