@@ -557,28 +557,21 @@ void LodMesh::commit_refine_except_run(const VertexSplit& s, const SplitPlan& pl
   const uint32_t fr = vr != none ? nc + (vl != none ? 3 : 0) : none;
   // Stored as next(opposite) (lod_mesh.h): next(l0) = prev(t_first), next(l1) = s_left,
   // next(r0) = prev(s_right), next(r1) = t_last, next(fl + 2) = fl, next(fr + 2) = fr.
-  auto set_on = [this](uint32_t c, uint32_t on) { table_[2 * size_t(c) + 1] = on; };
+  // A new face f = (a, b, w) whose first two corners face x0 and x1 (their next(opposite)
+  // entries on0, on1) and whose corner at wing w faces the other new face (next(opposite) =
+  // on2); x0 and x1 then face f's corners 0 and 1, whose next corners are f + 1 and f + 2.
+  auto add_face = [this, none](uint32_t f, uint32_t a, uint32_t b, uint32_t w, uint32_t on0,
+                               uint32_t on1, uint32_t on2, uint32_t x0, uint32_t x1) {
+    for (const uint32_t e : {a, on0, b, on1, w, on2}) table_.push_back(e);
+    if (x0 != none) table_[2 * size_t(x0) + 1] = f + 1;
+    if (x1 != none) table_[2 * size_t(x1) + 1] = f + 2;
+    vertex_corner_[w] = f + 2;
+  };
   if (fl != none) {
-    table_.push_back(vs);
-    table_.push_back(t_first != none ? prev_corner(t_first) : none);
-    table_.push_back(vt);
-    table_.push_back(s_left);
-    table_.push_back(vl);
-    table_.push_back(fr);
-    if (l0 != none) set_on(l0, fl + 1);
-    if (l1 != none) set_on(l1, fl + 2);
-    vertex_corner_[vl] = fl + 2;
+    add_face(fl, vs, vt, vl, t_first != none ? prev_corner(t_first) : none, s_left, fr, l0, l1);
   }
   if (fr != none) {
-    table_.push_back(vt);
-    table_.push_back(s_right != none ? prev_corner(s_right) : none);
-    table_.push_back(vs);
-    table_.push_back(t_last);
-    table_.push_back(vr);
-    table_.push_back(fl);
-    if (r0 != none) set_on(r0, fr + 1);
-    if (r1 != none) set_on(r1, fr + 2);
-    vertex_corner_[vr] = fr + 2;
+    add_face(fr, vt, vs, vr, s_right != none ? prev_corner(s_right) : none, t_last, fl, r0, r1);
   }
   vertex_corner_.push_back(fl != kInvalidIndex ? fl + 1 : fr + 0);
   vertex_corner_[vs] = fl != kInvalidIndex ? fl + 0 : fr + 1;
