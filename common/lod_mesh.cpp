@@ -121,8 +121,13 @@ bool collect_fan_two_way(const uint32_t* table, uint32_t c, std::vector<uint32_t
 }  // namespace
 
 void LodMesh::link(uint32_t a, uint32_t b) {
-  if (a != kInvalidIndex) table_[2 * size_t(a) + 1] = b != kInvalidIndex ? next_corner(b) : kInvalidIndex;
-  if (b != kInvalidIndex) table_[2 * size_t(b) + 1] = a != kInvalidIndex ? next_corner(a) : kInvalidIndex;
+  // (table_[2c + 1] is next(opposite(c)).)
+  if (a != kInvalidIndex) {
+    table_[2 * size_t(a) + 1] = b != kInvalidIndex ? next_corner(b) : kInvalidIndex;
+  }
+  if (b != kInvalidIndex) {
+    table_[2 * size_t(b) + 1] = a != kInvalidIndex ? next_corner(a) : kInvalidIndex;
+  }
 }
 
 std::vector<uint32_t> LodMesh::indices() const {
@@ -197,7 +202,8 @@ Status LodMesh::reset(const QuantizedMesh& base) {
   table_.resize(6 * size_t(nf));
   for (uint32_t c = 0; c < 3 * nf; ++c) {
     table_[2 * size_t(c)] = ix[c];
-    table_[2 * size_t(c) + 1] = opposite[c] != kInvalidIndex ? next_corner(opposite[c]) : kInvalidIndex;
+    const uint32_t o = opposite[c];
+    table_[2 * size_t(c) + 1] = o != kInvalidIndex ? next_corner(o) : kInvalidIndex;
   }
   return Status::ok();
 }
@@ -560,11 +566,11 @@ void LodMesh::commit_refine_except_run(const VertexSplit& s, const SplitPlan& pl
   // A new face f = (a, b, w) whose first two corners face x0 and x1 (their next(opposite)
   // entries on0, on1) and whose corner at wing w faces the other new face (next(opposite) =
   // on2); x0 and x1 then face f's corners 0 and 1, whose next corners are f + 1 and f + 2.
-  auto add_face = [this, none](uint32_t f, uint32_t a, uint32_t b, uint32_t w, uint32_t on0,
+  auto add_face = [this](uint32_t f, uint32_t a, uint32_t b, uint32_t w, uint32_t on0,
                                uint32_t on1, uint32_t on2, uint32_t x0, uint32_t x1) {
     for (const uint32_t e : {a, on0, b, on1, w, on2}) table_.push_back(e);
-    if (x0 != none) table_[2 * size_t(x0) + 1] = f + 1;
-    if (x1 != none) table_[2 * size_t(x1) + 1] = f + 2;
+    if (x0 != kInvalidIndex) table_[2 * size_t(x0) + 1] = f + 1;
+    if (x1 != kInvalidIndex) table_[2 * size_t(x1) + 1] = f + 2;
     vertex_corner_[w] = f + 2;
   };
   if (fl != none) {
@@ -682,7 +688,9 @@ Status LodMesh::validate() const {
   for (uint32_t c = 0; c < nc; ++c) opp[c] = opposite(c);
   for (uint32_t v = 0; v < nv; ++v) {
     const uint32_t c = vertex_corner_[v];
-    if (c >= nc || corner_vertex(c) != v) return Status::internal("vertex " + std::to_string(v) + " has a bad corner");
+    if (c >= nc || corner_vertex(c) != v) {
+      return Status::internal("vertex " + std::to_string(v) + " has a bad corner");
+    }
     fan.clear();
     collect_fan(opp.data(), c, fan, nc + 1);
     if (fan.size() != count[v]) {
@@ -690,7 +698,9 @@ Status LodMesh::validate() const {
                               std::to_string(fan.size()) + " of " + std::to_string(count[v]));
     }
     for (uint32_t f : fan) {
-      if (corner_vertex(f) != v) return Status::internal("fan of " + std::to_string(v) + " is broken");
+      if (corner_vertex(f) != v) {
+        return Status::internal("fan of " + std::to_string(v) + " is broken");
+      }
     }
   }
   return Status::ok();

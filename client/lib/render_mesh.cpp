@@ -110,14 +110,13 @@ class RangeWriter {
   uint32_t begin_ = 0, end_ = 0;  // [begin_, end_) not written yet
 };
 
-// From this many faces on, the mesh is taken to be out of cache (at 32768 faces the vertex
-// slots alone fill a 1 MB L2): refine(span) walks the fans ahead (see refine(span)). History:
-// 32768, then 131072 when the prefetching walk cost bunny (70k faces) more than it saved, then
-// 32768 again once fan walks took one load a step (next(opposite) stored, lod_mesh.h) and refine_one
-// prefetched the ring: A/B on bunny, client_refine 12 % faster at 32768 than at 131072 (10 of
-// 12 rounds), 4 % slower at 16384 (11 of 12). 16384 since FanPrefetcher::step takes one load
-// and no branch on c % 3 a face: bunny faster in 4 of 5 rounds; 8192 made fandisk (13k faces)
-// slower in 4 of 4.
+// From this many faces on, the mesh is taken to be out of cache (at 32768 faces the vertex slots
+// alone fill a 1 MB L2): refine(span) walks the fans ahead (see refine(span)). History: 32768, then
+// 131072 when the prefetching walk cost bunny (70k faces) more than it saved, then 32768 again once
+// fan walks took one load a step (next(opposite) stored, lod_mesh.h) and refine_one prefetched the
+// ring: A/B on bunny, client_refine 12 % faster at 32768 than at 131072 (10 of 12 rounds), 4 %
+// slower at 16384 (11 of 12). 16384 since FanPrefetcher::step takes one load and no branch on c % 3
+// a face: bunny faster in 4 of 5 rounds; 8192 made fandisk (13k faces) slower in 4 of 4.
 constexpr uint32_t kWalkFaces = 16384;
 // From this many faces on, take_changes() prefetches the dirty vertices and faces. 131072
 // until the two-pass vertex loop; then 32768: bunny faster in 4 of 4 rounds (16384: no

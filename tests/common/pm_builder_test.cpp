@@ -39,10 +39,9 @@ Built build(const Mesh& mesh, BuildOptions options = {}, int bits = 14) {
 
 Vec3 face_normal(const LodMesh& m, uint32_t f) {
   const auto& p = m.positions();
-  const auto& ix = m.indices();
   Vec3 v[3];
   for (int k = 0; k < 3; ++k) {
-    const uint32_t i = ix[3 * f + k];
+    const uint32_t i = m.corner_vertex(3 * f + k);
     v[k] = {double(p[3 * i]), double(p[3 * i + 1]), double(p[3 * i + 2])};
   }
   return cross(sub(v[1], v[0]), sub(v[2], v[0]));

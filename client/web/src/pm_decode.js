@@ -39,7 +39,7 @@ export class PmDecoder {
    *   faces_after exceeds it, as if the stream had been cut there (a partial stream, 2.4)
    * @param options.maxChunkPayload the chunk length cap (default 64 MiB, 2.2)
    * @param options.maxMeshVertices, options.maxMeshFaces caps on HEAD's finest mesh (default 2^24)
-   * @param options.history keep every split applied (about 60 bytes each), so that goToLod()
+   * @param options.history keep every split applied (about 46 bytes each), so that goToLod()
    *   can move the mesh back to any batch boundary received, and forward again, at once
    */
   constructor(draco, options = {}) {

@@ -72,7 +72,7 @@ export class Mesh {
   }
 
   /**
-   * Keeps every split from now on (about 45 bytes each), so that goToVertices() can move the
+   * Keeps every split from now on (about 46 bytes each), so that goToVertices() can move the
    * mesh to any vertex count it has had since.
    */
   keepHistory() {

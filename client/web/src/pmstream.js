@@ -30,7 +30,7 @@
 // dec.gridToModel(out, from, to[, outVertex]): model units (origin + g * step, as float32).
 // dec.checksum(): CRC-32C of section 3.5 of the mesh now. dec.complete: DONE with checksum ok.
 // With options.history, dec.goToLod(k) moves dec.mesh to the LOD after k of the batches
-// received (0: the base) by undoing or redoing splits, about 45 bytes of log a split; a
+// received (0: the base) by undoing or redoing splits, about 46 bytes of log a split; a
 // batch that arrives meanwhile applies to the finest LOD received, as it would have.
 // Errors: PmError (message: what and where), thrown by push/end; the mesh is then the last
 // batch boundary and the decoder throws the same error again on any further call.
