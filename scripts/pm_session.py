@@ -243,7 +243,10 @@ def verify_stream(s, args, from_batch=0, stopped=False):
         # (with --new-rate the cap changes mid-stream: StreamHooks.check checks the rest)
         if args.new_rate is None or 0 < args.new_rate <= args.rate:
             took, budget = s.t_last - s.t_hello, len(data) / s.hello["rate"]
-            if took < 0.9 * budget - 0.02:
+            # The server's clock starts as it sends the hello (6.4); ours when we read it. A
+            # hello that reaches us late (a loaded machine, a sanitizer build: 53 ms once in
+            # CI) shortens what we see by as much, so 60 ms of slack besides the 10 %.
+            if took < 0.9 * budget - 0.06:
                 raise FormatError("rate %d: %d bytes in %.3f s" % (s.hello["rate"], len(data),
                                                                   took))
     return out
