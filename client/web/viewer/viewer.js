@@ -214,7 +214,6 @@ class Session {
 
   async run() {
     const draco = await loadDraco();
-    this.draco = draco;
     // With its split history, the LOD slider moves the decoder's mesh to any batch received.
     this.decoder = new PmDecoder(draco, { history: true });
     const result = await streamModel({
@@ -351,14 +350,14 @@ class Session {
     const decoder = this.decoder;
     const t0 = performance.now();
     decoder.goToLod(k);
-    this.lodMoveMs = performance.now() - t0;
+    const moveMs = performance.now() - t0;
     const { mesh } = decoder;
     this.morph.evaluate(1, this.displayed);  // no morph in flight
     decoder.gridToModel(this.displayed, 0, mesh.vertexCount);
     this.faces.set(mesh.faces.subarray(0, 3 * mesh.faceCount));
     this.shownFaces = mesh.faceCount;
     view.changed(mesh.faceCount, [0, 3 * mesh.faceCount], 0, mesh.vertexCount);
-    return { batches: k, faces: mesh.faceCount, vertices: mesh.vertexCount, moveMs: this.lodMoveMs };
+    return { batches: k, faces: mesh.faceCount, vertices: mesh.vertexCount, moveMs };
   }
 }
 
