@@ -140,9 +140,16 @@ def check_complete(result, info, size):
     expect(result["lod"]["faces"] == info["rate_distortion"][half]["faces"] and
            result["lod"]["vertices"] == info["rate_distortion"][half]["vertices"],
            "the LOD slider shows the LOD of batch %d" % half, result)
+    expect(result["lodShownMatches"],
+           "once the LOD slider's move down has landed, the buffers shown are exactly that LOD",
+           result)
     expect(result["lodBack"]["faces"] == info["full_faces"] and result["lodBackMatches"],
            "after the LOD slider went down and back up, the buffers shown are the finest LOD",
            result)
+    # With a geomorph time, each move of the slider is a geomorph (down and back up).
+    morphs_expected = 2 if result["morphMs"] > 0 else 0
+    expect(result["lodMorphs"] == morphs_expected,
+           "the LOD slider's moves blend in by %d geomorphs" % morphs_expected, result)
 
 
 def run(tools, tmp, chromium):

@@ -42,6 +42,32 @@ export class VertexMorph {
     }
   }
 
+  // Starts moving to a coarser mesh (Hoppe's geomorph, the other way): the finer faces stay
+  // shown, and every vertex the coarsening removes glides to its ancestor, every vs to its
+  // coarser position; at alpha 1 the coarser faces can replace the finer ones without a pop.
+  // `splits` holds the undone splits' (vs, vt) pairs in the order they were first applied;
+  // `target` the exact coarse positions of the vertices that stay.
+  beginCoarsen(splits, displayed, target) {
+    const end = this.end;
+    const coarseVertices = splits.length > 0 ? splits[1] : 0;  // the first vt removed
+    for (let s = 0; s < splits.length; s += 2) {
+      const vs = splits[s], vt = splits[s + 1];
+      // vs is older than vt: a vertex that stays (to its coarse position), or one removed
+      // whose ancestor's position was set by its own pair, earlier in this loop.
+      if (vs < coarseVertices) {
+        this.#activate(vs);
+        end.set(target.subarray(3 * vs, 3 * vs + 3), 3 * vs);
+      }
+      this.#activate(vt);
+      end.copyWithin(3 * vt, 3 * vs, 3 * vs + 3);
+    }
+    // Every vertex in flight, from an earlier morph too, goes on from where it is shown.
+    for (let i = 0; i < this.count; ++i) {
+      const v3 = 3 * this.active[i];
+      this.start.set(displayed.subarray(v3, v3 + 3), v3);
+    }
+  }
+
   // Writes the positions at `alpha` in [0, 1] into `displayed`: start + alpha (end - start)
   // on the segment; at 1 exactly `end`, and the morph is over. Returns the vertices written
   // (to upload), as a subarray valid until the next call.

@@ -365,7 +365,8 @@ export class PmDecoder {
   /**
    * Moves the mesh to the LOD after `batches` of the batches received (0: the base mesh), by
    * undoing or redoing splits (options.history). Later batches still apply: they first bring
-   * the mesh back to the finest LOD received. Returns {batches, vertices, faces}.
+   * the mesh back to the finest LOD received. Returns {batches, vertices, faces, splits}:
+   * splits holds the (vs, vt) pairs undone or redone, in the order they were first applied.
    */
   goToLod(batches) {
     if (!this.history) throw new PmError('goToLod needs the history option');
@@ -374,9 +375,9 @@ export class PmDecoder {
       throw new PmError(`goToLod(${batches}): ${this.batches.length} batches received`);
     }
     const vertices = batches === 0 ? this._head.baseVertices : this.batches[batches - 1].vertices;
-    this._mesh.goToVertices(vertices);
+    const splits = this._mesh.goToVertices(vertices);
     this._syncMesh();
-    return { batches, vertices: this.mesh.vertexCount, faces: this.mesh.faceCount };
+    return { batches, vertices: this.mesh.vertexCount, faces: this.mesh.faceCount, splits };
   }
 
   /** The checksum of section 3.5 (CRC-32C, a u32 number) of the current mesh, or null before BASE. */

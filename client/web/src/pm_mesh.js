@@ -91,15 +91,28 @@ export class Mesh {
 
   /**
    * Undoes or redoes logged splits until the mesh has n vertices (keepHistory() first; n between
-   * the vertex count then and historyVertices). Throws PmError outside that range.
+   * the vertex count then and historyVertices). Throws PmError outside that range. Returns the
+   * splits undone or redone as (vs, vt) pairs in the order they were first applied, whichever
+   * the direction (what a geomorph between the two LODs needs).
    */
   goToVertices(n) {
     if (!this.history) throw new PmError('goToVertices needs keepHistory()');
     if (!Number.isInteger(n) || n < this.historyFrom || n > this.historyVertices) {
       throw new PmError(`no LOD of ${n} vertices in the history (${this.historyFrom} to ${this.historyVertices})`);
     }
-    while (this.vertexCount > n) this.logAt = this._undo(this.logAt);
-    while (this.vertexCount < n) this.logAt = this._redo(this.logAt);
+    const moved = new Uint32Array(2 * Math.abs(n - this.vertexCount));
+    for (let i = moved.length; this.vertexCount > n;) {
+      // Undone last to first: the pairs are filled from the end.
+      moved[--i] = this.vertexCount - 1;
+      moved[--i] = this.log[this._recordStart(this.logAt)];
+      this.logAt = this._undo(this.logAt);
+    }
+    for (let i = 0; this.vertexCount < n; i += 2) {
+      moved[i] = this.log[this.logAt];
+      moved[i + 1] = this.vertexCount;
+      this.logAt = this._redo(this.logAt);
+    }
+    return moved;
   }
 
   /** goToVertices(historyVertices): back to the finest mesh, where new splits may be applied. */
@@ -341,7 +354,7 @@ export class Mesh {
   _undo(end) {
     const log = this.log, F = this.faces, P = this.positions;
     const m = log[end - 1];
-    const h = end - 1 - m - REC_HEAD;
+    const h = this._recordStart(end);
     const vs = log[h];
     const vt = this.vertexCount - 1;
     const added = (log[h + 4] >= 0 ? 1 : 0) + (log[h + 5] >= 0 ? 1 : 0);
@@ -364,6 +377,11 @@ export class Mesh {
     this.vdeg[vt] = 0;
     this.vertexCount = vt;
     return h;
+  }
+
+  // Where the record that ends at log[end] begins (its last entry repeats its m).
+  _recordStart(end) {
+    return end - 1 - this.log[end - 1] - REC_HEAD;
   }
 
   // Exchanges the position of vs with the one in the record at log[h].

@@ -33,9 +33,13 @@ async function checkHistory(bytes, what) {
   const d = await draco();
   const lods = lodsOf(bytes, d);
   const dec = new PmDecoder(d, { history: true });
-  dec.push(bytes);
-  dec.end();
+  const events = [...dec.push(bytes), ...dec.end()];
   assert.equal(dec.complete, true, what);
+  // Every split as the batches applied it, (vs, vt) pairs: what a move between two LODs
+  // must report it undid or redid.
+  const applied = [];
+  for (const e of events) if (e.type === 'batch') applied.push(...e.splits);
+  const baseVertices = dec.head.baseVertices;
   const last = lods.length - 1;
   assert.ok(last >= 2, `${what}: needs at least two batches`);
   // Every boundary down from the finest, then up from the base, then a random walk.
@@ -46,7 +50,11 @@ async function checkHistory(bytes, what) {
   for (let i = 0; i < 40; i++) order.push(Math.floor(r() * (last + 1)));
   order.push(last);
   for (const k of order) {
+    const from = dec.mesh.vertexCount;
     const got = dec.goToLod(k);
+    const lo = Math.min(from, got.vertices) - baseVertices, hi = Math.max(from, got.vertices) - baseVertices;
+    assert.deepEqual(Array.from(got.splits), applied.slice(2 * lo, 2 * hi),
+      `${what}: the splits moved from ${from} to ${got.vertices} vertices, in the order applied`);
     assert.equal(got.faces, lods[k].faces.length / 3, `${what}: faces at ${k}`);
     assert.equal(dec.checksum(), lods[k].checksum, `${what}: checksum at ${k}`);
     const m = meshOf(dec);

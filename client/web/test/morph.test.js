@@ -74,3 +74,47 @@ test('a batch that arrives mid-morph continues from what is shown', () => {
   morph.evaluate(1, d2);
   assert.deepEqual(d2, target2, 'both morphs land on the exact positions');
 });
+
+test('coarsening: every removed vertex glides to its ancestor, every vs to its coarse position', () => {
+  // The fixture's batch applied: 6 vertices shown at their fine positions; back to 3.
+  const { target: fine, splits } = fixture();
+  const displayed = fine.slice();
+  const coarse = new Float32Array(18);
+  coarse.set([0, 0, 0, 1, 0, 0, 0, 1, 0]);
+  const morph = new VertexMorph(6);
+  morph.beginCoarsen(splits, displayed, coarse);
+  morph.evaluate(0, displayed);
+  assert.deepEqual(displayed, fine, 'alpha 0 is the finer LOD as shown');
+  morph.evaluate(0.5, displayed);
+  for (let v = 0; v < 6; ++v) {
+    const ancestor = [0, 1, 2, 0, 0, 1][v];
+    for (let k = 0; k < 3; ++k) {
+      const expected = (fine[3 * v + k] + coarse[3 * ancestor + k]) / 2;
+      assert.ok(Math.abs(displayed[3 * v + k] - expected) < 1e-6,
+        `vertex ${v} axis ${k} at alpha 0.5: ${displayed[3 * v + k]} vs ${expected}`);
+    }
+  }
+  const written = morph.evaluate(1, displayed);
+  assert.deepEqual([...written].sort(), [0, 1, 3, 4, 5]);
+  assert.deepEqual(at(displayed, 4), [0, 0, 0], 'vt 4 lands on its grandparent 0 (through 3)');
+  assert.deepEqual(at(displayed, 5), [1, 0, 0], 'vt 5 lands on its parent 1');
+  assert.deepEqual(displayed.subarray(0, 9), coarse.subarray(0, 9), 'the vertices that stay are the coarse LOD');
+  assert.ok(!morph.running);
+});
+
+test('coarsening mid-morph goes on from what is shown', () => {
+  const { displayed, target, splits } = fixture();
+  const morph = new VertexMorph(6);
+  morph.begin(splits, displayed, target);
+  morph.evaluate(0.5, displayed);
+  const shown = displayed.slice();
+  const coarse = new Float32Array(18);
+  coarse.set([0, 0, 0, 1, 0, 0, 0, 1, 0]);
+  morph.beginCoarsen(splits, displayed, coarse);
+  morph.evaluate(0, displayed);
+  assert.deepEqual(displayed, shown, 'no jump when the direction changes');
+  morph.evaluate(1, displayed);
+  for (const [v, ancestor] of [[3, 0], [4, 0], [5, 1], [0, 0], [1, 1]]) {
+    assert.deepEqual(at(displayed, v), at(coarse, ancestor), `vertex ${v} lands on ${ancestor}`);
+  }
+});

@@ -245,6 +245,7 @@ class Session {
       this.faces = new Uint32Array(mesh.faces.length);
       this.shownFaces = 0;      // faces in this.faces (what the GPU has)
       this.facesDirty = false;  // the decoder's faces changed since
+      this.facesAfterMorph = false;  // the LOD slider coarsened: faces change once it lands
       this.uploadedFaceInts = 0;
       this.drawnFaceInts = 0;   // what uploading every face drawn at each sync would have sent
       view.reset(this.displayed, this.faces);
@@ -308,7 +309,8 @@ class Session {
     const oldEnd = 3 * this.shownFaces, newEnd = 3 * this.decoder.mesh.faceCount;
     const ranges = [];
     let start = -1, last = -1;
-    for (let i = 0; i < oldEnd; ++i) {
+    // (The LOD slider may have coarsened: then only the shorter prefix is compared.)
+    for (let i = 0, end = Math.min(oldEnd, newEnd); i < end; ++i) {
       if (src[i] === dst[i]) continue;
       dst[i] = src[i];
       if (start >= 0 && i - last <= MERGE_GAP) {
@@ -319,8 +321,10 @@ class Session {
       }
     }
     if (start >= 0) ranges.push(start, last + 1);
-    dst.set(src.subarray(oldEnd, newEnd), oldEnd);
-    ranges.push(oldEnd, newEnd);
+    if (newEnd > oldEnd) {
+      dst.set(src.subarray(oldEnd, newEnd), oldEnd);
+      ranges.push(oldEnd, newEnd);
+    }
     for (let i = 0; i < ranges.length; i += 2) this.uploadedFaceInts += ranges[i + 1] - ranges[i];
     this.drawnFaceInts += newEnd;
     this.shownFaces = this.decoder.mesh.faceCount;
@@ -331,33 +335,86 @@ class Session {
   animate(now) {
     this.syncFaces();
     if (!this.morph || !this.morph.running) return;
-    const alpha = (now - this.morphStart) / this.morphMs;
-    const written = this.morph.evaluate(alpha, this.displayed);
-    for (let i = 0; i < written.length; ++i) view.touchVertices(written[i], written[i] + 1);
+    this.#evaluateMorph((now - this.morphStart) / this.morphMs);
   }
 
-  // Whether the buffers shown are exactly the decoder's mesh (positions and faces).
-  shownIsFinest() {
+  // Lands a running geomorph at once (before the LOD slider starts another).
+  finishMorph() {
+    if (this.morph && this.morph.running) this.#evaluateMorph(1);
+  }
+
+  #evaluateMorph(alpha) {
+    const written = this.morph.evaluate(alpha, this.displayed);
+    for (let i = 0; i < written.length; ++i) view.touchVertices(written[i], written[i] + 1);
+    if (!this.morph.running && this.facesAfterMorph) {
+      // A coarsening geomorph has landed: its vertices sit on their ancestors, and the
+      // coarser faces replace the finer ones in the same frame.
+      this.facesAfterMorph = false;
+      this.facesDirty = true;
+      this.syncFaces();
+    }
+  }
+
+  // Resolves once what is shown has caught up with the decoder (no geomorph running, faces
+  // uploaded): for tests and pictures.
+  async settled(timeoutMs = 10000) {
+    const deadline = performance.now() + (this.morphMs || 0) + timeoutMs;
+    while ((this.morph.running || this.facesDirty || this.facesAfterMorph) && performance.now() < deadline) {
+      await new Promise((resolve) => setTimeout(resolve, 20));
+    }
+  }
+
+  // Whether the buffers shown are exactly the decoder's mesh: the face count drawn, the faces,
+  // and the positions, against a fresh conversion of all of them (not the morph's targets).
+  shownMatchesDecoder() {
     const { vertexCount, faceCount, faces } = this.decoder.mesh;
-    for (let i = 0; i < 3 * vertexCount; ++i) if (this.displayed[i] !== this.target[i]) return false;
+    if (this.shownFaces !== faceCount) return false;
+    const exact = new Float32Array(3 * vertexCount);
+    this.decoder.gridToModel(exact, 0, vertexCount);
+    for (let i = 0; i < 3 * vertexCount; ++i) if (this.displayed[i] !== exact[i]) return false;
     for (let i = 0; i < 3 * faceCount; ++i) if (this.faces[i] !== faces[i]) return false;
     return true;
   }
 
   // Shows the LOD after `k` batches of what was received: the decoder undoes or redoes the
-  // splits in between (its history), then the shown buffers are rewritten from its mesh.
-  async showLod(k) {
+  // splits in between (its history), and the move is a geomorph like a batch's. Refining,
+  // the new vertices start on their ancestors and the finer faces show at once; coarsening,
+  // the finer faces stay while the vertices glide to their ancestors, then the coarser faces
+  // replace them. Only the vertices the splits touched and the face corners that differ are
+  // uploaded.
+  showLod(k) {
     const decoder = this.decoder;
+    this.finishMorph();
+    const before = decoder.mesh.vertexCount;
     const t0 = performance.now();
-    decoder.goToLod(k);
+    const { splits } = decoder.goToLod(k);
     const moveMs = performance.now() - t0;
     const { mesh } = decoder;
-    this.morph.evaluate(1, this.displayed);  // no morph in flight
-    decoder.gridToModel(this.displayed, 0, mesh.vertexCount);
-    this.faces.set(mesh.faces.subarray(0, 3 * mesh.faceCount));
-    this.shownFaces = mesh.faceCount;
-    view.changed(mesh.faceCount, [0, 3 * mesh.faceCount], 0, mesh.vertexCount);
-    return { batches: k, faces: mesh.faceCount, vertices: mesh.vertexCount, moveMs };
+    const coarsen = mesh.vertexCount < before;
+    // The exact positions after the move: of every vs, and refining, of every vt (coarsening,
+    // the vertices removed are going to their ancestors instead).
+    for (let s = 0; s < splits.length; s += coarsen ? 2 : 1) {
+      decoder.gridToModel(this.target, splits[s], splits[s] + 1);
+    }
+    if (this.morphMs > 0 && splits.length > 0) {
+      if (coarsen) {
+        this.morph.beginCoarsen(splits, this.displayed, this.target);
+        this.facesAfterMorph = true;
+      } else {
+        this.morph.begin(splits, this.displayed, this.target);
+        this.facesDirty = true;
+      }
+      this.morphStart = performance.now();
+      this.morphs += 1;
+    } else {
+      for (let s = 0; s < splits.length; s += coarsen ? 2 : 1) {
+        const v3 = 3 * splits[s];
+        this.displayed.set(this.target.subarray(v3, v3 + 3), v3);
+        view.touchVertices(splits[s], splits[s] + 1);
+      }
+      this.facesDirty = true;
+    }
+    return { batches: k, faces: mesh.faceCount, vertices: mesh.vertexCount, moveMs, splits: splits.length / 2 };
   }
 }
 
@@ -521,10 +578,10 @@ $('stop').addEventListener('click', () => {
   // The server ends the stream after its frame in progress; what arrived stays on screen.
   if (session) session.abort.abort();
 });
-$('lod').addEventListener('change', async () => {
+$('lod').addEventListener('change', () => {
   if (!session) return;
   const k = Number($('lod').value);
-  const lod = await session.showLod(k);
+  const lod = session.showLod(k);
   $('lodtext').textContent = `${k} batches, ${fmt(lod.faces)} faces (${lod.moveMs.toFixed(1)} ms)`;
 });
 
@@ -551,24 +608,27 @@ if (params.get('auto') === '1') {
       await listModels();
       s = await startStream();
       // Wait for the last geomorph to land, then check a coarser LOD and come back.
-      const deadline = performance.now() + s.morphMs + 10000;
-      while ((s.morph.running || s.facesDirty) && performance.now() < deadline) {
-        await new Promise((resolve) => setTimeout(resolve, 20));
-      }
+      await s.settled();
       out = summary(s, null);
-      out.displayedMatchesTarget = s.shownIsFinest();
+      out.displayedMatchesTarget = s.shownMatchesDecoder();
       const half = Math.floor((s.batchFaces.length - 1) / 2);
-      out.lod = await s.showLod(half);
+      out.lod = s.showLod(half);
       out.lodExpectedFaces = s.batchFaces[half];
-      out.lodBack = await s.showLod(s.batchFaces.length - 1);
+      await s.settled();
+      out.lodShownMatches = s.shownMatchesDecoder();
+      out.lodBack = s.showLod(s.batchFaces.length - 1);
+      await s.settled();
       out.finalChecksum = (Number(s.decoder.checksum()) >>> 0).toString(16).padStart(8, '0');
-      out.lodBackMatches = s.shownIsFinest();
+      out.lodBackMatches = s.shownMatchesDecoder();
+      out.morphMs = s.morphMs;
+      out.lodMorphs = s.morphs - out.morphs;
       out.view = view.snapshot(false);
       if (params.get('pictures')) {
         // Pictures of the LODs after the given batch counts (for the documentation).
         out.pictures = [];
         for (const k of params.get('pictures').split(',').map(Number)) {
-          const lod = await s.showLod(Math.min(k, s.batchFaces.length - 1));
+          const lod = s.showLod(Math.min(k, s.batchFaces.length - 1));
+          await s.settled();
           out.pictures.push({ ...lod, png: view.snapshot(true).picture });
         }
       }
