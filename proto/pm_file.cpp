@@ -355,7 +355,7 @@ Status PmStreamDecoder::on_vspl(const uint8_t* payload, size_t size, uint64_t of
       faces += s.face_count();
     }
     // Kept in step for later coded batches; a failure only matters if one comes.
-    if (vsplit_decoder_.usable()) (void)vsplit_decoder_.apply_raw(b.vsplits);
+    if (vsplit_decoder_.usable()) (void)vsplit_decoder_.apply_raw(b.vsplits, vsplits_);
   } else if (encoding == kVsplitEncodingCoded || encoding == kVsplitEncodingFrame ||
              encoding == kVsplitEncodingPredicted || encoding == kVsplitEncodingWings ||
              encoding == kVsplitEncodingFrameWings || encoding == kVsplitEncodingGrouped) {

@@ -220,6 +220,9 @@ class PmStreamDecoder {
   // that is not an oriented manifold, or a raw split that does not apply). A client may use it
   // instead of applying the splits again.
   const LodMesh* current_mesh() const { return vsplit_decoder_.usable() ? &vsplit_decoder_.mesh() : nullptr; }
+  // Why current_mesh() is null: the base's or the split's error ("base mesh: ...", "vertex
+  // split N: ..."); ok while there is a current mesh.
+  const Status& mesh_status() const { return vsplit_decoder_.status(); }
   // current_mesh() handed over without a copy, for a caller done with the stream: later
   // batches can then no longer be decoded. Empty if there is no current mesh.
   std::optional<QuantizedMesh> take_mesh() {

@@ -44,11 +44,14 @@ void VsplitDecoder::reserve(uint32_t vertices, uint32_t faces) {
   }
 }
 
-Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits) {
+Status VsplitDecoder::apply_raw(const std::vector<VertexSplit>& splits, uint32_t first_index) {
   if (!broken_.is_ok()) return broken_;
-  for (const VertexSplit& s : splits) {
-    broken_ = mesh_.refine(s);
-    if (!broken_.is_ok()) return broken_;
+  for (size_t k = 0; k < splits.size(); ++k) {
+    const VertexSplit& s = splits[k];
+    if (Status st = mesh_.refine(s); !st.is_ok()) {
+      broken_ = Status::corrupt("vertex split " + std::to_string(first_index + k) + ": " + st.message());
+      return broken_;
+    }
     update_face_counts(mesh_, s, faces_);
   }
   return Status::ok();

@@ -30,9 +30,10 @@ class VsplitDecoder {
   // A hint: nothing happens if the memory cannot be had.
   void reserve(uint32_t vertices, uint32_t faces);
 
-  // Applies raw records to the tracked mesh. A record that does not apply leaves the mesh
-  // unusable for later coded batches (the error is returned and kept).
-  Status apply_raw(const std::vector<VertexSplit>& splits);
+  // Applies raw records, splits first_index, first_index + 1, ..., to the tracked mesh. A
+  // record that does not apply leaves the mesh unusable for later coded batches (the error,
+  // "vertex split N: ...", is returned and kept: status()).
+  Status apply_raw(const std::vector<VertexSplit>& splits, uint32_t first_index);
 
   // Decodes `count` records of a batch in coded encoding `encoding` (1 to 6, PROTOCOL.md 3.6;
   // encoding 6 reads a round's records in groups of four and predicts their placements
@@ -49,6 +50,8 @@ class VsplitDecoder {
   // The mesh after every split decoded or applied so far (valid while usable() is true).
   const LodMesh& mesh() const { return mesh_; }
   bool usable() const { return broken_.is_ok(); }
+  // Why the mesh is not usable (ok while it is).
+  const Status& status() const { return broken_; }
   // Hands the mesh over without a copy (requires usable()); later coded batches then fail.
   QuantizedMesh take_mesh() {
     broken_ = Status::unsupported("the decoder's mesh was handed over");

@@ -40,17 +40,27 @@ struct OutputDone {
   size_t vsplits = 0;
 };
 
-// Writes the LOD of `received` that `target` selects, as `decode` would from the same bytes.
-Result<OutputDone> write_target_lod(const ProgressiveMesh& received, const LodTarget& target,
-                                    bool complete, uint32_t vsplit_count, uint32_t checksum,
+// Whether writing `target` needs the split records (keep_vsplits): every target but the whole
+// mesh received may pick an LOD before the last split, which is then rebuilt from them.
+bool needs_splits(const LodTarget& target) { return target.kind != LodTarget::Kind::kAll; }
+
+// Writes the LOD of what `rx` received that `target` selects, as `decode` would from the same
+// bytes. The LOD of every split received is the receiver's own mesh; an earlier one is rebuilt
+// from the splits kept (needs_splits).
+Result<OutputDone> write_target_lod(const net::StreamReceiver& rx, const LodTarget& target,
                                     const std::string& path, const std::string& context) {
-  const LodChoice choice = choose_lod(received, target);
-  PM_ASSIGN_OR_RETURN(const QuantizedMesh grid, rebuild_lod(received, choice.vsplits, context));
-  if (complete && choice.vsplits == vsplit_count) {
-    PM_RETURN_IF_ERROR(check_finest_checksum(grid, checksum, context));
+  const PmHeader& h = *rx.header();
+  const size_t received = rx.vsplits();
+  const LodChoice choice = needs_splits(target) ? choose_lod(rx.pm(), target) : LodChoice{received, true};
+  PM_ASSIGN_OR_RETURN(QuantizedMesh grid, choice.vsplits == received
+                                              ? Result<QuantizedMesh>(rx.lod().to_mesh())
+                                              : rebuild_lod(rx.pm(), choice.vsplits, context));
+  if (rx.complete() && choice.vsplits == h.vsplit_count) {
+    PM_RETURN_IF_ERROR(check_finest_checksum(grid, h.finest_checksum, context));
   }
-  PM_RETURN_IF_ERROR(write_lod(grid, received, path));
-  return OutputDone{path, grid.vertex_count(), grid.face_count(), choice.vsplits};
+  const uint32_t vertices = grid.vertex_count(), faces = grid.face_count();
+  PM_RETURN_IF_ERROR(write_lod(std::move(grid), rx.pm(), path));
+  return OutputDone{path, vertices, faces, choice.vsplits};
 }
 
 // Live progress on stderr, and snapshots written as their face counts are reached.
@@ -73,8 +83,7 @@ class FetchObserver : public net::StreamObserver {
       t.kind = pct >= 100 ? LodTarget::Kind::kAll : LodTarget::Kind::kMaxFaces;
       t.count = target;
       const std::string path = net::snapshot_path(args_.output, pct);
-      Result<OutputDone> w = write_target_lod(rx->pm(), t, rx->complete(), h.vsplit_count,
-                                              h.finest_checksum, path, args_.request.url.model);
+      Result<OutputDone> w = write_target_lod(*rx, t, path, args_.request.url.model);
       if (!w) {
         status_ = w.status();
         break;
@@ -222,7 +231,9 @@ int run_fetch(const std::vector<std::string>& args) {
   }
 
   net::SessionOptions options;
-  options.keep_vsplits = !a.output.empty();
+  // The splits are kept only for an output or a snapshot short of the whole mesh received.
+  options.keep_vsplits = !a.output.empty() && needs_splits(a.target);
+  for (double pct : a.snapshots) options.keep_vsplits |= pct < 100;
   options.seed = uint64_t(Clock::now().time_since_epoch().count());
   FetchObserver observer(a, !a.quiet && !a.json && isatty(STDERR_FILENO));
   net::StreamResult result;
@@ -237,10 +248,7 @@ int run_fetch(const std::vector<std::string>& args) {
         result = r;
         if (!r.status || !observer.status() || a.output.empty() || rx == nullptr) return;
         // The receiver lives only during this call: write the output now.
-        const PmHeader& h = *rx->header();
-        Result<OutputDone> w = write_target_lod(rx->pm(), a.target, rx->complete(),
-                                                h.vsplit_count, h.finest_checksum, a.output,
-                                                a.request.url.model);
+        Result<OutputDone> w = write_target_lod(*rx, a.target, a.output, a.request.url.model);
         if (w) {
           output = *w;
         } else {

@@ -22,8 +22,10 @@ Status StreamReceiver::apply(PmEvent& event, PayloadEffect* effect) {
     effect->header = true;
     return Status::ok();
   }
+  // The decoder has already applied the chunk to its mesh (for every chunk of this payload):
+  // what is left here is to refuse a base or a split its mesh could not take.
   if (QuantizedMesh* base = std::get_if<QuantizedMesh>(&event)) {
-    PM_RETURN_IF_ERROR(lod_.reset(*base).with_context("base mesh"));
+    if (decoder_.current_mesh() == nullptr) return decoder_.mesh_status();
     if (keep_) pm_.base = std::move(*base);
     has_base_ = true;
     error_model_ = decoder_.header()->base_error_model;
@@ -31,12 +33,7 @@ Status StreamReceiver::apply(PmEvent& event, PayloadEffect* effect) {
     return Status::ok();
   }
   if (VsplitBatch* batch = std::get_if<VsplitBatch>(&event)) {
-    for (size_t k = 0; k < batch->vsplits.size(); ++k) {
-      if (Status s = lod_.refine(batch->vsplits[k]); !s) {
-        return Status::corrupt("vertex split " + std::to_string(batch->first_index + k) + ": " +
-                               s.message());
-      }
-    }
+    if (decoder_.current_mesh() == nullptr) return decoder_.mesh_status();
     if (keep_) pm_.vsplits.insert(pm_.vsplits.end(), batch->vsplits.begin(), batch->vsplits.end());
     error_model_ = batch->error_model_after;
     ++effect->batches;
@@ -44,11 +41,11 @@ Status StreamReceiver::apply(PmEvent& event, PayloadEffect* effect) {
   }
   // DONE: every split is applied; prove the mesh is the one that was encoded.
   const PmHeader& h = *decoder_.header();
-  if (lod_.splits_applied() != h.vsplit_count) {
-    return Status::internal("DONE after " + std::to_string(lod_.splits_applied()) + " of " +
+  if (lod().splits_applied() != h.vsplit_count) {
+    return Status::internal("DONE after " + std::to_string(lod().splits_applied()) + " of " +
                             std::to_string(h.vsplit_count) + " splits");
   }
-  const uint32_t got = mesh_checksum(lod_.to_mesh());
+  const uint32_t got = mesh_checksum(lod().to_mesh());
   if (got != h.finest_checksum) {
     char msg[128];
     std::snprintf(msg, sizeof(msg),

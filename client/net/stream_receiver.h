@@ -1,5 +1,6 @@
-// The decode path of one stream: binary payloads go into a PmStreamDecoder and every chunk it
-// completes is applied at once to a LodMesh, so the mesh refines as bytes arrive. It outlives
+// The decode path of one stream: binary payloads go into a PmStreamDecoder, whose own mesh
+// (the one it decodes the coded splits against) refines as the bytes arrive and is the mesh
+// this receiver shows: the splits are applied once, not a second time here. It outlives
 // connections: after a drop, the bytes of a resumed connection (from_batch = batches()) continue
 // the same decoder, as PROTOCOL.md 6.3 says.
 #pragma once
@@ -44,13 +45,18 @@ class StreamReceiver {
   const std::optional<PmHeader>& header() const { return decoder_.header(); }
   bool has_base() const { return has_base_; }
   uint32_t batches() const { return decoder_.batches_received(); }
-  uint32_t vsplits() const { return lod_.vertex_count() == 0 ? 0 : lod_.splits_applied(); }
+  uint32_t vsplits() const { return has_base_ ? lod().splits_applied() : 0; }
   bool complete() const { return decoder_.complete(); }  // DONE received and verified
   uint64_t bytes() const { return decoder_.bytes_consumed(); }
   // Error model of the current LOD (model units), or -1 before the base.
   double error_model() const { return error_model_; }
 
-  const LodMesh& lod() const { return lod_; }
+  // The mesh after every chunk received (empty before BASE, and after an error that left the
+  // decoder without a mesh).
+  const LodMesh& lod() const {
+    const LodMesh* mesh = decoder_.current_mesh();
+    return mesh != nullptr ? *mesh : no_mesh_;
+  }
   const ProgressiveMesh& pm() const { return pm_; }  // base and splits, if keep_vsplits
 
  private:
@@ -58,7 +64,7 @@ class StreamReceiver {
 
   bool keep_;
   PmStreamDecoder decoder_;
-  LodMesh lod_;
+  LodMesh no_mesh_;
   ProgressiveMesh pm_;
   bool has_base_ = false;
   double error_model_ = -1;

@@ -28,29 +28,23 @@ Result<std::shared_ptr<const Model>> index_model(std::string id, std::string pat
   const PmHeader& h = model->header;
   model->batches.reserve(h.batch_count);
 
-  // Gather the PM from the events (to verify the checksum) and the batch table.
-  ProgressiveMesh pm;
-  pm.quantizer = h.quantizer;
-  pm.base_error = h.base_error;
-  pm.base_error_model = h.base_error_model;
-  if (verify_checksum) pm.vsplits.reserve(h.vsplit_count);
+  // The batch table from the events.
   while (std::optional<PmEvent> e = decoder.next_event()) {
-    if (auto* base = std::get_if<QuantizedMesh>(&*e)) {
-      pm.base = std::move(*base);
-    } else if (auto* batch = std::get_if<VsplitBatch>(&*e)) {
+    if (auto* batch = std::get_if<VsplitBatch>(&*e)) {
       BatchInfo info;
       info.vertices_after = batch->vertices_after;
       info.faces_after = batch->faces_after;
       info.error_after = batch->error_after;
       info.error_model_after = batch->error_model_after;
       model->batches.push_back(info);
-      if (verify_checksum) {
-        pm.vsplits.insert(pm.vsplits.end(), batch->vsplits.begin(), batch->vsplits.end());
-      }
     }
   }
   if (verify_checksum) {
-    Result<uint32_t> sum = finest_lod_checksum(pm);
+    // The decoder's own mesh has every split applied (it decodes the coded ones against it):
+    // no second rebuild. Without one (a base or a raw split it could not take), say why.
+    const LodMesh* finest = decoder.current_mesh();
+    Result<uint32_t> sum = finest != nullptr ? Result<uint32_t>(mesh_checksum(finest->to_mesh()))
+                                             : Result<uint32_t>(decoder.mesh_status());
     if (!sum) return sum.status().with_context(path + ": vertex splits do not apply");
     if (*sum != h.finest_checksum) {
       char msg[96];

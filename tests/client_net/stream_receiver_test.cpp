@@ -2,11 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <optional>
+#include <string>
+
 #include "client/net/chunk_counter.h"
 #include "common/checksum.h"
 #include "common/crc32c.h"
 #include "common/lod_mesh.h"
 #include "net_test_models.h"
+#include "stream_tamper.h"
 
 namespace pm::net {
 namespace {
@@ -87,6 +91,30 @@ TEST_F(StreamReceiverTest, WrongFinestChecksumIsRefusedAtDone) {
   ASSERT_FALSE(e);
   EXPECT_EQ(e.status().code(), StatusCode::kCorrupt);
   EXPECT_NE(e.status().message().find("checksum mismatch"), std::string::npos) << e.status().message();
+}
+
+// The receiver shows the decoder's own mesh; a raw split that this mesh cannot take (its CRC
+// right, its indices in range, but vl not beside vs) is refused naming the split, and the
+// chunks before it stay applied.
+TEST_F(StreamReceiverTest, RawSplitThatDoesNotApplyIsRefusedNamingIt) {
+  EncodeOptions raw;
+  raw.base_encoding = BaseEncoding::kRaw;
+  raw.vsplit_encoding = VsplitEncoding::kRaw;
+  const test::EncodedModel m = test::sphere_model(12, 16, raw);
+  std::vector<uint8_t> bytes = m.bytes;
+  const std::optional<test::BrokenSplit> broken = test::break_last_raw_split(bytes, m.pm);
+  ASSERT_TRUE(broken);
+
+  StreamReceiver rx;
+  ASSERT_TRUE(rx.feed(bytes.data(), broken->chunk)) << "every chunk before it";
+  EXPECT_EQ(rx.vsplits(), broken->split);
+  EXPECT_EQ(rx.lod().to_mesh().indices, broken->before.indices);
+  Result<PayloadEffect> e = rx.feed(bytes.data() + broken->chunk, bytes.size() - broken->chunk);
+  ASSERT_FALSE(e);
+  EXPECT_EQ(e.status().code(), StatusCode::kCorrupt) << e.status().message();
+  const std::string expected = "vertex split " + std::to_string(broken->split) + ": ";
+  EXPECT_EQ(e.status().message().rfind(expected, 0), 0u) << e.status().message();
+  EXPECT_FALSE(rx.feed(bytes.data(), 1)) << "dead from now on";
 }
 
 TEST_F(StreamReceiverTest, NewerMajorVersionIsUnsupported) {

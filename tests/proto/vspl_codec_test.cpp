@@ -424,7 +424,7 @@ size_t coded_round_trip(const ProgressiveMesh& pm, uint8_t encoding, bool skip_t
     bytes.clear();
     EXPECT_TRUE(enc.encode_batch(pm.vsplits, first, count, error, error_model, &bytes).is_ok());
     if (bytes.empty()) {  // not smaller than raw: the stream would carry it raw
-      EXPECT_TRUE(dec.apply_raw({pm.vsplits.begin() + first, pm.vsplits.begin() + first + count}).is_ok());
+      EXPECT_TRUE(dec.apply_raw({pm.vsplits.begin() + first, pm.vsplits.begin() + first + count}, first).is_ok());
     } else {
       out.clear();
       // (Encodings 3 and 4 code each batch in that or 2: the chunk would say which.)

@@ -9,6 +9,7 @@
 #include <map>
 #include <mutex>
 #include <new>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -18,6 +19,7 @@
 #include "server/net/model.h"
 #include "server/net/stream_cursor.h"
 #include "server_test_util.h"
+#include "stream_tamper.h"
 #include "test_meshes.h"
 
 namespace pm {
@@ -92,6 +94,40 @@ TEST_F(ModelTest, RefusesDamagedAndTruncatedFiles) {
   std::vector<uint8_t> cut(bytes_->begin(), bytes_->end() - 5);
   EXPECT_FALSE(index_model("x", "x.pm", cut));
   EXPECT_FALSE(index_model("x", "x.pm", {}));
+}
+
+// Damage a CRC cannot see is refused when the model is indexed, before any client gets it.
+TEST_F(ModelTest, RefusesStreamsWhoseSplitsDoNotRebuildTheHeadersMesh) {
+  // A raw split whose vl is not beside its vs: named.
+  EncodeOptions raw;
+  raw.base_encoding = BaseEncoding::kRaw;
+  raw.vsplit_encoding = VsplitEncoding::kRaw;
+  const Mesh cube = test::subdivided_cube(6);
+  Result<Quantizer> q = fit_quantizer(cube, 12);
+  ASSERT_TRUE(q);
+  Result<ProgressiveMesh> built = build_progressive_mesh(quantize(cube, *q), *q, fast_build_options());
+  ASSERT_TRUE(built);
+  ProgressiveMesh pm;
+  Result<std::vector<uint8_t>> bytes = encode_pm_file(*built, raw, &pm);
+  ASSERT_TRUE(bytes) << bytes.status().message();
+  ASSERT_TRUE(index_model("x", "x.pm", *bytes)) << "the stream as encoded is fine";
+  std::vector<uint8_t> broken = *bytes;
+  const std::optional<test::BrokenSplit> split = test::break_last_raw_split(broken, pm);
+  ASSERT_TRUE(split);
+  Result<std::shared_ptr<const Model>> m = index_model("x", "x.pm", broken);
+  ASSERT_FALSE(m);
+  EXPECT_EQ(m.status().code(), StatusCode::kCorrupt) << m.status().message();
+  const std::string named = "x.pm: vertex splits do not apply: vertex split " + std::to_string(split->split);
+  EXPECT_EQ(m.status().message().rfind(named, 0), 0u) << m.status().message();
+
+  // The header's checksum of another mesh (HEAD re-signed): the rebuilt mesh differs.
+  std::vector<uint8_t> other = *bytes_;
+  const size_t head = kPmSignature.size();
+  other[head + 8 + 68] ^= 0x01;  // finest_checksum
+  test::resign_chunk(other, head);
+  m = index_model("x", "x.pm", other);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.status().message().find("finest mesh checksum"), std::string::npos) << m.status().message();
 }
 
 TEST_F(ModelTest, CursorPlansFramesAndLimits) {
