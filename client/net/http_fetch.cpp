@@ -119,7 +119,8 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
     } else {
       stream_.emplace(strand_);
     }
-    // The connection, the TLS handshake, the request and the response header.
+    // The connection and the TLS handshake (do_request gives the request and the response
+    // header their own, longer, time).
     tcp_layer().expires_after(options_.handshake_timeout);
     async_connect_to(request_.url, resolver_, tcp_layer(),
                      [self = this->shared_from_this()](beast::error_code ec, bool resolved) {
@@ -145,7 +146,7 @@ class HttpFetch : public std::enable_shared_from_this<HttpFetch<kTls>> {
   }
 
   void do_request() {
-    tcp_layer().expires_after(options_.handshake_timeout);  // the request and the response header
+    tcp_layer().expires_after(options_.response_timeout);  // the request and the response header
     // format=1.M as on a stream: pmstream-server then sends nothing newer (6.1); other servers
     // ignore it.
     request_line_ = {http::verb::get,

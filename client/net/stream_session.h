@@ -49,7 +49,12 @@ struct SessionOptions {
   size_t discard_read_bytes = 64 * 1024;
   // Reconnections in a row that bring no new byte before the session gives up.
   uint32_t max_reconnects = 5;
-  std::chrono::milliseconds handshake_timeout{10000};  // TCP + TLS + WebSocket handshake
+  std::chrono::milliseconds handshake_timeout{10000};  // TCP connect and TLS handshake
+  // From the request to the server's answer (the WebSocket upgrade, or a download's response
+  // header). Longer: a server may hold the answer until the model is ready (pmstream-server
+  // loads or builds it first, PROTOCOL.md 6.1), and a client that gave up and asked again
+  // would only queue behind its own request.
+  std::chrono::milliseconds response_timeout{600000};
   std::chrono::milliseconds idle_timeout{30000};       // no byte (pings go out at half of it)
   // Set: the WebSocket is opened with keep_open=1 (PROTOCOL.md 6.7) and, after each stream
   // that the server ended with its end message, `again` is asked whether to stream the model

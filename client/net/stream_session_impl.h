@@ -185,7 +185,7 @@ class Session : public std::enable_shared_from_this<Session<kTls>> {
     // The WebSocket stream has its own timeouts; the TCP one must be off from here on.
     beast::get_lowest_layer(*ws_).expires_never();
     websocket::stream_base::timeout timeout;
-    timeout.handshake_timeout = options_.handshake_timeout;
+    timeout.handshake_timeout = options_.response_timeout;
     // Beast re-arms its idle timer on every read (a timer cancel, a handler and a
     // timerfd_settime each): discard mode reads a slice per frame or less, so it keeps the
     // idle timeout and the keep-alive pings itself (watch_idle), at a tick per half timeout.

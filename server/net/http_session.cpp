@@ -282,21 +282,39 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
       return send_reply(text_reply(http::status::bad_request, query.status().message(),
                                    ErrorKind::kBadRequest), false, false);
     }
+    // The stream's slot is taken before the model: a request that waits for a model being
+    // loaded or built holds one, so the caps bound the waiting connections too.
+    SessionRegistry::Refusal refusal = SessionRegistry::Refusal::kNone;
+    auto slot = std::make_shared<StreamSlot>(ctx_->registry.reserve_stream(
+        address_, ctx_->options.max_sessions, ctx_->options.max_sessions_per_ip, &refusal));
+    if (!slot->held() || ctx_->stopping.load()) return send_reply(unavailable(refusal), false, false);
     // A model that is ready comes back at once, on this strand: dispatch goes on without a
     // trip through the io_context queue (behind every busy stream's write); one that is being
     // built comes back on the build thread and is posted.
     // A client that reads an older format than the model's gets the model rewritten for it.
     const uint16_t format_minor = query->format_minor;
     ctx_->store->acquire(route.id, format_minor, [self = this->shared_from_this(),
-                                                  q = std::move(*query)](
+                                                  q = std::move(*query), slot](
                                                      Result<std::shared_ptr<const Model>> m) mutable {
-      net::dispatch(self->executor_, [self, q = std::move(q), m = std::move(m)]() mutable {
-        if (!self->stopping_) self->on_stream_model(std::move(q), std::move(m));
+      net::dispatch(self->executor_, [self, q = std::move(q), m = std::move(m), slot]() mutable {
+        if (!self->stopping_) self->on_stream_model(std::move(q), std::move(m), std::move(*slot));
       });
     });
   }
 
-  void on_stream_model(StreamQuery query, Result<std::shared_ptr<const Model>> m) {
+  // 503: the server is shutting down, or a cap on streams at once refused a new one.
+  HttpReply unavailable(SessionRegistry::Refusal refusal) const {
+    HttpReply r = text_reply(http::status::service_unavailable,
+                             ctx_->stopping.load() ? "server shutting down"
+                             : refusal == SessionRegistry::Refusal::kPerAddress
+                                 ? "too many sessions from your address"
+                                 : "too many sessions",
+                             ErrorKind::kTooManySessions);
+    r.headers.emplace_back(http::field::retry_after, "1");
+    return r;
+  }
+
+  void on_stream_model(StreamQuery query, Result<std::shared_ptr<const Model>> m, StreamSlot slot) {
     if (!m) return send_reply(model_error(m.status()), false, false);
     const std::shared_ptr<const Model>& model = *m;
     switch (check_resume(query, model->header.finest_checksum, model->header.batch_count)) {
@@ -312,19 +330,7 @@ class HttpSession : public Stoppable, public std::enable_shared_from_this<HttpSe
                                          std::to_string(model->header.batch_count) + " batches",
                                      ErrorKind::kRangeNotSatisfiable), false, false);
     }
-    SessionRegistry::Refusal refusal = SessionRegistry::Refusal::kNone;
-    StreamSlot slot = ctx_->registry.reserve_stream(address_, ctx_->options.max_sessions,
-                                                    ctx_->options.max_sessions_per_ip, &refusal);
-    if (!slot.held() || ctx_->stopping.load()) {
-      HttpReply r = text_reply(http::status::service_unavailable,
-                               ctx_->stopping.load() ? "server shutting down"
-                               : refusal == SessionRegistry::Refusal::kPerAddress
-                                   ? "too many sessions from your address"
-                                   : "too many sessions",
-                               ErrorKind::kTooManySessions);
-      r.headers.emplace_back(http::field::retry_after, "1");
-      return send_reply(std::move(r), false, false);
-    }
+    if (ctx_->stopping.load()) return send_reply(unavailable(SessionRegistry::Refusal::kNone), false, false);
     upgraded_ = true;
     UpgradedStream request{model, std::move(query), std::move(slot), peer_, accepted_};
     if constexpr (kIsTls<Stream>) {

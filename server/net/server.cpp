@@ -59,6 +59,7 @@ Result<std::unique_ptr<Server>> Server::create(const ServerOptions& options) {
   store_options.cache_dir = options.cache_dir;
   store_options.spool_dir = options.spool_dir;
   store_options.rewrite_cache_bytes = options.rewrite_cache_bytes;
+  store_options.load = options.load_model;
   // Listen at once: validating a large .pm applies every split (seconds for millions of faces).
   store_options.load_in_background = true;
   // One loader per I/O thread, at most 8: each holds a whole model's finest mesh while it

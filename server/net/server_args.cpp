@@ -181,7 +181,8 @@ background after the server starts listening; mesh files there (.ply .obj .stl .
   --web DIR                  serve the browser viewer: the files DIR/served-files.txt lists
                              (read at start) at /web/, and / leads to its page; for the
                              viewer of this repository, DIR is client/web after npm ci
-  --max-sessions N           WebSocket streams at once (default 10000; 503 beyond)
+  --max-sessions N           WebSocket streams at once, requests waiting for a model being
+                             loaded or built included (default 10000; 503 beyond)
   --max-sessions-per-ip N    streams at once per client address (default 0: no own cap)
   --rate-limit BYTES/S       cap per stream, e.g. 500000, 500k, 2M (default 0: none)
   --send-buffer BYTES        kernel send buffer per connection (default: the system's)

@@ -3,6 +3,8 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,8 @@
 namespace pm {
 
 enum class SendfileMode { kOff, kOn, kAuto };
+
+struct Model;
 
 struct ServerOptions {
   std::string models_dir;  // the .pm files (and mesh files to build) that are served
@@ -55,6 +59,10 @@ struct ServerOptions {
   std::chrono::milliseconds shutdown_grace{3000};      // stop(): wait this long for closes
   LogLevel log_level = LogLevel::kInfo;
   bool help = false;  // --help: print server_usage() and exit 0
+  // Tests only (no option sets it): how a .pm file becomes a Model, as ModelStore::Options::load
+  // (to hold a load back); empty: the store's own.
+  std::function<Result<std::shared_ptr<const Model>>(const std::string& id, const std::string& path)>
+      load_model;
 };
 
 // Parses the arguments after the program name. A usage error (unknown option, missing or bad

@@ -140,6 +140,7 @@ TEST(LostConnectionTest, SilentPeerIsAHandshakeTimeoutNotARefusal) {
   request.url = *url;
   SessionOptions options;
   options.handshake_timeout = std::chrono::milliseconds(300);
+  options.response_timeout = std::chrono::milliseconds(300);
   options.max_reconnects = 0;
   StreamResult result;
   asio::io_context ioc;

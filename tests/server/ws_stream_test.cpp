@@ -3,8 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <future>
+#include <mutex>
 #include <thread>
 
+#include "server/net/model.h"
 #include "server_fixture.h"
 
 namespace pm {
@@ -374,6 +378,45 @@ TEST(WsLimitsTest, TooManySessionsIs503AndFreesUp) {
   const StreamResult ok = test::stream(server->port(), "/v1/stream/cube");
   EXPECT_EQ(ok.status, 101);
   EXPECT_EQ(ok.bytes, ServerModels::get()["cube"].bytes);
+}
+
+// A stream request that waits for its model (still loading) holds a stream slot, so the caps
+// bound waiting connections too; once the model is there it streams as usual.
+TEST(WsLimitsTest, RequestsWaitingForAModelCountAgainstTheCap) {
+  ServerOptions o = test::test_options(ServerModels::get().dir());
+  o.max_sessions = 1;
+  std::promise<void> started, release;
+  std::shared_future<void> released = release.get_future().share();
+  std::atomic<bool> held{false};
+  o.load_model = [&](const std::string& id, const std::string& path) {
+    if (id == "sphere" && !held.exchange(true)) {
+      started.set_value();
+      released.wait();
+    }
+    return load_model(id, path);
+  };
+  std::once_flag once;
+  auto release_load = [&] { std::call_once(once, [&] { release.set_value(); }); };
+  // Released on every way out, so that a failed assertion does not leave the loader waiting.
+  const std::shared_ptr<void> guard(nullptr, [&](void*) { release_load(); });
+  // Started without waiting for the models (test::start_server waits: here "sphere" is held).
+  Result<std::unique_ptr<Server>> created = Server::create(o);
+  ASSERT_TRUE(created) << created.status().message();
+  std::unique_ptr<Server> server = std::move(*created);
+  server->start();
+  started.get_future().wait();
+  std::future<StreamResult> waiting =
+      std::async(std::launch::async, [&] { return test::stream(server->port(), "/v1/stream/sphere"); });
+  ASSERT_TRUE(test::eventually([&] { return server->context().registry.streams() == 1; }))
+      << "the waiting request holds the one slot";
+  const StreamResult refused = test::stream(server->port(), "/v1/stream/cube");
+  EXPECT_EQ(refused.status, 503);
+  EXPECT_EQ(waiting.wait_for(std::chrono::milliseconds(0)), std::future_status::timeout);
+  release_load();
+  const StreamResult streamed = waiting.get();
+  EXPECT_EQ(streamed.status, 101);
+  EXPECT_EQ(streamed.bytes, ServerModels::get()["sphere"].bytes);
+  EXPECT_TRUE(test::eventually([&] { return server->context().registry.streams() == 0; }));
 }
 
 TEST(WsLimitsTest, PerAddressCap) {
