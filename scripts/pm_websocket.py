@@ -25,6 +25,10 @@ class ConnectionDropped(FormatError):
 
 
 class WebSocket:
+    # The server holds the answer to the upgrade until the model is ready (PROTOCOL.md 6.1):
+    # building a large mesh file on first use takes tens of seconds.
+    ANSWER_TIMEOUT = 600
+
     def __init__(self, url, timeout=30):
         u = urllib.parse.urlsplit(url)
         if u.scheme != "ws":
@@ -43,11 +47,13 @@ class WebSocket:
                    "Sec-WebSocket-Key: %s\r\nSec-WebSocket-Version: 13\r\n\r\n"
                    % (target, host, key.decode()))
         self.sock.sendall(request.encode())
+        self.sock.settimeout(max(self.timeout, self.ANSWER_TIMEOUT))
         while b"\r\n\r\n" not in self.buf:
             chunk = self.sock.recv(65536)
             if not chunk:
                 raise FormatError("connection closed during the handshake")
             self.buf += chunk
+        self.sock.settimeout(self.timeout)
         head, rest = bytes(self.buf).split(b"\r\n\r\n", 1)
         self.buf = bytearray(rest)
         lines = head.decode("latin-1").split("\r\n")
